@@ -1,0 +1,3 @@
+from taxitest.cli import main
+
+raise SystemExit(main())

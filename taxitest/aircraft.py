@@ -1,0 +1,109 @@
+"""Aircraft descriptors (aircraft/NAME.toml): what routing, the controller's model and the plant need.
+
+Sections:
+  [aircraft]  name, description, wingspan_m, jsbsim_model ("" for the pure unicycle)
+  [routing]   turn_radius_m q [m] of the reference fillets, max_turn_deg: largest heading change at a node
+  [model]     the paper's unicycle parameters the controller designs on: mass m [kg], yaw_inertia I [kg m²],
+              friction f0 [N s/m] (linear drag), force_min/max u_F [N], torque_min/max u_τ [N m],
+              max_yaw_rate [rad/s], max_speed [m/s]
+  [jsbsim]    plant-side data (wheelbase, steering limit, adapter maps and gains); read by the JSBSim plant
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from taxitest.errors import InputError, nearest_choice
+from taxitest.toml_input import Table, read_toml
+
+AIRCRAFT_DIR = Path(__file__).resolve().parent.parent / "aircraft"
+
+
+@dataclass(frozen=True)
+class Routing:
+    turn_radius_m: float
+    max_turn_deg: float
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """The unicycle model of the paper (eq. unicycle_dyn), in SI units."""
+
+    mass: float = 1.0  # m [kg]
+    yaw_inertia: float = 1.0  # I [kg m²]
+    friction: float = 0.3  # f0 [N s/m]
+    force_min: float = 0.0  # [N]
+    force_max: float = 4.0  # [N]
+    torque_min: float = -10.0  # [N m]
+    torque_max: float = 10.0  # [N m]
+    max_yaw_rate: float = 0.5  # [rad/s]
+    max_speed: float = 10.0  # [m/s]
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    name: str
+    description: str
+    wingspan_m: float
+    jsbsim_model: str
+    routing: Routing
+    model: ModelParams
+    jsbsim: dict = field(default_factory=dict)
+    path: Path | None = None
+
+
+def available(directory: Path = AIRCRAFT_DIR) -> list[str]:
+    return sorted(p.stem for p in directory.glob("*.toml"))
+
+
+def resolve_path(name_or_path: str, directory: Path = AIRCRAFT_DIR) -> Path:
+    """A descriptor by name (aircraft/NAME.toml) or by path; unknown names are an InputError."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" and path.exists():
+        return path
+    candidate = directory / f"{name_or_path}.toml"
+    if candidate.exists():
+        return candidate
+    names = available(directory)
+    hint = nearest_choice(name_or_path, names)
+    extra = f"did you mean {hint!r}? " if hint else ""
+    raise InputError(f"unknown aircraft {name_or_path!r}; {extra}known aircraft: {', '.join(names)}")
+
+
+def load_aircraft(name_or_path: str, directory: Path = AIRCRAFT_DIR) -> Aircraft:
+    path = resolve_path(name_or_path, directory)
+    top = Table(read_toml(path), str(path))
+    head = top.table("aircraft", required=True)
+    name = head.take("name", str)
+    description = head.take("description", str, "")
+    wingspan = head.take("wingspan_m", float, low=0.0)
+    jsbsim_model = head.take("jsbsim_model", str, "")
+    head.finish()
+
+    rt = top.table("routing", required=True)
+    routing = Routing(
+        turn_radius_m=rt.take("turn_radius_m", float, low=0.1),
+        max_turn_deg=rt.take("max_turn_deg", float, low=0.0, high=179.0),
+    )
+    rt.finish()
+
+    mt = top.table("model", required=True)
+    defaults = ModelParams()
+    model = ModelParams(
+        mass=mt.take("mass", float, defaults.mass, low=1e-6),
+        yaw_inertia=mt.take("yaw_inertia", float, defaults.yaw_inertia, low=1e-9),
+        friction=mt.take("friction", float, defaults.friction, low=0.0),
+        force_min=mt.take("force_min", float, defaults.force_min),
+        force_max=mt.take("force_max", float, defaults.force_max),
+        torque_min=mt.take("torque_min", float, defaults.torque_min),
+        torque_max=mt.take("torque_max", float, defaults.torque_max),
+        max_yaw_rate=mt.take("max_yaw_rate", float, defaults.max_yaw_rate, low=0.0),
+        max_speed=mt.take("max_speed", float, defaults.max_speed, low=0.0),
+    )
+    mt.finish()
+    if model.force_min >= model.force_max or model.torque_min >= model.torque_max:
+        raise InputError(f"{path}: key model: force_min/torque_min must be below force_max/torque_max")
+    jsbsim = top.take("jsbsim", dict, {})
+    top.finish()
+    return Aircraft(name, description, wingspan, jsbsim_model, routing, model, jsbsim, path)

@@ -1,0 +1,48 @@
+"""The `taxitest` command: sub-commands, and the one place where errors become exit codes.
+
+Bad input (InputError) prints one line `taxitest: error: ...` and exits 2, with no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from taxitest.errors import EXIT_BAD_INPUT, InputError
+
+# Sub-command modules under taxitest.commands, each with add_parser(subparsers) that sets func.
+COMMANDS = ("airport", "plan", "run", "compare", "calibrate", "serve")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="taxitest", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"taxitest.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"taxitest.commands.{name}":
+                continue  # a command still being built
+            raise
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"taxitest: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("taxitest: interrupted", file=sys.stderr)
+        return 130

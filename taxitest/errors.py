@@ -1,0 +1,24 @@
+"""Errors that reach the user as one line and an exit code, never a traceback."""
+
+EXIT_OK = 0
+EXIT_RUN_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+
+class InputError(Exception):
+    """Bad input from a file or the command line.
+
+    The message is one line that names the file, key, line or value and says what was expected.
+    The CLI prints it and exits with EXIT_BAD_INPUT.
+    """
+
+    def __init__(self, message: str):
+        super().__init__(" ".join(str(message).split()))
+
+
+def nearest_choice(word: str, choices) -> str | None:
+    """The choice closest to a mistyped word, or None when nothing is close."""
+    import difflib
+
+    found = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return found[0] if found else None

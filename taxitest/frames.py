@@ -1,0 +1,63 @@
+"""Local East-North-Up frame about an airport reference point, and angle conventions.
+
+Inside the package everything is SI in the local frame: x east [m], y north [m], θ the math angle
+counter-clockwise from east [rad]. Aviation true heading ψ is clockwise from north [deg]:
+θ = π/2 − ψ. Lat/lon and headings in degrees appear only at the edges (files, JSBSim, MAVLink).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pyproj import Geod, Proj
+
+_WGS84 = Geod(ellps="WGS84")
+
+
+@dataclass(frozen=True)
+class LocalFrame:
+    """Azimuthal equidistant projection about (lat0, lon0) [deg]; alt0 is the reference altitude [m MSL]."""
+
+    lat0: float
+    lon0: float
+    alt0: float = 0.0
+    _proj: Proj = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        proj = Proj(proj="aeqd", lat_0=self.lat0, lon_0=self.lon0, ellps="WGS84", units="m")
+        object.__setattr__(self, "_proj", proj)
+
+    def to_local(self, lat, lon):
+        """Geodetic lat/lon [deg] -> local (x east, y north) [m]; scalars or arrays."""
+        x, y = self._proj(lon, lat)
+        return x, y
+
+    def to_geodetic(self, x, y):
+        """Local (x, y) [m] -> (lat, lon) [deg]; scalars or arrays."""
+        lon, lat = self._proj(x, y, inverse=True)
+        return lat, lon
+
+
+def geodesic_distance(lat1, lon1, lat2, lon2) -> float:
+    """Distance on the WGS84 ellipsoid [m] between two lat/lon points [deg]."""
+    _, _, dist = _WGS84.inv(lon1, lat1, lon2, lat2)
+    return float(dist)
+
+
+def heading_to_theta(psi_deg):
+    """True heading ψ [deg, clockwise from north] -> math angle θ [rad, counter-clockwise from east]."""
+    return math.pi / 2 - np.radians(psi_deg)
+
+
+def theta_to_heading(theta):
+    """Math angle θ [rad] -> true heading ψ [deg] in [0, 360)."""
+    return np.mod(90.0 - np.degrees(theta), 360.0)
+
+
+def wrap_angle(a):
+    """Wrap an angle [rad] to (−π, π]."""
+    w = np.mod(np.asarray(a) + math.pi, 2 * math.pi) - math.pi
+    w = np.where(w == -math.pi, math.pi, w)
+    return float(w) if np.ndim(w) == 0 else w

@@ -1,0 +1,107 @@
+"""The contracts between the loop's parts: plant, controller, sinks, and what passes between them.
+
+The runner composes these; no part knows which concrete partner it talks to. All values are SI
+in the airport's local ENU frame. The state vector is the paper's unicycle state
+x = [p_x, p_y, v_x, v_y, θ, ω] ([m], [m/s], [rad], [rad/s]); a command is u = [u_F, u_τ]
+([N] force along the heading, [N m] yaw torque, on the controller's model).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from taxitest.frames import LocalFrame
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Where a plant starts: position [m], math heading θ [rad], speed along the heading [m/s]."""
+
+    x: float
+    y: float
+    theta: float
+    speed: float = 0.0
+
+
+@dataclass
+class PlantState:
+    """What a plant reports after a step.
+
+    x: unicycle-frame state of the tracked point; raw: plant-specific values for the log
+    (throttle, brakes, steering, lat/lon...); status: None while healthy, else why the run must stop.
+    """
+
+    t: float
+    x: np.ndarray
+    raw: dict[str, float] = field(default_factory=dict)
+    status: str | None = None
+
+
+class Plant(Protocol):
+    dt: float  # the plant's own step [s]
+
+    def reset(self, pose: Pose) -> PlantState: ...
+
+    def step(self, u: np.ndarray) -> PlantState:
+        """Advance one plant step dt holding the command u."""
+        ...
+
+
+@dataclass
+class ControlInfo:
+    """What a controller says about one step, logged per control step."""
+
+    status: str = "ok"  # solver status or policy outcome, e.g. "optimal", "infeasible_brake"
+    solve_ms: float = 0.0  # wall time of the whole step [ms]
+    feasible: bool = True  # every CBF condition met without slack
+    slack: float = 0.0  # largest slack used on a CBF row (0 when feasible)
+    active: tuple[str, ...] = ()  # names of barriers whose condition was active (binding)
+    correction: float = 0.0  # ‖u − u_nominal‖ for safety filters
+
+
+class Controller(Protocol):
+    dt: float  # the controller's period [s]
+
+    def make_step(self, t: float, x: np.ndarray) -> tuple[np.ndarray, ControlInfo]:
+        """The command to hold for the next dt, given time [s] and the measured state."""
+        ...
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """Static facts about a run, given to sinks when it starts."""
+
+    name: str
+    frame: LocalFrame
+    elevation_m: float  # ground elevation [m MSL]
+    route_xy: np.ndarray  # (n, 2) waypoints of the planned route [m]
+    start: Pose
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One control step, as logged and as streamed to sinks."""
+
+    t: float
+    x: np.ndarray
+    u: np.ndarray
+    p_ref: np.ndarray
+    theta_ref: float
+    h_ref: float
+    h_obs_min: float
+    cross_track: float
+    info: ControlInfo
+    raw: dict[str, float]
+
+
+class Sink(Protocol):
+    """Watches a run (MAVLink stream, tlog). A sink never changes the run."""
+
+    def start(self, info: RunInfo) -> None: ...
+
+    def update(self, record: StepRecord) -> None: ...
+
+    def close(self) -> None: ...
