@@ -1,0 +1,136 @@
+"""The multi-rate closed loop: the plant at its own rate, the controller at its own, zero-order hold between.
+
+The runner only composes parts through their interfaces (taxitest.interfaces): it does not know which
+plant or controller it drives. Safety is judged on the plant's states at every plant step.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from taxitest.interfaces import Controller, Plant, Pose, RunInfo, Sink, StepRecord
+from taxitest.safety_monitor import SafetyMonitor
+
+
+@dataclass
+class Outcome:
+    """How a run ended. status: reached_goal | timeout | plant_stopped | error."""
+
+    status: str
+    stopped_at: float  # simulated time [s]
+    reason: str = ""
+    time_to_goal: float | None = None
+    wall_s: float = 0.0
+    traceback: str = ""
+
+
+@dataclass
+class StepStats:
+    """Safety over the plant steps of one control interval (the hold); each plant state counted once."""
+
+    h_ref_min: float = math.inf
+    h_obs_min: float = math.inf
+    violation_s: float = 0.0
+
+    def add(self, h_ref: float, h_obs: float, dt: float):
+        self.h_ref_min = min(self.h_ref_min, h_ref)
+        self.h_obs_min = min(self.h_obs_min, h_obs)
+        if h_ref < 0 or h_obs < 0:
+            self.violation_s += dt
+
+
+@dataclass
+class Loop:
+    plant: Plant
+    controller: Controller
+    monitor: SafetyMonitor
+    start: Pose
+    duration: float  # [s] the longest the run may take
+    goal: np.ndarray  # [m]
+    goal_tolerance: float  # [m]
+    info: RunInfo
+    sinks: Sequence[Sink] = ()
+    on_step: Callable[[StepRecord, StepStats], None] | None = None  # the recorder
+    pacer: object | None = None  # has wait_until(t_sim)
+    progress: Callable[[float], None] | None = None
+    earliest_goal_time: float = 0.0  # [s] the goal counts only after this (a route may pass near its end)
+    _records: int = field(default=0, init=False)
+    _t: float = field(default=0.0, init=False)
+
+    def run(self) -> Outcome:
+        wall0 = time.perf_counter()
+        for sink in self.sinks:
+            sink.start(self.info)
+        try:
+            outcome = self._loop()
+        except Exception as exc:  # noqa: BLE001 - a failing part must not lose the log
+            outcome = Outcome("error", self._t, f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+        finally:
+            for sink in self.sinks:
+                sink.close()
+        outcome.wall_s = time.perf_counter() - wall0
+        return outcome
+
+    def _loop(self) -> Outcome:
+        plant, controller = self.plant, self.controller
+        hold = max(1, round(controller.dt / plant.dt))
+        state = plant.reset(self.start)
+        if state.status:
+            return Outcome("plant_stopped", state.t, state.status)
+        n_steps = int(math.ceil(self.duration / plant.dt - 1e-9))
+        stats = StepStats()
+        pending: tuple | None = None
+        u = np.zeros(2)
+        for k in range(n_steps + 1):
+            t = k * plant.dt
+            self._t = t
+            p = state.x[:2]
+            h_ref, h_obs, _ = self.monitor.evaluate(t, p)
+            control = k % hold == 0
+            reached = t >= self.earliest_goal_time and float(np.linalg.norm(p - self.goal)) <= self.goal_tolerance
+            final = reached or k == n_steps
+            if pending is not None and (not control or final):
+                stats.add(h_ref, h_obs, plant.dt)
+            if final:
+                if pending is not None:
+                    self._emit(pending, stats)
+                if reached:
+                    return Outcome("reached_goal", t, "", time_to_goal=t)
+                return Outcome("timeout", t, f"goal not reached within {self.duration:g} s")
+            if control:
+                if pending is not None:
+                    self._emit(pending, stats)
+                u, cinfo = controller.make_step(t, state.x.copy())
+                pending = (t, state, u, cinfo, h_ref, h_obs)
+                stats = StepStats()
+                stats.add(h_ref, h_obs, plant.dt)
+                if self.pacer is not None:
+                    self.pacer.wait_until(t)
+                if self.progress is not None:
+                    self.progress(t)
+            state = plant.step(u)
+            if state.status or not np.all(np.isfinite(state.x)):
+                self._t = state.t
+                self._emit(pending, stats)
+                return Outcome("plant_stopped", state.t, state.status or "plant state is not finite (NaN or inf)")
+        raise AssertionError("unreachable: the loop returns at its last step")
+
+    def _emit(self, pending, stats: StepStats):
+        t, state, u, cinfo, h_ref, h_obs = pending
+        ref = self.monitor.reference.sample(t)
+        _, cross = self.monitor.reference.project(state.x[:2])
+        record = StepRecord(
+            t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=np.asarray(ref.p), theta_ref=float(ref.theta),
+            h_ref=h_ref, h_obs_min=h_obs, cross_track=float(cross), info=cinfo, raw=state.raw,
+        )
+        if self.on_step is not None:
+            self.on_step(record, stats)
+        for sink in self.sinks:
+            sink.update(record)
+        self._records += 1

@@ -1,0 +1,193 @@
+"""Turns a checked Scenario into the run's parts: airport, route, reference, obstacles, plant, controller.
+
+This is the one place where the parts are composed. Problems that need the airport or the reference
+to see (an unknown node, an obstacle on the start, a start off the airport) become InputErrors that
+name the scenario file and the dotted key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from taxitest.aircraft import Aircraft, load_aircraft
+from taxitest.errors import InputError
+from taxitest.interfaces import Pose, RunInfo
+from taxitest.obstacles import Obstacle
+from taxitest.safety_monitor import SafetyMonitor
+from taxitest.scenario.schema import Scenario
+
+START_OFF_AIRPORT_M = 150.0  # a start farther than this from every taxiway is off the airport [m]
+
+
+@dataclass
+class RunParts:
+    scenario: Scenario
+    airport: object
+    aircraft: Aircraft
+    route: object | None  # taxitest.routing Route, None for a straight line
+    reference: object
+    obstacles: list[Obstacle]
+    start: Pose
+    goal: np.ndarray
+    duration: float
+    monitor: SafetyMonitor
+    info: RunInfo
+
+
+def _keyed(scenario: Scenario, key: str, exc: InputError) -> InputError:
+    return InputError(f"{scenario.source}: key {key}: {exc}")
+
+
+def build_parts(scenario: Scenario) -> RunParts:
+    """Everything but the plant and controller (which build_plant / build_controller make)."""
+    from taxitest.airport import load_airport
+    from taxitest.reference import build_reference
+
+    try:
+        airport = load_airport(scenario.airport)
+    except InputError as exc:
+        raise _keyed(scenario, "airport", exc) from None
+    try:
+        aircraft = load_aircraft(scenario.aircraft)
+    except InputError as exc:
+        raise _keyed(scenario, "aircraft", exc) from None
+
+    r = scenario.route
+    q = r.turn_radius if r.turn_radius is not None else aircraft.routing.turn_radius_m
+    max_turn = r.max_turn_deg if r.max_turn_deg is not None else aircraft.routing.max_turn_deg
+    route = None
+    if r.line is not None:
+        waypoints = np.array(r.line, dtype=float)
+        _check_on_airport(scenario, airport, waypoints[0])
+    else:
+        route = _plan(scenario, airport, q, max_turn)
+        waypoints = np.asarray(route.xy, dtype=float)
+    try:
+        reference = build_reference(
+            waypoints, turn_radius=q, speed=r.speed, max_lateral_accel=r.max_lateral_accel,
+            decel=r.decel, stop_at_end=r.stop_at_end,
+        )
+    except InputError as exc:
+        raise _keyed(scenario, "route", exc) from None
+
+    ref0 = reference.sample(0.0)
+    start = Pose(float(ref0.p[0]), float(ref0.p[1]), float(ref0.theta), 0.0)
+    obstacles = [_place(scenario, spec, airport, reference) for spec in scenario.obstacles]
+    for spec, ob in zip(scenario.obstacles, obstacles):
+        gap = float(np.linalg.norm(ob.position(0.0) - np.array([start.x, start.y])))
+        if gap < ob.safe_distance:
+            raise InputError(
+                f"{scenario.source}: key {spec.key}: obstacle {ob.name!r} is {gap:.1f} m from the start, inside its "
+                f"safe distance {ob.safe_distance:g} m; expected the start to be at least that far away"
+            )
+    duration = scenario.duration or (1.3 * reference.duration + 30.0)
+    goal = np.asarray(reference.sample(reference.duration).p, dtype=float)
+    monitor = SafetyMonitor(reference, tuple(obstacles), scenario.controller.w)
+    info = RunInfo(scenario.name, airport.frame, airport.elevation_m, waypoints, start)
+    scenario.resolved["route"]["turn_radius"] = q
+    scenario.resolved["route"]["max_turn_deg"] = max_turn
+    scenario.resolved["duration"] = duration
+    return RunParts(scenario, airport, aircraft, route, reference, obstacles, start, goal, duration, monitor, info)
+
+
+def _plan(scenario: Scenario, airport, q: float, max_turn: float):
+    from taxitest.routing import plan_route
+
+    r = scenario.route
+    key = "route.nodes" if r.nodes else "route"
+    try:
+        if r.nodes:
+            return plan_route(airport, r.nodes[0], r.nodes[-1], turn_radius=q, max_turn_deg=max_turn,
+                              via=list(r.nodes[1:-1]), allow_runways=set(r.allow_runways))
+        return plan_route(airport, r.start, r.goal, turn_radius=q, max_turn_deg=max_turn,
+                          allow_runways=set(r.allow_runways))
+    except InputError as exc:
+        raise _keyed(scenario, key, exc) from None
+
+
+def _check_on_airport(scenario: Scenario, airport, point: np.ndarray):
+    best = np.inf
+    for edge in airport.edges:
+        a, b = airport.xy(edge.a), airport.xy(edge.b)
+        ab = b - a
+        f = np.clip(np.dot(point - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(point - (a + f * ab))))
+    if best > START_OFF_AIRPORT_M:
+        raise InputError(
+            f"{scenario.source}: key route.line: the start ({point[0]:.0f}, {point[1]:.0f}) m is {best:.0f} m from the "
+            f"nearest taxiway of {airport.icao}; expected a start on the airport (within {START_OFF_AIRPORT_M:g} m)"
+        )
+
+
+def _place(scenario: Scenario, spec, airport, reference) -> Obstacle:
+    if spec.xy is not None:
+        p = np.array(spec.xy)
+    elif spec.latlon is not None:
+        p = np.array(airport.frame.to_local(spec.latlon[0], spec.latlon[1]), dtype=float)
+    else:
+        if spec.at_sample is not None:
+            t = spec.at_sample * scenario.route.sample_dt
+            if t > reference.duration:
+                n = int(reference.duration / scenario.route.sample_dt)
+                raise InputError(
+                    f"{scenario.source}: key {spec.key}.at_sample: {spec.at_sample} is past the end of the reference; "
+                    f"expected 0 to {n} (samples every {scenario.route.sample_dt:g} s)"
+                )
+            smp = reference.sample(t)
+            base, theta = np.asarray(smp.p), float(smp.theta)
+        else:
+            if spec.at_distance > reference.length:
+                raise InputError(
+                    f"{scenario.source}: key {spec.key}.at_distance: {spec.at_distance:g} m is past the end of the "
+                    f"route; expected 0 to {reference.length:.0f} m"
+                )
+            base, theta, _ = reference.at_length(spec.at_distance)
+            base, theta = np.asarray(base), float(theta)
+        p = base + spec.offset * np.array([-np.sin(theta), np.cos(theta)])
+    return Obstacle(spec.name, (float(p[0]), float(p[1])), spec.velocity, spec.safe_distance)
+
+
+def build_plant(parts: RunParts):
+    """The plant the scenario asks for, with its disturbance."""
+    s = parts.scenario
+    d = s.disturbance
+    model = parts.aircraft.model
+    if s.plant.kind == "unicycle":
+        from taxitest.plants.unicycle import UnicyclePlant
+
+        if d.wind_model != "none":
+            raise InputError(
+                f"{s.source}: key disturbance.wind_model: {d.wind_model!r} needs plant.type = \"jsbsim\"; "
+                f"the unicycle plant takes disturbance.force only"
+            )
+        return UnicyclePlant(model, dt=1.0 / s.plant.rate_hz, disturbance=np.array(d.force))
+    from taxitest.plants.jsbsim_plant import make_jsbsim_plant
+
+    return make_jsbsim_plant(parts.aircraft, parts.airport, s.plant, d)
+
+
+def build_controller(parts: RunParts):
+    s = parts.scenario
+    c = s.controller
+    model = parts.aircraft.model
+    obstacles = parts.obstacles if c.obstacle_cbf else []
+    dt = 1.0 / c.rate_hz
+    if c.kind == "mpc_cbf":
+        from taxitest.control.mpc_cbf import MpcCbf
+
+        return MpcCbf(
+            model, parts.reference, obstacles, horizon=c.horizon, dt=dt, Q=np.diag(c.q_diag), R=np.diag(c.r_diag),
+            w=c.w, alpha_ref=c.alpha_ref, alpha_obs=c.alpha_obs, reference_cbf=c.reference_cbf,
+            discrete_cbf=c.discrete_cbf, gamma=c.gamma, slack_weight=c.slack_weight,
+        )
+    from taxitest.control.pid_cbf import PidCbf, PidGains
+
+    g = c.pid_gains
+    gains = PidGains(
+        k_s=g["k_s"], k_a=g["k_a"], k_pf=g["k_pf"], k_if=g["k_if"], k_al=g["k_al"], k_t=g["k_t"],
+        k_pt=g["k_pt"], k_dt=g["k_dt"],
+    )
+    return PidCbf(model, parts.reference, obstacles, dt=dt, gains=gains, w=c.w, alpha_ref=c.alpha_ref,
+                  alpha_obs=c.alpha_obs, reference_cbf=c.reference_cbf)
