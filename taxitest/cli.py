@@ -12,7 +12,7 @@ import sys
 from taxitest.errors import EXIT_BAD_INPUT, InputError
 
 # Sub-command modules under taxitest.commands, each with add_parser(subparsers) that sets func.
-COMMANDS = ("airport", "plan", "run", "compare", "calibrate", "serve")
+COMMANDS = ("airport", "plan", "run", "batch", "compare", "calibrate", "serve")
 
 
 class _Parser(argparse.ArgumentParser):

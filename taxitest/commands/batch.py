@@ -1,0 +1,66 @@
+"""`taxitest batch SCENARIO... --out DIR`: run many scenario files headless, one results folder each,
+and write a summary table (summary.csv and summary.md) of their metrics.
+
+Bad input in one scenario is reported with its file and the batch goes on; the exit code is the worst
+of the runs (2 bad input, 1 a failed or unsafe run, 0 all reached their goal safely).
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+from taxitest.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, InputError
+
+SUMMARY_KEYS = (
+    "scenario", "plant", "controller", "aircraft", "status", "reached_goal", "time_to_goal_s",
+    "rms_cross_track_m", "max_cross_track_m", "min_h_ref", "min_h_obs", "time_in_violation_s",
+    "infeasible_steps", "cbf_active_steps", "control_effort_force", "control_effort_torque",
+    "solve_ms_median", "solve_ms_p95", "real_time_factor",
+)
+
+
+def add_parser(sub):
+    p = sub.add_parser("batch", help="run several scenario files and summarise their metrics")
+    p.add_argument("scenarios", nargs="+", help="scenario files (TOML)")
+    p.add_argument("--out", default="results/batch", help="folder for the runs and the summary (default results/batch)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override applied to every scenario (repeatable)")
+    p.add_argument("--no-plots", action="store_true", help="skip the per-run plots")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from taxitest.commands.compare import table
+    from taxitest.experiment import run_scenario
+    from taxitest.scenario import load_scenario
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    worst = EXIT_OK
+    rows: list[dict] = []
+    for path in args.scenarios:
+        try:
+            scenario = load_scenario(path, args.overrides)
+            result = run_scenario(scenario, out / scenario.name, plots=False if args.no_plots else None)
+        except InputError as exc:
+            print(f"taxitest: error: {exc}", file=sys.stderr)
+            worst = EXIT_BAD_INPUT
+            continue
+        m = result.metrics
+        rows.append({k: m.get(k) for k in SUMMARY_KEYS})
+        verdict = "ok" if result.ok else "FAILED"
+        print(f"{scenario.name}: {verdict} ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)")
+        if not result.ok and worst == EXIT_OK:
+            worst = EXIT_RUN_FAILED
+    if rows:
+        with open(out / "summary.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=SUMMARY_KEYS)
+            writer.writeheader()
+            writer.writerows(rows)
+        md = table([(r["scenario"], r) for r in rows], markdown=True)
+        (out / "summary.md").write_text(md + "\n")
+        print(table([(r["scenario"], r) for r in rows], markdown=False))
+        print(f"summary: {out / 'summary.csv'}, {out / 'summary.md'}")
+    return worst
