@@ -40,7 +40,7 @@ class Node:
     lon: float
     kind: NodeKind = NodeKind.INTERSECTION
     heading_deg: float | None = None  # stands: the parked heading, true [deg]
-    derived: bool = False  # made by the importer, not in the source data
+    derived: bool = False  # made, renamed or reclassified by the importer (not as in the source data)
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,7 @@ class Edge:
     one_way: bool = False
     runway: str | None = None  # runway name (e.g. "10/28") when the segment lies on that runway
     derived: bool = False  # e.g. a ramp start joined to the network by the importer
+    pushback: bool = False  # a FlightGear pushback route (taxiway holds the parking's name)
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,24 @@ class Airport:
     def stands(self) -> list[Node]:
         return [n for n in self.nodes.values() if n.kind.is_stand]
 
+    def nodes_of_kind(self, *kinds: NodeKind) -> list[Node]:
+        return [n for n in self.nodes.values() if n.kind in kinds]
+
+    def runway_xy(self, runway: Runway) -> np.ndarray:
+        """Local positions [m] of a runway's two ends, shape (2, 2): rows are ends[0], ends[1]."""
+        lat = np.array([e.lat for e in runway.ends])
+        lon = np.array([e.lon for e in runway.ends])
+        x, y = self.frame.to_local(lat, lon)
+        return np.column_stack([x, y])
+
+    def runway_named(self, name: str) -> Runway:
+        """A runway by its name ("10/28"); either order of the ends and leading zeros are accepted."""
+        wanted = {i.lstrip("0").upper() for i in name.split("/")}
+        for rw in self.runways:
+            if {e.ident.lstrip("0").upper() for e in rw.ends} == wanted:
+                return rw
+        raise InputError(f"{self.icao}: no runway {name!r}; the runways are {', '.join(r.name for r in self.runways)}")
+
     def runway_end(self, ident: str) -> RunwayEnd:
         """A runway end by its identifier ("10", "05" or "5")."""
         wanted = ident.strip().upper().lstrip("0") or "0"
@@ -131,8 +150,8 @@ class Airport:
         """A node by id or name (case-insensitive, spaces/underscores alike). Unknown -> InputError."""
         if name in self.nodes:
             return self.nodes[name]
-        key = _fold(name)
-        matches = [n for n in self.nodes.values() if _fold(n.name) == key or _fold(n.id) == key]
+        key = fold_name(name)
+        matches = [n for n in self.nodes.values() if fold_name(n.name) == key or fold_name(n.id) == key]
         if len(matches) == 1:
             return matches[0]
         if len(matches) > 1:
@@ -144,5 +163,6 @@ class Airport:
         raise InputError(f"{self.icao}: no node named {name!r}{more}")
 
 
-def _fold(s: str) -> str:
+def fold_name(s: str) -> str:
+    """A name as find_node compares it: case, spaces, '_' and '-' do not matter."""
     return " ".join(s.replace("_", " ").replace("-", " ").lower().split())

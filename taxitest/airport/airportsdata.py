@@ -1,0 +1,54 @@
+"""Reader for one airport's row in the airportsdata CSV: name, reference point and elevation."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from taxitest.airport.parts import AirportParts, file_digest
+from taxitest.errors import InputError
+
+FEET = 0.3048  # [m/ft]
+REQUIRED = ("icao", "name", "elevation", "lat", "lon")
+
+
+def is_airportsdata_csv(header: str) -> bool:
+    """Whether a CSV header line looks like the airportsdata package's table."""
+    names = [c.strip().strip('"') for c in header.split(",")]
+    return all(c in names for c in REQUIRED)
+
+
+def read_airportsdata(path: str | Path, icao: str | None = None) -> AirportParts:
+    """The airport reference point [deg], elevation [ft -> m] and name of one airport."""
+    path = Path(path)
+    label = path.name
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the airport table ({exc.strerror})") from None
+    reader = csv.DictReader(io.StringIO(data.decode("utf-8", errors="replace")))
+    missing = [c for c in REQUIRED if c not in (reader.fieldnames or [])]
+    if missing:
+        raise InputError(f"{label}: line 1: missing column(s) {', '.join(missing)}; expected an airportsdata CSV")
+    rows = [(reader.line_num, r) for r in reader if icao is None or (r.get("icao") or "").upper() == icao.upper()]
+    if len(rows) != 1:
+        raise InputError(f"{label}: {len(rows)} rows match airport {icao or '(any)'}; expected exactly one")
+    line, row = rows[0]
+    values = {}
+    for column in ("elevation", "lat", "lon"):
+        try:
+            values[column] = float((row[column] or "").strip())
+        except ValueError:
+            raise InputError(f"{label}: line {line}: column {column} = {row[column]!r}; expected a number") from None
+    if not (-90 <= values["lat"] <= 90 and -180 <= values["lon"] <= 180):
+        raise InputError(f"{label}: line {line}: ({values['lat']}, {values['lon']}) is not a latitude/longitude")
+    return AirportParts(
+        kind="reference",
+        source=f"{label} (airportsdata, sha256 {file_digest(data)}): reference point and elevation of {row['icao']}",
+        icao=row["icao"].upper(),
+        name=row["name"].strip(),
+        ref_lat=values["lat"],
+        ref_lon=values["lon"],
+        elevation_m=values["elevation"] * FEET,
+    )

@@ -1,0 +1,97 @@
+"""OurAirports runways.csv reader: runway ends with elevation, heading and displaced threshold.
+
+The real runways.csv holds every airport of the world; pass icao to pick one. Feet become metres
+here. Closed runways and runways without end coordinates are left out.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from taxitest.airport.model import Runway, RunwayEnd
+from taxitest.airport.parts import AirportParts, file_digest
+from taxitest.errors import InputError
+
+FEET = 0.3048  # [m/ft]
+_END_COLUMNS = ("ident", "latitude_deg", "longitude_deg", "elevation_ft", "heading_degT", "displaced_threshold_ft")
+REQUIRED = ("airport_ident", "width_ft", "closed") + tuple(f"{p}_{c}" for p in ("le", "he") for c in _END_COLUMNS)
+
+
+def is_runways_csv(header: str) -> bool:
+    """Whether a CSV header line looks like OurAirports runways.csv."""
+    return "le_ident" in header and "he_ident" in header
+
+
+def read_ourairports_runways(path: str | Path, icao: str | None = None) -> AirportParts:
+    """Runways of one airport from an OurAirports runways.csv. No icao: the file must hold one airport."""
+    path = Path(path)
+    label = path.name
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the runways file ({exc.strerror})") from None
+    reader = csv.DictReader(io.StringIO(data.decode("utf-8", errors="replace")))
+    missing = [c for c in REQUIRED if c not in (reader.fieldnames or [])]
+    if missing:
+        raise InputError(f"{label}: line 1: missing column(s) {', '.join(missing)}; expected an OurAirports runways.csv")
+    rows = []
+    for row in reader:
+        line = reader.line_num
+        if None in row or any(row[c] is None for c in REQUIRED):
+            raise InputError(f"{label}: line {line}: row has {len(row) - 1 if None in row else 'too few'} fields; expected {len(reader.fieldnames)} (truncated?)")
+        rows.append((line, row))
+    idents = sorted({r["airport_ident"].upper() for _, r in rows})
+    if icao is None:
+        if len(idents) != 1:
+            raise InputError(f"{label}: holds runways of {len(idents)} airports; name the airport (--icao)")
+        icao = idents[0]
+    icao = icao.upper()
+    runways, skipped = [], 0
+    for line, row in rows:
+        if row["airport_ident"].upper() != icao:
+            continue
+        if row["closed"].strip() == "1" or not row["le_latitude_deg"].strip() or not row["he_latitude_deg"].strip():
+            skipped += 1
+            continue
+        ends = tuple(_end(label, line, row, p) for p in ("le", "he"))
+        width_ft = _number(label, line, row, "width_ft", optional=True)
+        runways.append(Runway(f"{ends[0].ident}/{ends[1].ident}", None if width_ft is None else width_ft * FEET, ends))
+    if not runways:
+        raise InputError(f"{label}: no open runway with coordinates for airport {icao}")
+    note = f"; {skipped} closed or unplaced left out" if skipped else ""
+    return AirportParts(
+        kind="runways",
+        source=f"{label} (OurAirports runways.csv, sha256 {file_digest(data)}): {len(runways)} runways of {icao}{note}",
+        icao=icao,
+        runways=runways,
+    )
+
+
+def _number(label: str, line: int, row: dict, column: str, optional: bool = False) -> float | None:
+    text = row[column].strip()
+    if not text and optional:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"{label}: line {line}: column {column} = {text!r}; expected a number") from None
+
+
+def _end(label: str, line: int, row: dict, prefix: str) -> RunwayEnd:
+    lat = _number(label, line, row, f"{prefix}_latitude_deg")
+    lon = _number(label, line, row, f"{prefix}_longitude_deg")
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+        raise InputError(f"{label}: line {line}: {prefix} end ({lat}, {lon}) is not a latitude/longitude in degrees")
+    elevation = _number(label, line, row, f"{prefix}_elevation_ft", optional=True)
+    heading = _number(label, line, row, f"{prefix}_heading_degT", optional=True)
+    displaced = _number(label, line, row, f"{prefix}_displaced_threshold_ft", optional=True)
+    return RunwayEnd(
+        row[f"{prefix}_ident"].strip(),
+        lat,
+        lon,
+        None if elevation is None else elevation * FEET,
+        heading,
+        0.0 if displaced is None else displaced * FEET,
+    )

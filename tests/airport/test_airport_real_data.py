@@ -1,0 +1,110 @@
+"""The importers on the real files under ../shared/data/airports (skipped when that folder is absent)."""
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from taxitest.airport.geojson_file import geojson_text
+from taxitest.airport.loading import AIRPORTS_DIR, import_airport, load_airport
+from taxitest.airport.model import NodeKind, fold_name
+
+pytestmark = pytest.mark.shared
+
+KLAF_SOURCES = (
+    "klaf/KLAF.groundnet.FGMEMBERS-SCENERY-Airports.xml",
+    "klaf/ourairports_KLAF_runways.csv",
+    "klaf/KLAF.apt.dat.InfiniteFlightAirportEditing",
+    "klaf/airportsdata_KLAF.csv",
+)
+
+
+@pytest.fixture
+def klaf(shared):
+    return import_airport([shared / f for f in KLAF_SOURCES])
+
+
+def kinds(airport):
+    counts = {}
+    for n in airport.nodes.values():
+        counts[n.kind] = counts.get(n.kind, 0) + 1
+    return counts
+
+
+def test_klaf_counts(klaf):
+    # groundnet: 8 parkings + 105 taxi nodes, 4 of them without arcs; apt.dat: 50 ramp starts
+    assert len(klaf.nodes) == 8 + 105 - 4 + 50 == 159
+    # 224 arcs = 112 two-way pairs; + 10 runway edges along the centrelines + 50 ramp-start links
+    assert len(klaf.edges) == 112 + 10 + 50 == 172
+    assert sum(e.one_way for e in klaf.edges) == 0 and sum(e.pushback for e in klaf.edges) == 16
+    assert [r.name for r in klaf.runways] == ["05/23", "10/28"]
+    assert kinds(klaf) == {
+        NodeKind.GATE: 8, NodeKind.HANGAR: 31, NodeKind.PARKING: 19,
+        NodeKind.RUNWAY: 12, NodeKind.HOLD_SHORT: 14, NodeKind.INTERSECTION: 75,
+    }
+    assert (klaf.ref_lat, klaf.ref_lon) == (40.412304, -86.936898)
+    assert klaf.elevation_m == pytest.approx(605.8 * 0.3048)
+
+
+def test_klaf_named_hangars_and_runway_ends_are_addressable(klaf):
+    for name in ("Purdue University Hangar 1", "FBO Purdue Aviation 01", "Hangar 05", "Purdue_FBO"):
+        assert klaf.find_node(name).kind.is_stand
+    assert klaf.find_node("hangar 05").heading_deg == pytest.approx(188.80)
+    ends = {ident: klaf.find_node(f"RWY {ident}") for ident in ("05", "23", "10", "28")}
+    assert {i: n.id for i, n in ends.items()} == {"05": "14", "23": "8", "10": "17", "28": "18"}
+    for ident, node in ends.items():
+        end = klaf.runway_end(ident)
+        x, y = klaf.frame.to_local(end.lat, end.lon)
+        assert np.hypot(*(klaf.xy(node.id) - [x, y])) < 150.0  # the network reaches each runway end
+    assert klaf.find_node("HS 10/28 C4").kind == NodeKind.HOLD_SHORT
+
+
+def test_klaf_names_are_unique_and_every_node_is_found_by_name(klaf):
+    folded = [fold_name(n.name) for n in klaf.nodes.values()]
+    assert len(set(folded)) == len(folded)
+    for node in klaf.nodes.values():
+        assert klaf.find_node(node.name) is node
+        assert klaf.find_node(node.id) is node
+
+
+def test_klaf_runway_nodes_lie_on_the_centrelines_and_the_network_is_connected(klaf):
+    for edge in klaf.edges:
+        if edge.runway:
+            rw = klaf.runway_named(edge.runway)
+            a, b = klaf.runway_xy(rw)
+            t = (b - a) / np.linalg.norm(b - a)
+            for end in (edge.a, edge.b):
+                r = klaf.xy(end) - a
+                assert abs(t[0] * r[1] - t[1] * r[0]) < 3.5  # the groundnet's runway nodes: within 3.4 m
+    graph = nx.Graph([(e.a, e.b) for e in klaf.edges])
+    assert set(graph) == set(klaf.nodes) and nx.is_connected(graph)
+    links = [klaf.edge_length(e) for e in klaf.edges if e.derived and not e.runway]
+    assert len(links) == 50 and max(links) < 75.0
+
+
+def test_committed_klaf_file_is_what_the_importer_makes_now(klaf):
+    committed = AIRPORTS_DIR / "KLAF.geojson"
+    assert committed.read_text(encoding="utf-8") == geojson_text(klaf)
+    assert load_airport("KLAF").nodes == klaf.nodes
+
+
+def test_kirk_sample_network(shared):
+    kirk = load_airport(str(shared / "KIRK.sample_taxi_network.apt.dat"))
+    assert (kirk.icao, len(kirk.nodes), len(kirk.edges), len(kirk.runways)) == ("KIRK", 28, 30, 2)
+    on_runway = {}
+    for e in kirk.edges:
+        if e.runway:
+            on_runway[e.runway] = on_runway.get(e.runway, 0) + 1
+    assert on_runway == {"18/36": 6, "09/27": 1}
+    assert kinds(kirk)[NodeKind.RUNWAY] == 9
+    assert {kirk.find_node(n).id for n in ("RWY 18", "RWY 36", "RWY 09", "RWY 27")} == {"20", "22", "19", "18"}
+    assert sorted(n.id for n in kirk.nodes_of_kind(NodeKind.HOLD_SHORT)) == ["10", "12", "21"]  # 1204 zone entries
+
+
+def test_kord_groundnet_loads(shared):
+    kord = load_airport(str(shared / "large" / "KORD.groundnet.terrasync-main.xml"))
+    assert "236 parkings, 1415 taxi nodes, 3256 arcs" in kord.sources[0]
+    assert len(kord.nodes) == 236 + 1415
+    assert sum(1 if e.one_way else 2 for e in kord.edges) == 3256  # every arc kept, pairs merged
+    assert len(kord.stands()) == 236
+    folded = [fold_name(n.name) for n in kord.nodes.values()]
+    assert len(set(folded)) == len(folded)
