@@ -1,0 +1,42 @@
+"""`taxitest calibrate AIRCRAFT [--out DIR] [--write]`: measure a JSBSim aircraft and fit its descriptor numbers.
+
+Without --write it prints the fitted [model] and [jsbsim] tables and writes the plot and the proposed
+descriptor (NAME.toml) into DIR; with --write it also replaces the [model] and [jsbsim] sections of
+aircraft/NAME.toml (the text before [model] is kept verbatim).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("calibrate", help="run JSBSim experiments and fit an aircraft's model and adapter maps")
+    p.add_argument("aircraft", help="aircraft name (aircraft/NAME.toml) or descriptor path")
+    p.add_argument("--out", default=None, help="folder for the plot and proposed descriptor (default results/calibration/NAME)")
+    p.add_argument("--write", action="store_true", help="rewrite the descriptor's [model] and [jsbsim] sections")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from taxitest.aircraft import load_aircraft
+    from taxitest.calibration import calibrate, descriptor_text, plot
+    from taxitest.errors import InputError
+    from taxitest.plants.jsbsim_plant import JsbsimConfig
+
+    aircraft = load_aircraft(args.aircraft)
+    if not aircraft.jsbsim_model:
+        raise InputError(f"aircraft {aircraft.name!r} has no jsbsim_model; nothing to calibrate")
+    cfg = JsbsimConfig.from_dict(aircraft.jsbsim, str(aircraft.path))
+    out = Path(args.out) if args.out else Path("results") / "calibration" / aircraft.name
+    out.mkdir(parents=True, exist_ok=True)
+    cal = calibrate(aircraft)
+    text = descriptor_text(aircraft.path.read_text(), cal, cfg)
+    (out / f"{aircraft.name}.toml").write_text(text)
+    plot(cal, out / f"{aircraft.name}_calibration.png")
+    print(text.split("\n[model]", 1)[1].join(("[model]", "")))
+    print(f"plot: {out / (aircraft.name + '_calibration.png')}")
+    if args.write:
+        aircraft.path.write_text(text)
+        print(f"wrote {aircraft.path}")
+    return 0

@@ -1,0 +1,155 @@
+"""The force/torque adapter: the controller's unicycle commands -> throttle, brakes, nosewheel steering.
+
+The controller designs on the unicycle (DESIGN.md) with mass m, inertia I, drag f0. For aircraft the
+descriptors use m = I = 1, so u_F is a commanded longitudinal acceleration [m/s²] and u_τ a commanded
+yaw acceleration [rad/s²]. The adapter makes the aircraft behave like that model.
+
+Longitudinal (speed u along the body axis [m/s], measured acceleration a [m/s²]):
+
+    a_model = (u_F − f0 u) / m                       the acceleration the model predicts
+    u_ref  += a_model dt, u_ref ← u on a new command  the model's speed over one command hold
+    a_des   = a_model + k_u (u_ref − u) + k_i ∫(u_ref − u) dt
+    a_prop  = a_des + r(u),  r(u) = r0 + r2 u²        resistance (rolling, aero) from coast-down
+    a_prop ≥ A_T(0): throttle = A_T⁻¹(a_prop), brakes 0
+    a_prop < A_T(0): throttle 0, brake = A_B⁻¹(A_T(0) − a_prop)
+
+A_T(thr) [m/s²] is the static thrust map divided by the mass (jets: A_idle + (A_max − A_idle) thr²),
+A_B(b) [m/s²] the braking deceleration map; both are piecewise linear tables from calibration,
+monotone, and their inverses saturate at the table ends. Engine spool lag is left to the feedback
+terms (the integral is frozen while an actuator is saturated: anti-windup). Standstill: when
+u < u_stop and u_F ≤ 0 the brakes hold (hold_brake) and the throttle idles, so there is no
+idle creep; u_ref and the integral reset.
+
+Lateral (yaw rate ω [rad/s], counter-clockwise positive):
+
+    ω_ref  += (u_τ / I) dt, ω_ref ← ω on a new command, |ω_ref| ≤ ω_max
+    δ_ff    = atan(ω_ref (L + K u²) / u)             inverted bicycle model with understeer K [s²/m]
+    δ       = δ_ff + k_r (ω_ref − ω) + k_ri ∫(ω_ref − ω) dt,  |δ| ≤ δ_max
+    steer_cmd = −δ / δ_max                           JSBSim steers right for a positive command
+
+with u floored at u_min in the feedforward. "A new command" is a change of u between two plant
+steps: the runner holds u between controller steps, so u_ref and ω_ref are the model's own
+prediction over one hold, started from the measured state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from taxitest.errors import InputError
+
+
+@dataclass(frozen=True)
+class MonotoneMap:
+    """A piecewise-linear increasing map y(x) on [x0, xn], saturating outside; invertible."""
+
+    xs: tuple[float, ...]
+    ys: tuple[float, ...]
+
+    def __post_init__(self):
+        xs, ys = np.asarray(self.xs, float), np.asarray(self.ys, float)
+        if xs.size < 2 or xs.size != ys.size or np.any(np.diff(xs) <= 0) or np.any(np.diff(ys) <= 0):
+            raise InputError(f"map needs ≥ 2 points, strictly increasing in both columns; got {self.xs} -> {self.ys}")
+
+    def __call__(self, x: float) -> float:
+        return float(np.interp(x, self.xs, self.ys))
+
+    def inverse(self, y: float) -> float:
+        return float(np.interp(y, self.ys, self.xs))
+
+
+@dataclass(frozen=True)
+class AdapterParams:
+    """Plant-side numbers the adapter needs (from the descriptor's [jsbsim] and [model] tables)."""
+
+    mass: float  # model m
+    yaw_inertia: float  # model I
+    friction: float  # model f0
+    max_yaw_rate: float  # |ω_ref| limit [rad/s]
+    thrust_accel: MonotoneMap  # throttle [0..1] -> propulsive acceleration [m/s²]
+    brake_decel: MonotoneMap  # brake [0..1] -> deceleration [m/s²]
+    resistance: tuple[float, float]  # r0 [m/s²], r2 [1/m]: r(u) = r0 + r2 u²
+    wheelbase: float  # L [m]
+    max_steer: float  # δ_max [rad]
+    understeer: float  # K [s²/m]
+    speed_gain: float = 1.0  # k_u [1/s]
+    speed_integral: float = 0.3  # k_i [1/s²]
+    yaw_gain: float = 0.5  # k_r [rad per rad/s]
+    yaw_integral: float = 1.0  # k_ri [rad per rad]
+    hold_brake: float = 1.0  # brake command at standstill
+    stop_speed: float = 0.2  # u_stop [m/s]
+    min_steer_speed: float = 0.5  # u_min [m/s]
+
+
+@dataclass
+class AdapterOutput:
+    throttle: float
+    brake: float
+    steer_cmd: float  # [-1, 1]
+    a_model: float  # [m/s²]
+    u_ref: float  # [m/s]
+    omega_ref: float  # [rad/s]
+
+
+class Adapter:
+    """Turns (u_F, u_τ) into actuator commands each plant step; keeps the inner loops' state."""
+
+    def __init__(self, params: AdapterParams, dt: float):
+        self.p = params
+        self.dt = dt
+        self.reset(0.0, 0.0)
+
+    def reset(self, speed: float, omega: float) -> None:
+        self._last_u = None
+        self._u_ref = speed
+        self._w_ref = omega
+        self._speed_int = 0.0
+        self._yaw_int = 0.0
+
+    def step(self, u_cmd: np.ndarray, speed: float, omega: float) -> AdapterOutput:
+        """Actuator commands for this step from the held command, speed u [m/s] and yaw rate ω [rad/s]."""
+        p, dt = self.p, self.dt
+        u_f, u_tau = float(u_cmd[0]), float(u_cmd[1])
+        if self._last_u is None or u_f != self._last_u[0] or u_tau != self._last_u[1]:
+            self._u_ref, self._w_ref = speed, omega
+            self._last_u = (u_f, u_tau)
+        a_model = (u_f - p.friction * speed) / p.mass
+        throttle, brake = self._longitudinal(a_model, u_f <= 0.0, speed)
+        steer = self._lateral(u_tau, speed, omega)
+        return AdapterOutput(throttle, brake, steer, a_model, self._u_ref, self._w_ref)
+
+    def _longitudinal(self, a_model: float, no_push: bool, speed: float) -> tuple[float, float]:
+        p, dt = self.p, self.dt
+        if speed < p.stop_speed and no_push:
+            self._u_ref, self._speed_int = max(speed, 0.0), 0.0
+            return 0.0, p.hold_brake
+        self._u_ref = max(self._u_ref + a_model * dt, 0.0)
+        error = self._u_ref - speed
+        a_des = a_model + p.speed_gain * error + p.speed_integral * self._speed_int
+        r0, r2 = p.resistance
+        a_prop = a_des + r0 + r2 * speed * speed
+        idle = p.thrust_accel(0.0)
+        if a_prop >= idle:
+            throttle, brake = p.thrust_accel.inverse(a_prop), 0.0
+            saturated = a_prop >= p.thrust_accel.ys[-1]
+        else:
+            throttle, brake = 0.0, p.brake_decel.inverse(idle - a_prop)
+            saturated = idle - a_prop >= p.brake_decel.ys[-1]
+        if not saturated:
+            self._speed_int += error * dt
+        return min(max(throttle, 0.0), 1.0), min(max(brake, 0.0), 1.0)
+
+    def _lateral(self, u_tau: float, speed: float, omega: float) -> float:
+        p, dt = self.p, self.dt
+        self._w_ref = min(max(self._w_ref + u_tau / p.yaw_inertia * dt, -p.max_yaw_rate), p.max_yaw_rate)
+        u = max(speed, p.min_steer_speed)
+        delta_ff = math.atan(self._w_ref * (p.wheelbase + p.understeer * u * u) / u)
+        error = self._w_ref - omega
+        delta = delta_ff + p.yaw_gain * error + p.yaw_integral * self._yaw_int
+        if abs(delta) < p.max_steer and speed >= p.stop_speed:
+            self._yaw_int += error * dt
+        delta = min(max(delta, -p.max_steer), p.max_steer)
+        return -delta / p.max_steer

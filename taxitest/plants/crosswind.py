@@ -1,0 +1,116 @@
+"""Wind on the JSBSim plant: which model applies it, and the side-force model of our own.
+
+Three modes (WindSpec.mode):
+
+- "none": calm air.
+- "jsbsim": JSBSim's atmosphere wind (atmosphere/wind-north-fps, wind-east-fps). Its aerodynamic
+  model then sees the relative wind. Valid for a headwind or tailwind and for a crosswind component
+  up to about 2 m/s at taxi speed: beyond that the aero model is evaluated near 90° sideslip, far
+  outside its data, and produces unphysical forces (at rest in 10 kt of crosswind the c172p is pushed
+  FORWARD with 312 lbf, eight times its rolling friction; notes/jsbsim.md).
+- "side_force": our own quasi-steady wind load on the airframe, applied through the
+  external_reactions force "wind" of the project's aircraft copies (aircraft/jsbsim/*). With the
+  air velocity relative to the aircraft in body axes (x forward, y right) a = w − v [m/s]:
+
+      F_x = ½ ρ C_x A_front |a_x| a_x          F_y = ½ ρ C_y A_side |a_y| a_y
+
+  applied at the centre of lateral area (aft of the CG, see the aircraft XML), so the side force
+  also yields the weathervane yaw moment N = −F_y (x_cp − x_cg). C_x = 0.6 and C_y = 1.0 are
+  bluff-body values for a fuselage-and-fin side view; A_side/A_front come from the descriptor's
+  [jsbsim] table. Valid for any crosswind at taxi speed (it is what the aero model cannot do),
+  not for flight.
+- "constant_force": a prescribed constant force [N] in the local frame (x east, y north), the
+  paper's "constant crosswind", applied at the same point. Valid as a disturbance study, not as
+  physics.
+
+The wind direction is given the aviation way: `from_deg` is where the wind blows FROM (true, deg).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from taxitest.errors import InputError
+
+MODES = ("none", "jsbsim", "side_force", "constant_force")
+RHO_SEA_LEVEL = 1.225  # [kg/m³]
+C_SIDE = 1.0  # side-force coefficient on the side area [-]
+C_FRONT = 0.6  # drag coefficient on the frontal area [-]
+NEWTON_PER_LBF = 4.4482216152605
+FPS_PER_MPS = 1.0 / 0.3048
+
+
+@dataclass(frozen=True)
+class WindSpec:
+    """How wind acts on the JSBSim plant. speed [m/s], from_deg [deg true], force_xy [N] (constant_force)."""
+
+    mode: str = "none"
+    speed: float = 0.0
+    from_deg: float = 0.0
+    force_xy: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise InputError(f"wind mode {self.mode!r} is not one of {', '.join(MODES)}")
+        if not (math.isfinite(self.speed) and 0.0 <= self.speed <= 40.0):
+            raise InputError(f"wind speed {self.speed!r} m/s is out of range; expected 0 to 40")
+        if not all(math.isfinite(f) for f in self.force_xy):
+            raise InputError(f"wind force {self.force_xy!r} N must be finite")
+
+    def velocity_local(self) -> np.ndarray:
+        """Air-mass velocity [m/s] in the local frame (x east, y north): it blows towards from_deg + 180°."""
+        to = math.radians(self.from_deg + 180.0)
+        return self.speed * np.array([math.sin(to), math.cos(to)])
+
+
+def side_force_body(air_body: np.ndarray, side_area: float, front_area: float, rho: float = RHO_SEA_LEVEL):
+    """Wind load [N] in body axes (x forward, y right) for the relative air velocity air_body [m/s] (body axes)."""
+    ax, ay = float(air_body[0]), float(air_body[1])
+    fx = 0.5 * rho * C_FRONT * front_area * abs(ax) * ax
+    fy = 0.5 * rho * C_SIDE * side_area * abs(ay) * ay
+    return np.array([fx, fy])
+
+
+def local_to_body(vec_local: np.ndarray, theta: float) -> np.ndarray:
+    """A horizontal vector in the local frame -> body axes (x forward, y right) for math heading θ [rad]."""
+    c, s = math.cos(theta), math.sin(theta)
+    forward = c * vec_local[0] + s * vec_local[1]
+    left = -s * vec_local[0] + c * vec_local[1]
+    return np.array([forward, -left])
+
+
+class WindApplier:
+    """Writes a WindSpec into one FGFDMExec: once at start (jsbsim mode) or every step (force modes)."""
+
+    def __init__(self, spec: WindSpec, side_area: float, front_area: float):
+        self.spec = spec
+        self.side_area = side_area
+        self.front_area = front_area
+        self._w_local = spec.velocity_local()
+        self.force_body = np.zeros(2)  # last applied load [N], body axes, for the log
+
+    def start(self, fdm) -> None:
+        w = self._w_local if self.spec.mode == "jsbsim" else np.zeros(2)
+        fdm["atmosphere/wind-north-fps"] = w[1] * FPS_PER_MPS
+        fdm["atmosphere/wind-east-fps"] = w[0] * FPS_PER_MPS
+        fdm["external_reactions/wind/magnitude"] = 0.0
+
+    def update(self, fdm, theta: float, v_local: np.ndarray) -> None:
+        """Set this step's external force from the heading θ [rad] and CG velocity v_local [m/s]."""
+        if self.spec.mode == "side_force":
+            air = local_to_body(self._w_local - v_local, theta)
+            force = side_force_body(air, self.side_area, self.front_area)
+        elif self.spec.mode == "constant_force":
+            force = local_to_body(np.asarray(self.spec.force_xy, float), theta)
+        else:
+            return
+        self.force_body = force
+        magnitude = float(np.hypot(force[0], force[1]))
+        fdm["external_reactions/wind/magnitude"] = magnitude / NEWTON_PER_LBF
+        if magnitude > 0.0:
+            fdm["external_reactions/wind/x"] = force[0] / magnitude
+            fdm["external_reactions/wind/y"] = force[1] / magnitude
+            fdm["external_reactions/wind/z"] = 0.0
