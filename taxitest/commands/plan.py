@@ -1,0 +1,85 @@
+"""`taxitest plan AIRPORT --from NAME --to NAME`: the shortest turn-feasible route, as a summary or JSON,
+with optional plots of the route and of the undirected and turn-feasible graphs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from taxitest.errors import InputError
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("plan", help="plan a turn-feasible taxi route between two named places")
+    p.add_argument("airport", metavar="AIRPORT", help="a name under airports/ or a .geojson/.apt.dat/.xml path")
+    p.add_argument("--from", dest="start", required=True, metavar="NAME", help="start node (id or name) or runway end")
+    p.add_argument("--to", dest="goal", required=True, metavar="NAME", help="goal node (id or name) or runway end ('10', 'RWY 10')")
+    p.add_argument("--aircraft", metavar="NAME", help="aircraft descriptor under aircraft/ (default c172p)")
+    p.add_argument("--turn-radius", type=float, metavar="M", help="fillet radius q [m] (with --max-turn, instead of --aircraft)")
+    p.add_argument("--max-turn", type=float, metavar="DEG", help="largest heading change at a node [deg]")
+    p.add_argument("--allow-runway", action="append", default=[], metavar="NAME",
+                   help="a runway the route may run along besides those of its ends (repeatable, e.g. 10/28)")
+    p.add_argument("--json", action="store_true", help="print the route as JSON")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the route and its reference trajectory")
+    p.add_argument("--plot-graphs", metavar="DIR", help="draw the undirected graph and the turn-feasible graph into DIR")
+    p.set_defaults(func=run)
+
+
+def limits(args) -> tuple[float, float, str]:
+    """(turn radius [m], max turn [deg], label) from --aircraft or --turn-radius/--max-turn."""
+    from taxitest.aircraft import load_aircraft
+
+    manual = args.turn_radius is not None or args.max_turn is not None
+    if manual and args.aircraft:
+        raise InputError("--aircraft and --turn-radius/--max-turn exclude each other; give one or the other")
+    if manual:
+        if args.turn_radius is None or args.max_turn is None:
+            raise InputError("--turn-radius and --max-turn go together; give both (e.g. --turn-radius 12 --max-turn 120)")
+        if not args.turn_radius > 0 or not 0 <= args.max_turn < 180:
+            raise InputError(
+                f"--turn-radius {args.turn_radius:g} --max-turn {args.max_turn:g}: expected a radius > 0 m and 0 ≤ turn < 180°"
+            )
+        return args.turn_radius, args.max_turn, f"q = {args.turn_radius:g} m, max turn {args.max_turn:g}°"
+    aircraft = load_aircraft(args.aircraft or "c172p")
+    r = aircraft.routing
+    return r.turn_radius_m, r.max_turn_deg, f"{aircraft.name} (q = {r.turn_radius_m:g} m, max turn {r.max_turn_deg:g}°)"
+
+
+def summary(route, vehicle: str) -> str:
+    lines = [
+        f"route {route.start} → {route.goal} for {vehicle}: {route.length_m:.0f} m, {len(route.nodes)} nodes, "
+        f"largest turn {route.max_turn_taken_deg:.0f}°",
+        "  " + " → ".join(route.names),
+    ]
+    for m in route.manoeuvres:
+        lines.append(f"  stand manoeuvre: {m}")
+    if route.why:
+        lines.append(f"  differs from the shortest undirected path: {route.why}")
+    else:
+        lines.append("  it is the shortest undirected path")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from taxitest.airport.loading import load_airport
+    from taxitest.routing import RoutePlanner
+
+    q, max_turn, vehicle = limits(args)
+    airport = load_airport(args.airport)
+    planner = RoutePlanner(airport, q, max_turn)
+    route = planner.plan(args.start, args.goal, allow_runways=set(args.allow_runway))
+    if args.json:
+        print(json.dumps({"airport": airport.icao, "vehicle": vehicle, **route.to_dict()}, indent=2, ensure_ascii=False))
+    else:
+        print(summary(route, vehicle))
+    if args.plot or args.plot_graphs:
+        from taxitest.plotting import airport_plots
+
+        if args.plot:
+            airport_plots.save_route_plot(airport, route, Path(args.plot))
+        if args.plot_graphs:
+            out = Path(args.plot_graphs)
+            out.mkdir(parents=True, exist_ok=True)
+            airport_plots.save_undirected_graph_plot(airport, out / f"{airport.icao}_graph.png")
+            airport_plots.save_turn_graph_plot(airport, planner.graph, out / f"{airport.icao}_turn_graph.png")
+    return 0

@@ -1,0 +1,1 @@
+"""Figures: airport graphs, routes and reference trajectories (matplotlib, Agg backend)."""

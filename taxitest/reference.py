@@ -1,0 +1,340 @@
+"""The reference trajectory of the paper ("Reference Trajectory Generation"): waypoints joined by
+straight legs and fillet arcs of radius q, travelled at constant speed v_ref (or, optionally, a
+speed profile that slows for the arcs and stops at the end).
+
+The geometry is exact (lines and circular arcs), so position, heading, velocity, curvature and
+acceleration a_ref = s̈ T + κ ṡ² N come from closed forms at any time, not from a table.
+Units: positions [m], angles [rad] (math angle, counter-clockwise from east), time [s].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from taxitest.errors import InputError
+
+_ANGLE_EPS = 1e-9  # [rad] heading changes below this are straight through (no arc)
+_LENGTH_EPS = 1e-9  # [m] slack when checking that fillets fit their legs
+
+
+@dataclass(frozen=True)
+class ReferenceSample:
+    """The reference at time t. Fields are arrays (leading shape of t) when t is an array."""
+
+    t: np.ndarray  # [s]
+    p: np.ndarray  # (..., 2) position [m]
+    theta: np.ndarray  # heading, unwrapped and continuous [rad]
+    velocity: np.ndarray  # (..., 2) [m/s]
+    acceleration: np.ndarray  # (..., 2) [m/s²]
+    curvature: np.ndarray  # κ, signed, left turn positive [1/m]
+    s: np.ndarray  # path length travelled [m]
+    speed: np.ndarray  # ṡ [m/s]
+
+
+@dataclass(frozen=True)
+class _Segments:
+    """The path as consecutive segments; a line has curvature 0, an arc ±1/q."""
+
+    s0: np.ndarray  # (m,) start length of each segment [m]
+    length: np.ndarray  # (m,) [m]
+    start: np.ndarray  # (m, 2) start point [m]
+    theta0: np.ndarray  # (m,) unwrapped heading at the start [rad]
+    kappa: np.ndarray  # (m,) signed curvature [1/m]
+    center: np.ndarray  # (m, 2) arc centre (unused for lines) [m]
+
+
+@dataclass(frozen=True)
+class _Profile:
+    """s(t) as pieces of constant acceleration: s = s0 + v0 τ + ½ α τ², τ = t − t0 ∈ [0, dt]."""
+
+    t0: np.ndarray
+    dt: np.ndarray
+    s0: np.ndarray
+    v0: np.ndarray
+    alpha: np.ndarray
+
+
+class Reference:
+    """A time-parametrised path made of lines and arcs. Build it with build_reference()."""
+
+    def __init__(self, segments: _Segments, profile: _Profile, waypoints: np.ndarray, turn_radius: float):
+        self._seg = segments
+        self._prof = profile
+        self.waypoints = waypoints
+        self.turn_radius = turn_radius
+        self.length = float(segments.s0[-1] + segments.length[-1])
+        self.duration = float(profile.t0[-1] + profile.dt[-1])
+
+    @staticmethod
+    def straight(start, end, speed: float) -> "Reference":
+        """A single straight leg from start to end [m] at constant speed [m/s] (e.g. a runway roll)."""
+        return build_reference(np.array([start, end], dtype=float), turn_radius=1.0, speed=speed)
+
+    def __repr__(self) -> str:
+        return (
+            f"Reference(length={self.length:.1f} m, duration={self.duration:.1f} s, "
+            f"{len(self.waypoints)} waypoints, q={self.turn_radius} m)"
+        )
+
+    def at_length(self, s):
+        """Geometry at path length s [m] (clipped to [0, length]): (p (...,2), theta, kappa)."""
+        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        seg = self._seg
+        k = np.clip(np.searchsorted(seg.s0, s, side="right") - 1, 0, len(seg.s0) - 1)
+        sigma = s - seg.s0[k]
+        kappa = seg.kappa[k]
+        theta = seg.theta0[k] + kappa * sigma
+        th0 = seg.theta0[k]
+        is_arc = kappa != 0.0
+        tangent0 = np.stack([np.cos(th0), np.sin(th0)], axis=-1)
+        p_line = seg.start[k] + sigma[..., None] * tangent0
+        # On an arc: p = C − sign·q·n(θ) with n(θ) = (−sin θ, cos θ), sign·q = 1/κ.
+        inv_k = np.divide(1.0, kappa, out=np.zeros_like(kappa), where=is_arc)
+        p_arc = seg.center[k] - inv_k[..., None] * np.stack([-np.sin(theta), np.cos(theta)], axis=-1)
+        p = np.where(is_arc[..., None], p_arc, p_line)
+        return p, theta, kappa
+
+    def _s_of_t(self, t):
+        prof = self._prof
+        tc = np.clip(t, 0.0, self.duration)
+        k = np.clip(np.searchsorted(prof.t0, tc, side="right") - 1, 0, len(prof.t0) - 1)
+        tau = np.minimum(tc - prof.t0[k], prof.dt[k])
+        v = prof.v0[k] + prof.alpha[k] * tau
+        s = prof.s0[k] + prof.v0[k] * tau + 0.5 * prof.alpha[k] * tau**2
+        alpha = prof.alpha[k]
+        outside = (t < 0.0) | (t > self.duration)
+        v = np.where(outside, 0.0, np.maximum(v, 0.0))
+        alpha = np.where(outside, 0.0, alpha)
+        return np.clip(s, 0.0, self.length), v, alpha
+
+    def sample(self, t) -> ReferenceSample:
+        """The reference at time(s) t [s]. Before 0: the start point; after duration: the end point,
+        both held still (zero velocity and acceleration)."""
+        t = np.asarray(t, dtype=float)
+        s, v, alpha = self._s_of_t(t)
+        p, theta, kappa = self.at_length(s)
+        tangent = np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+        normal = np.stack([-np.sin(theta), np.cos(theta)], axis=-1)
+        velocity = v[..., None] * tangent
+        acceleration = alpha[..., None] * tangent + (kappa * v**2)[..., None] * normal
+        return ReferenceSample(t, p, theta, velocity, acceleration, kappa, s, v)
+
+    def samples(self, dt: float) -> ReferenceSample:
+        """The trajectory every dt [s]: t = 0, dt, 2dt, … and finally t = duration (the last step
+        may be shorter)."""
+        if not dt > 0:
+            raise InputError(f"reference sampling step dt={dt!r}; expected a positive time in seconds")
+        n = int(math.floor(self.duration / dt + 1e-9))
+        t = np.arange(n + 1) * dt
+        if self.duration - t[-1] > 1e-9 * max(dt, 1.0):
+            t = np.append(t, self.duration)
+        return self.sample(t)
+
+    def project(self, point) -> tuple[float, float]:
+        """Nearest point of the path to a point [m]: (s along the path [m], signed cross-track
+        distance [m], left of the direction of travel positive)."""
+        q = np.asarray(point, dtype=float)
+        seg = self._seg
+        best = (math.inf, 0.0, 0.0)  # (distance, s, signed cross-track)
+        for i in range(len(seg.s0)):
+            L, kap, th0 = seg.length[i], seg.kappa[i], seg.theta0[i]
+            if kap == 0.0:
+                t0 = np.array([math.cos(th0), math.sin(th0)])
+                sigma = float(np.clip((q - seg.start[i]) @ t0, 0.0, L))
+            else:
+                rel = q - seg.center[i]
+                # Angle swept from the arc's start radius to q's radius, in the direction of travel.
+                sign = 1.0 if kap > 0 else -1.0
+                r0 = seg.start[i] - seg.center[i]
+                phi0 = math.atan2(r0[1], r0[0])
+                phi = math.atan2(rel[1], rel[0])
+                dphi = sign * (phi - phi0)
+                dphi = (dphi + math.pi) % (2 * math.pi) - math.pi
+                span = L * abs(kap)
+                if dphi < 0.0 or dphi > span:
+                    # Outside the arc's angular range: the nearer end.
+                    d_start = np.linalg.norm(q - seg.start[i])
+                    p_end, _, _ = self.at_length(seg.s0[i] + L)
+                    sigma = 0.0 if d_start <= np.linalg.norm(q - p_end) else L
+                else:
+                    sigma = dphi / abs(kap)
+            s = float(seg.s0[i] + sigma)
+            foot, theta, _ = self.at_length(s)
+            r = q - foot
+            dist = float(np.hypot(*r))
+            if dist < best[0] - 1e-12:
+                cross = math.cos(theta) * r[1] - math.sin(theta) * r[0]
+                best = (dist, s, dist if cross >= 0 else -dist)
+        return best[1], best[2]
+
+
+def build_reference(
+    waypoints,
+    turn_radius: float,
+    speed: float,
+    *,
+    max_lateral_accel: float | None = None,
+    decel: float | None = None,
+    accel: float | None = None,
+    start_speed: float | None = None,
+    stop_at_end: bool = False,
+) -> Reference:
+    """The reference through waypoints (n, 2) [m] with fillets of radius turn_radius q [m].
+
+    Constant speed [m/s] by default (the paper). A speed profile is used when max_lateral_accel
+    [m/s²], decel [m/s²], accel [m/s²], start_speed [m/s] or stop_at_end is given: it keeps
+    v² κ ≤ max_lateral_accel on the arcs, changes speed at most at accel (default decel) and
+    decel (default 1 m/s²), starts at start_speed (default speed) and ends at rest when stop_at_end.
+    Fillets that do not fit their leg raise InputError naming the waypoint.
+    """
+    wp = np.asarray(waypoints, dtype=float)
+    if wp.ndim != 2 or wp.shape[1] != 2 or len(wp) < 2:
+        raise InputError(f"reference waypoints have shape {wp.shape}; expected (n, 2) with n >= 2")
+    if not (turn_radius > 0 and speed > 0):
+        raise InputError(f"reference turn_radius={turn_radius!r} m, speed={speed!r} m/s; expected both positive")
+    segments = _build_segments(wp, float(turn_radius))
+    length = float(segments.s0[-1] + segments.length[-1])
+    profiled = any(x is not None for x in (max_lateral_accel, decel, accel, start_speed)) or stop_at_end
+    if not profiled:
+        profile = _Profile(*(np.array([x]) for x in (0.0, length / speed, 0.0, float(speed), 0.0)))
+    else:
+        d = 1.0 if decel is None else float(decel)
+        a = d if accel is None else float(accel)
+        v_start = float(speed) if start_speed is None else float(start_speed)
+        for key, value in (("decel", d), ("accel", a)):
+            if not value > 0:
+                raise InputError(f"reference {key}={value!r} m/s²; expected a positive acceleration")
+        if max_lateral_accel is not None and not max_lateral_accel > 0:
+            raise InputError(f"reference max_lateral_accel={max_lateral_accel!r} m/s²; expected positive")
+        if not 0 <= v_start:
+            raise InputError(f"reference start_speed={v_start!r} m/s; expected >= 0")
+        caps = np.full(len(segments.s0), float(speed) ** 2)
+        if max_lateral_accel is not None:
+            arcs = segments.kappa != 0.0
+            caps[arcs] = np.minimum(caps[arcs], max_lateral_accel / np.abs(segments.kappa[arcs]))
+        bounds = np.append(segments.s0, length)
+        profile = _speed_profile(bounds, caps, a, d, v_start**2, 0.0 if stop_at_end else caps[-1])
+    return Reference(segments, profile, wp, float(turn_radius))
+
+
+def _build_segments(wp: np.ndarray, q: float) -> _Segments:
+    legs = np.diff(wp, axis=0)
+    leg_len = np.hypot(legs[:, 0], legs[:, 1])
+    bad = np.flatnonzero(leg_len < 1e-9)
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(f"reference waypoints {i} and {i + 1} coincide; expected distinct consecutive waypoints")
+    heading = np.arctan2(legs[:, 1], legs[:, 0])
+    turn = np.mod(np.diff(heading) + math.pi, 2 * math.pi) - math.pi  # signed Δψ at waypoints 1..n-2
+    if np.any(np.abs(turn) > math.pi - 1e-9):
+        i = int(np.flatnonzero(np.abs(turn) > math.pi - 1e-9)[0]) + 1
+        raise InputError(f"reference waypoint {i} is a U-turn (180°); no fillet can join its legs")
+    theta = np.concatenate([[heading[0]], heading[0] + np.cumsum(turn)])  # unwrapped leg headings
+    has_arc = np.abs(turn) > _ANGLE_EPS
+    tangent_len = np.where(has_arc, q * np.tan(np.abs(turn) / 2), 0.0)
+    # Leg i runs from waypoint i to i+1 and gives up the tangent lengths of fillets at both ends.
+    need = np.zeros(len(leg_len))
+    need[:-1] += tangent_len
+    need[1:] += tangent_len
+    short = np.flatnonzero(need > leg_len + _LENGTH_EPS)
+    if short.size:
+        i = int(short[0])
+        corners = [j for j in (i, i + 1) if 0 < j < len(wp) - 1 and has_arc[j - 1]]
+        raise InputError(
+            f"reference fillets of radius {q} m at waypoint {' and '.join(map(str, corners))} need "
+            f"{need[i]:.2f} m of the {leg_len[i]:.2f} m leg from waypoint {i} to {i + 1}; "
+            "expected a smaller turn radius or longer legs"
+        )
+    s0, lengths, starts, th0, kap, centers = [], [], [], [], [], []
+    s = 0.0
+    for i in range(len(leg_len)):
+        u = legs[i] / leg_len[i]
+        begin = wp[i] + u * (tangent_len[i - 1] if i > 0 else 0.0)
+        line_len = leg_len[i] - need[i]
+        line_len = max(line_len, 0.0)
+        s0.append(s); lengths.append(line_len); starts.append(begin)
+        th0.append(theta[i]); kap.append(0.0); centers.append(np.zeros(2))
+        s += line_len
+        if i < len(turn) and has_arc[i]:
+            sign = 1.0 if turn[i] > 0 else -1.0
+            p1 = wp[i + 1] - u * tangent_len[i]
+            left = np.array([-u[1], u[0]])
+            s0.append(s); lengths.append(q * abs(turn[i])); starts.append(p1)
+            th0.append(theta[i]); kap.append(sign / q); centers.append(p1 + sign * q * left)
+            s += q * abs(turn[i])
+    keep = [j for j in range(len(lengths)) if lengths[j] > 0.0] or [0]
+    columns = (np.array([xs[j] for j in keep], dtype=float) for xs in (s0, lengths, starts, th0, kap, centers))
+    return _Segments(*columns)
+
+
+def _speed_profile(bounds, caps, accel, decel, v2_start, v2_end) -> _Profile:
+    """Fastest s(t) under piecewise-constant caps on v² (caps[i] on [bounds[i], bounds[i+1]]) with
+    |acceleration| limits; v² is piecewise linear in s, so every piece has constant acceleration."""
+    n = len(caps)
+    # Forward pass (accelerate at most `accel`) and backward pass (decelerate at most `decel`),
+    # each as per-interval linear pieces of v² in s, split where the ramp meets the cap.
+    fwd = _ramp_pieces(bounds, caps, min(v2_start, caps[0]), 2 * accel, forward=True)
+    bwd = _ramp_pieces(bounds, caps, min(v2_end, caps[-1]), 2 * decel, forward=False)
+    knots = np.unique(np.concatenate([fwd[:, 0], fwd[:, 1], bwd[:, 0], bwd[:, 1]]))
+    xs, ys = [], []
+    for x0, x1 in zip(knots[:-1], knots[1:]):
+        if x1 - x0 <= 0:
+            continue
+        f0, f1 = _eval_pieces(fwd, x0, x1)
+        b0, b1 = _eval_pieces(bwd, x0, x1)
+        xs.append(x0); ys.append(min(f0, b0))
+        g0, g1 = f0 - b0, f1 - b1
+        if g0 * g1 < 0:
+            xc = x0 + (x1 - x0) * g0 / (g0 - g1)
+            xs.append(xc); ys.append(f0 + (f1 - f0) * (xc - x0) / (x1 - x0))
+    xs.append(knots[-1]); ys.append(min(v2_end, caps[-1]) if n else 0.0)
+    xs, v2 = np.array(xs), np.maximum(np.array(ys), 0.0)
+    ds = np.diff(xs)
+    keep = ds > 1e-12
+    x0, ds, v2a, v2b = xs[:-1][keep], ds[keep], v2[:-1][keep], v2[1:][keep]
+    va, vb = np.sqrt(v2a), np.sqrt(v2b)
+    if np.any(va + vb <= 0.0):
+        raise InputError("reference speed profile stalls (zero speed inside the path); expected start_speed > 0 or accel > 0")
+    alpha = (v2b - v2a) / (2 * ds)
+    dt = 2 * ds / (va + vb)  # exact for constant acceleration
+    t0 = np.concatenate([[0.0], np.cumsum(dt)[:-1]])
+    return _Profile(t0, dt, x0, va, alpha)
+
+
+def _ramp_pieces(bounds, caps, v2_entry, slope, forward: bool) -> np.ndarray:
+    """Rows (x0, x1, y0, y1) of v²(s): ramp at `slope` from the entry value, clipped by each cap."""
+    n = len(caps)
+    order = range(n) if forward else range(n - 1, -1, -1)
+    rows = []
+    y = v2_entry
+    for i in order:
+        a, b, c = bounds[i], bounds[i + 1], caps[i]
+        y = min(y, c)
+        span = b - a
+        reach = (c - y) / slope  # distance to reach the cap
+        if reach >= span:
+            y_out = y + slope * span
+            rows.append((a, b, y, y_out) if forward else (a, b, y_out, y))
+        elif forward:
+            rows += [(a, a + reach, y, c), (a + reach, b, c, c)]
+            y_out = c
+        else:
+            rows += [(b - reach, b, c, y), (a, b - reach, c, c)]
+            y_out = c
+        y = y_out
+    rows = np.array(rows, dtype=float)
+    return rows[np.argsort(rows[:, 0], kind="stable")]
+
+
+def _eval_pieces(rows: np.ndarray, x0: float, x1: float) -> tuple[float, float]:
+    """Values at x0⁺ and x1⁻ of the piece that covers [x0, x1]."""
+    mid = 0.5 * (x0 + x1)
+    k = int(np.searchsorted(rows[:, 0], mid, side="right") - 1)
+    a, b, ya, yb = rows[k]
+    if b - a <= 0:
+        return ya, yb
+    slope = (yb - ya) / (b - a)
+    return ya + slope * (x0 - a), ya + slope * (x1 - a)

@@ -1,0 +1,190 @@
+"""The reference trajectory: constant speed, exact curvature, continuous heading, and derivatives that
+match finite differences (also with the speed profile)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from taxitest.errors import InputError
+from taxitest.reference import Reference, build_reference
+
+# An L-shaped route with a left turn, a right turn, a 120° turn and a straight-through waypoint.
+WAYPOINTS = np.array([[0, 0], [100, 0], [100, 80], [140, 80], [180, 80], [130, 150]], dtype=float)
+Q = 12.0
+V = 3.0
+
+
+@pytest.fixture
+def ref():
+    return build_reference(WAYPOINTS, turn_radius=Q, speed=V)
+
+
+@pytest.fixture
+def profiled():
+    return build_reference(
+        WAYPOINTS, turn_radius=Q, speed=V * 2, max_lateral_accel=0.6, decel=0.5, accel=0.4,
+        start_speed=0.0, stop_at_end=True,
+    )
+
+
+def _expected_length(wp, q):
+    legs = np.diff(wp, axis=0)
+    h = np.arctan2(legs[:, 1], legs[:, 0])
+    turn = np.abs(np.mod(np.diff(h) + math.pi, 2 * math.pi) - math.pi)
+    return np.hypot(*legs.T).sum() - np.sum(2 * q * np.tan(turn / 2)) + np.sum(q * turn)
+
+
+def test_length_and_duration_are_those_of_lines_plus_arcs(ref):
+    L = _expected_length(WAYPOINTS, Q)
+    assert ref.length == pytest.approx(L, rel=1e-12)
+    assert ref.duration == pytest.approx(L / V, rel=1e-12)
+
+
+def test_speed_is_v_ref_at_every_sample(ref):
+    smp = ref.samples(0.1)
+    assert np.allclose(smp.speed, V, rtol=1e-6, atol=0)
+    assert np.allclose(np.linalg.norm(smp.velocity, axis=1), V, rtol=1e-6, atol=0)
+    assert smp.t[0] == 0.0 and smp.t[-1] == pytest.approx(ref.duration)
+    assert np.allclose(smp.p[0], WAYPOINTS[0]) and np.allclose(smp.p[-1], WAYPOINTS[-1])
+
+
+def test_consecutive_samples_are_v_dt_apart_on_legs(ref):
+    smp = ref.samples(0.1)
+    steps = np.linalg.norm(np.diff(smp.p, axis=0), axis=1)
+    straight = (smp.curvature[:-1] == 0) & (smp.curvature[1:] == 0)
+    assert np.allclose(steps[straight][:-1], V * 0.1, rtol=1e-9)
+
+
+def test_curvature_is_one_over_q_on_arcs_and_zero_on_legs(ref):
+    smp = ref.samples(0.05)
+    k = np.abs(smp.curvature)
+    on_arc = k > 0
+    assert np.allclose(k[on_arc], 1 / Q, rtol=1e-12)
+    assert on_arc.any() and (~on_arc).any()
+    # Points on arcs are q from a fillet centre; points on legs lie on the waypoint polyline.
+    for p, kap in zip(smp.p[~on_arc], smp.curvature[~on_arc]):
+        assert kap == 0
+        assert _distance_to_polyline(p, WAYPOINTS) < 1e-9
+
+
+def test_turn_signs_left_positive(ref):
+    # First corner (100,0): heading east -> north is a left turn; second (100,80): north -> east is right.
+    s1, _ = ref.project([100, 0])
+    s2, _ = ref.project([100, 80])
+    assert ref.at_length(s1)[2] == pytest.approx(1 / Q)
+    assert ref.at_length(s2)[2] == pytest.approx(-1 / Q)
+
+
+def test_theta_is_continuous_and_unwrapped(ref):
+    smp = ref.samples(0.05)
+    jumps = np.abs(np.diff(smp.theta))
+    assert jumps.max() <= V * 0.05 / Q + 1e-9
+    total_turn = smp.theta[-1] - smp.theta[0]
+    legs = np.diff(WAYPOINTS, axis=0)
+    h = np.arctan2(legs[:, 1], legs[:, 0])
+    assert total_turn == pytest.approx(np.sum(np.mod(np.diff(h) + math.pi, 2 * math.pi) - math.pi))
+
+
+def _finite_difference_check(r, h=1e-4, dt=0.07):
+    t = np.arange(h, r.duration - h, dt)
+    mid, plus, minus = r.sample(t), r.sample(t + h), r.sample(t - h)
+    v_fd = (plus.p - minus.p) / (2 * h)
+    a_fd = (plus.velocity - minus.velocity) / (2 * h)
+    th_fd = (plus.theta - minus.theta) / (2 * h)
+    # Central differences straddling a segment or profile joint are only first-order; skip those.
+    smooth = (plus.curvature == minus.curvature) & np.isclose(
+        np.linalg.norm(plus.acceleration - minus.acceleration, axis=1), 0, atol=1e-2
+    )
+    assert smooth.mean() > 0.9
+    np.testing.assert_allclose(v_fd, mid.velocity, atol=1e-6)
+    np.testing.assert_allclose(a_fd[smooth], mid.acceleration[smooth], atol=1e-5)
+    np.testing.assert_allclose(th_fd, mid.curvature * mid.speed, atol=1e-3 * max(1, mid.speed.max()))
+    heading = np.stack([np.cos(mid.theta), np.sin(mid.theta)], axis=1)
+    moving = mid.speed > 1e-6
+    np.testing.assert_allclose(
+        mid.velocity[moving] / mid.speed[moving, None], heading[moving], atol=1e-12
+    )
+
+
+def test_finite_differences_match_velocity_and_acceleration(ref):
+    _finite_difference_check(ref)
+    smp = ref.samples(0.1)
+    on_arc = smp.curvature != 0
+    assert np.allclose(np.linalg.norm(smp.acceleration[on_arc], axis=1), V**2 / Q)
+
+
+def test_speed_profile_respects_limits_and_matches_finite_differences(profiled):
+    _finite_difference_check(profiled)
+    smp = profiled.samples(0.05)
+    assert smp.speed[0] == 0.0 and smp.speed[-1] == pytest.approx(0.0, abs=1e-9)
+    assert smp.speed.max() == pytest.approx(2 * V, rel=1e-6)
+    assert np.all(smp.speed**2 * np.abs(smp.curvature) <= 0.6 + 1e-9)
+    tangential = np.einsum("ij,ij->i", smp.acceleration, np.stack([np.cos(smp.theta), np.sin(smp.theta)], 1))
+    assert tangential.max() <= 0.4 + 1e-9 and tangential.min() >= -0.5 - 1e-9
+    assert profiled.length == pytest.approx(_expected_length(WAYPOINTS, Q))
+    s_fd = np.gradient(smp.s, smp.t)
+    np.testing.assert_allclose(s_fd[1:-1], smp.speed[1:-1], atol=0.05)
+
+
+def test_before_start_and_after_end_hold_still(ref):
+    before, after = ref.sample(-1.0), ref.sample(ref.duration + 5.0)
+    assert np.allclose(before.p, WAYPOINTS[0]) and np.allclose(after.p, WAYPOINTS[-1])
+    for s in (before, after):
+        assert np.allclose(s.velocity, 0) and np.allclose(s.acceleration, 0) and s.speed == 0
+    assert float(after.s) == pytest.approx(ref.length)
+
+
+def test_project_gives_length_and_signed_cross_track(ref):
+    s_true = 30.0
+    p, theta, _ = ref.at_length(s_true)
+    left = np.array([-math.sin(theta), math.cos(theta)])
+    s, d = ref.project(p + 2.5 * left)
+    assert s == pytest.approx(s_true) and d == pytest.approx(2.5)
+    s_arc = ref.project([100, 0])[0]
+    p, theta, kap = ref.at_length(s_arc + 3.0)
+    assert kap != 0
+    left = np.array([-math.sin(theta), math.cos(theta)])
+    s, d = ref.project(p - 1.5 * left)
+    assert s == pytest.approx(s_arc + 3.0, abs=1e-9) and d == pytest.approx(-1.5)
+
+
+def test_collinear_waypoints_make_no_arc():
+    r = build_reference(np.array([[0, 0], [10, 0], [25, 0]]), turn_radius=5, speed=2)
+    smp = r.samples(0.5)
+    assert np.all(smp.curvature == 0) and r.length == pytest.approx(25)
+
+
+def test_straight_runway_reference():
+    r = Reference.straight([0, 0], [0, 300], speed=10)
+    smp = r.sample(np.array([0.0, 15.0, 30.0]))
+    assert np.allclose(smp.p, [[0, 0], [0, 150], [0, 300]])
+    assert np.allclose(smp.theta, math.pi / 2) and r.duration == pytest.approx(30)
+
+
+def test_overlapping_fillets_name_the_waypoint():
+    # 90° turns at waypoints 1 and 2 with q = 12 need 24 m of the 20 m leg between them.
+    wp = np.array([[0, 0], [50, 0], [50, 20], [100, 20]])
+    with pytest.raises(InputError, match="waypoint 1 and 2"):
+        build_reference(wp, turn_radius=12, speed=3)
+    assert build_reference(wp, turn_radius=10, speed=3).length > 0  # exactly fits: 10 + 10 = 20
+
+
+def test_bad_inputs_raise_input_errors():
+    with pytest.raises(InputError, match="coincide"):
+        build_reference(np.array([[0, 0], [0, 0], [1, 1]]), 5, 3)
+    with pytest.raises(InputError, match="U-turn"):
+        build_reference(np.array([[0, 0], [10, 0], [0, 0]]), 5, 3)
+    with pytest.raises(InputError, match="shape"):
+        build_reference(np.array([1.0, 2.0]), 5, 3)
+    with pytest.raises(InputError, match="positive"):
+        build_reference(WAYPOINTS, 5, 0.0)
+
+
+def _distance_to_polyline(p, wp):
+    best = math.inf
+    for a, b in zip(wp[:-1], wp[1:]):
+        u = b - a
+        t = np.clip((p - a) @ u / (u @ u), 0, 1)
+        best = min(best, float(np.linalg.norm(p - (a + t * u))))
+    return best
