@@ -45,20 +45,23 @@ FPS_PER_MPS = 1.0 / 0.3048
 
 @dataclass(frozen=True)
 class WindSpec:
-    """How wind acts on the JSBSim plant. speed [m/s], from_deg [deg true], force_xy [N] (constant_force)."""
+    """How wind acts on the JSBSim plant. speed [m/s], from_deg [deg true]; constant_force applies
+    force_xy [N] plus mass × accel_xy [m/s²] (the latter carries a unit-mass model's disturbance force
+    over as the same acceleration on the real aircraft)."""
 
     mode: str = "none"
     speed: float = 0.0
     from_deg: float = 0.0
     force_xy: tuple[float, float] = (0.0, 0.0)
+    accel_xy: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self):
         if self.mode not in MODES:
             raise InputError(f"wind mode {self.mode!r} is not one of {', '.join(MODES)}")
         if not (math.isfinite(self.speed) and 0.0 <= self.speed <= 40.0):
             raise InputError(f"wind speed {self.speed!r} m/s is out of range; expected 0 to 40")
-        if not all(math.isfinite(f) for f in self.force_xy):
-            raise InputError(f"wind force {self.force_xy!r} N must be finite")
+        if not all(math.isfinite(f) for f in (*self.force_xy, *self.accel_xy)):
+            raise InputError(f"wind force {self.force_xy!r} N and acceleration {self.accel_xy!r} m/s² must be finite")
 
     def velocity_local(self) -> np.ndarray:
         """Air-mass velocity [m/s] in the local frame (x east, y north): it blows towards from_deg + 180°."""
@@ -85,8 +88,9 @@ def local_to_body(vec_local: np.ndarray, theta: float) -> np.ndarray:
 class WindApplier:
     """Writes a WindSpec into one FGFDMExec: once at start (jsbsim mode) or every step (force modes)."""
 
-    def __init__(self, spec: WindSpec, side_area: float, front_area: float):
+    def __init__(self, spec: WindSpec, side_area: float, front_area: float, mass_kg: float = 0.0):
         self.spec = spec
+        self._constant = np.asarray(spec.force_xy, float) + mass_kg * np.asarray(spec.accel_xy, float)
         self.side_area = side_area
         self.front_area = front_area
         self._w_local = spec.velocity_local()
@@ -104,7 +108,7 @@ class WindApplier:
             air = local_to_body(self._w_local - v_local, theta)
             force = side_force_body(air, self.side_area, self.front_area)
         elif self.spec.mode == "constant_force":
-            force = local_to_body(np.asarray(self.spec.force_xy, float), theta)
+            force = local_to_body(self._constant, theta)
         else:
             return
         self.force_body = force

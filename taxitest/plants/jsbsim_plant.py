@@ -31,6 +31,7 @@ PROJECT_AIRCRAFT_ROOT = Path(__file__).resolve().parents[2] / "aircraft" / "jsbs
 FT = 0.3048  # [m per ft]
 INCH = 0.0254  # [m per in]
 KT = 0.514444  # [m/s per kt]
+LB_KG = 0.45359237  # [kg per lb] (weight in lbf on standard gravity = mass in lb)
 MAX_GROUND_SPEED = 60 * KT  # [m/s]
 MAX_START_SPEED = 30.0  # [m/s]
 
@@ -203,7 +204,8 @@ class JsbsimPlant:
         self._place(pose)
         fdm.run_ic()
         fdm["simulation/do_simple_trim"] = 2
-        self._winds = WindApplier(self.wind, self.config.side_area, self.config.front_area)
+        mass_kg = fdm["inertia/weight-lbs"] * LB_KG
+        self._winds = WindApplier(self.wind, self.config.side_area, self.config.front_area, mass_kg)
         self._winds.start(fdm)
         if pose.speed == 0.0:
             self._actuate(0.0, 1.0, 0.0)

@@ -93,18 +93,45 @@ def build_parts(scenario: Scenario) -> RunParts:
 
 
 def _plan(scenario: Scenario, airport, q: float, max_turn: float):
+    """The route: planned from/to with Dijkstra on the turn graph, or an explicit node list checked
+    against the same turn rules."""
     from taxitest.routing import plan_route
 
     r = scenario.route
-    key = "route.nodes" if r.nodes else "route"
+    if r.nodes:
+        return _explicit_route(scenario, airport, q, max_turn)
     try:
-        if r.nodes:
-            return plan_route(airport, r.nodes[0], r.nodes[-1], turn_radius=q, max_turn_deg=max_turn,
-                              via=list(r.nodes[1:-1]), allow_runways=set(r.allow_runways))
-        return plan_route(airport, r.start, r.goal, turn_radius=q, max_turn_deg=max_turn,
-                          allow_runways=set(r.allow_runways))
+        return plan_route(airport, r.start, r.goal, (q, max_turn), allow_runways=set(r.allow_runways))
     except InputError as exc:
-        raise _keyed(scenario, key, exc) from None
+        raise _keyed(scenario, "route", exc) from None
+
+
+def _explicit_route(scenario: Scenario, airport, q: float, max_turn: float):
+    from taxitest.routing import Route, directed_edges, route_violations
+
+    try:
+        nodes = [airport.find_node(name) for name in scenario.route.nodes]
+    except InputError as exc:
+        raise _keyed(scenario, "route.nodes", exc) from None
+    ids = [n.id for n in nodes]
+    problems = route_violations(directed_edges(airport), ids, q, max_turn, names={n.id: n.name for n in nodes})
+    if problems:
+        raise InputError(
+            f"{scenario.source}: key route.nodes: not a route this aircraft can taxi at radius {q:g} m and "
+            f"{max_turn:g}° max turn: {'; '.join(problems)}"
+        )
+    xy = np.array([airport.xy(i) for i in ids])
+    turns = [float(np.degrees(a)) for a in _turns(xy)]
+    length = float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+    return Route(start=ids[0], goal=ids[-1], nodes=ids, names=[n.name for n in nodes], xy=xy, length_m=length,
+                 turn_angles_deg=turns, turn_radius_m=q, max_turn_deg=max_turn, undirected_nodes=None,
+                 undirected_length_m=None, why="", taxi_span=(0, len(ids)))
+
+
+def _turns(xy: np.ndarray) -> np.ndarray:
+    from taxitest.routing import turn_angles
+
+    return turn_angles(xy) if len(xy) > 2 else np.zeros(0)
 
 
 def _check_on_airport(scenario: Scenario, airport, point: np.ndarray):
@@ -163,9 +190,24 @@ def build_plant(parts: RunParts):
                 f"the unicycle plant takes disturbance.force only"
             )
         return UnicyclePlant(model, dt=1.0 / s.plant.rate_hz, disturbance=np.array(d.force))
-    from taxitest.plants.jsbsim_plant import make_jsbsim_plant
+    from taxitest.plants.crosswind import WindSpec
+    from taxitest.plants.jsbsim_plant import JsbsimPlant
 
-    return make_jsbsim_plant(parts.aircraft, parts.airport, s.plant, d)
+    try:
+        if any(d.force):
+            if d.wind_model != "none":
+                raise InputError(
+                    f"key disturbance.force: give either a constant force or wind_model = {d.wind_model!r}, not both "
+                    f"(the JSBSim plant has one external force)"
+                )
+            # The model's disturbance force carried over as the same acceleration on the real aircraft.
+            wind = WindSpec("constant_force", accel_xy=tuple(f / model.mass for f in d.force))
+        else:
+            wind = WindSpec(d.wind_model, speed=d.wind_speed, from_deg=d.wind_from_deg)
+        return JsbsimPlant(parts.aircraft, parts.airport.frame, parts.airport.elevation_m, wind=wind,
+                           dt=1.0 / s.plant.rate_hz)
+    except InputError as exc:
+        raise InputError(f"{s.source}: {exc}") from None
 
 
 def build_controller(parts: RunParts):
@@ -178,7 +220,7 @@ def build_controller(parts: RunParts):
         from taxitest.control.mpc_cbf import MpcCbf
 
         return MpcCbf(
-            model, parts.reference, obstacles, horizon=c.horizon, dt=dt, Q=np.diag(c.q_diag), R=np.diag(c.r_diag),
+            model, parts.reference, obstacles, horizon=c.horizon, dt=dt, Q=c.q_diag, R=c.r_diag,
             w=c.w, alpha_ref=c.alpha_ref, alpha_obs=c.alpha_obs, reference_cbf=c.reference_cbf,
             discrete_cbf=c.discrete_cbf, gamma=c.gamma, slack_weight=c.slack_weight,
         )
