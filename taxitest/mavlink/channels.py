@@ -1,0 +1,98 @@
+"""Channel maps: HIL_ACTUATOR_CONTROLS and MANUAL_CONTROL <-> the plant command u = [u_F, u_τ].
+
+Mode "force_torque" (default; what the project's own controllers speak):
+    controls[0] = u_F / S_F,  controls[1] = u_τ / S_τ,  others unused,
+    with S_F = max(|force_min|, |force_max|) [N] and S_τ = max(|torque_min|, |torque_max|) [N m]
+    of the aircraft's [model]; the result is clipped to the model bounds.
+Mode "actuators" (what an autopilot's mixer would output):
+    controls[0] throttle 0..1, controls[1] left brake 0..1, controls[2] right brake 0..1,
+    controls[3] steering −1..1 (positive = nose right, i.e. a right turn).
+    throttle -> u_F = throttle · force_max; brakes -> a retarding force of up to |force_min| that
+    stops the aircraft but never reverses it, and yaw damping; steering -> u_τ = −steering · S_τ
+    (θ is counter-clockwise, so a right turn is negative torque); differential braking adds
+    u_τ = (left − right) · S_τ / 2.
+MANUAL_CONTROL (a ground-station joystick, axes −1000..1000): x > 0 throttle, x < 0 brakes on
+both sides, r steering (positive right); mapped through the "actuators" rules.
+HIL_ACTUATOR_CONTROLS with the armed bit (mode & 128) clear means idle thrust and full brakes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from taxitest.aircraft import ModelParams
+
+MODES = ("force_torque", "actuators")
+MODE_FLAG_ARMED = 128
+FLAG_LOCKSTEP = 1
+
+
+@dataclass(frozen=True)
+class ChannelMap:
+    """Converts between MAVLink control channels and u; dt is the plant step [s] (for no-reverse braking)."""
+
+    model: ModelParams
+    dt: float
+    mode: str = "force_torque"
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"channel mode {self.mode!r}: expected one of {', '.join(MODES)}")
+
+    @property
+    def force_scale(self) -> float:
+        return max(abs(self.model.force_min), abs(self.model.force_max))
+
+    @property
+    def torque_scale(self) -> float:
+        return max(abs(self.model.torque_min), abs(self.model.torque_max))
+
+    def clip(self, u_f: float, u_t: float) -> np.ndarray:
+        m = self.model
+        return np.array([float(np.clip(u_f, m.force_min, m.force_max)), float(np.clip(u_t, m.torque_min, m.torque_max))])
+
+    # -- force/torque mode --------------------------------------------------------------------
+    def encode(self, u: np.ndarray) -> list[float]:
+        """u -> the 16 HIL_ACTUATOR_CONTROLS channels of mode "force_torque"."""
+        controls = [0.0] * 16
+        controls[0] = float(u[0]) / self.force_scale
+        controls[1] = float(u[1]) / self.torque_scale
+        return controls
+
+    def decode(self, controls, x: np.ndarray) -> np.ndarray:
+        """16 channels -> u, in this map's mode; NaN or infinite channels count as zero."""
+        c = [float(v) if math.isfinite(v) else 0.0 for v in list(controls)[:4]] + [0.0] * 4
+        if self.mode == "force_torque":
+            return self.clip(c[0] * self.force_scale, c[1] * self.torque_scale)
+        return self.actuators(c[0], c[1], c[2], c[3], x)
+
+    # -- actuator mode ---------------------------------------------------------------------------
+    def actuators(self, throttle: float, brake_left: float, brake_right: float, steering: float,
+                  x: np.ndarray) -> np.ndarray:
+        """Throttle, brakes (0..1) and steering (−1..1, right positive) -> u, never reversing under brakes."""
+        m = self.model
+        throttle = float(np.clip(throttle, 0.0, 1.0))
+        bl, br = float(np.clip(brake_left, 0.0, 1.0)), float(np.clip(brake_right, 0.0, 1.0))
+        steering = float(np.clip(steering, -1.0, 1.0))
+        brake = 0.5 * (bl + br)
+        theta, omega = float(x[4]), float(x[5])
+        along = float(x[2]) * math.cos(theta) + float(x[3]) * math.sin(theta)  # forward speed [m/s]
+        u_f = throttle * m.force_max
+        stop_force = m.mass * max(along, 0.0) / self.dt + u_f  # what brings the speed to 0 in one step [N]
+        u_f -= min(brake * abs(m.force_min), max(stop_force, 0.0))
+        u_t = -steering * self.torque_scale + 0.5 * (bl - br) * self.torque_scale
+        damping = -m.yaw_inertia * omega / self.dt  # torque that stops the yaw in one step [N m]
+        u_t += brake * float(np.clip(damping, -self.torque_scale, self.torque_scale))
+        return self.clip(u_f, u_t)
+
+    def failsafe(self, x: np.ndarray) -> np.ndarray:
+        """Idle thrust and full brakes on both sides, steering centred."""
+        return self.actuators(0.0, 1.0, 1.0, 0.0, x)
+
+    def manual(self, x_axis: int, r_axis: int, x: np.ndarray) -> np.ndarray:
+        """MANUAL_CONTROL axes (−1000..1000) -> u: x forward = throttle, x back = brakes, r = steering."""
+        fwd = float(np.clip(x_axis / 1000.0, -1.0, 1.0))
+        return self.actuators(max(fwd, 0.0), max(-fwd, 0.0), max(-fwd, 0.0), r_axis / 1000.0, x)

@@ -1,0 +1,272 @@
+"""Vehicle state -> MAVLink messages, with every field converted, wrapped and clamped to its wire type.
+
+Inputs are SI in the local ENU frame (x = [p_x, p_y, v_x, v_y, θ, ω]); MAVLink wants degE7, mm,
+cm/s in NED, centidegrees and a clockwise heading ψ = 90° − θ, so the conversions live here.
+Each builder takes the dialect module `ml` (link.dialect()) and returns a message object.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from taxitest.frames import LocalFrame
+
+GRAVITY = 9.80665  # [m/s²]
+UINT16_MAX = 65535
+
+
+def clamp_int(value: float, low: int, high: int) -> int:
+    """Round to the nearest integer inside [low, high]; NaN becomes low."""
+    if not math.isfinite(value):
+        return low if math.isnan(value) else (high if value > 0 else low)
+    return int(min(max(round(value), low), high))
+
+
+def int16(value: float) -> int:
+    return clamp_int(value, -32768, 32767)
+
+
+def uint16(value: float) -> int:
+    return clamp_int(value, 0, UINT16_MAX)
+
+
+def centidegrees(angle_deg: float) -> int:
+    """An angle [deg] as centidegrees in 0..35999 (36000 would be rejected by strict readers)."""
+    cdeg = int(round(float(angle_deg) * 100.0)) % 36000
+    return cdeg
+
+
+def time_boot_ms(t: float) -> int:
+    """Simulated time [s] as uint32 milliseconds (wraps after 49.7 days)."""
+    return int(round(t * 1000.0)) & 0xFFFFFFFF
+
+
+def time_usec(t: float) -> int:
+    """Simulated time [s] as uint64 microseconds."""
+    return max(int(round(t * 1e6)), 0)
+
+
+def deg_e7(angle_deg: float) -> int:
+    return clamp_int(angle_deg * 1e7, -(2**31), 2**31 - 1)
+
+
+def mm(length_m: float) -> int:
+    return clamp_int(length_m * 1000.0, -(2**31), 2**31 - 1)
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """The aircraft as MAVLink sees it, still in SI: geodetic position, NED velocity, heading, rates."""
+
+    t: float  # simulated time [s]
+    lat: float  # [deg]
+    lon: float  # [deg]
+    alt: float  # [m MSL]
+    v_north: float  # [m/s]
+    v_east: float  # [m/s]
+    yaw: float  # heading ψ [rad], clockwise from north, in (−π, π]
+    yaw_rate: float  # r = −ω [rad/s], right turn positive
+    accel_forward: float  # body FRD specific force, gravity included [m/s²]
+    accel_right: float
+    accel_down: float
+    throttle: float  # 0..1, for the HUD
+
+    @property
+    def ground_speed(self) -> float:
+        return math.hypot(self.v_north, self.v_east)
+
+    @property
+    def heading_deg(self) -> float:
+        return math.degrees(self.yaw) % 360.0
+
+    @property
+    def course_deg(self) -> float:
+        """Direction of travel [deg]; the heading while (almost) standing still."""
+        if self.ground_speed < 0.05:
+            return self.heading_deg
+        return math.degrees(math.atan2(self.v_east, self.v_north)) % 360.0
+
+
+def vehicle_state(
+    t: float,
+    x: np.ndarray,
+    frame: LocalFrame,
+    elevation_m: float,
+    accel_enu: tuple[float, float] = (0.0, 0.0),
+    throttle: float = 0.0,
+) -> VehicleState:
+    """Build a VehicleState from the unicycle state x and the ENU acceleration [m/s²] (for HIL_SENSOR)."""
+    px, py, vx, vy, theta, omega = (float(v) for v in x[:6])
+    lat, lon = frame.to_geodetic(px, py)
+    psi = math.atan2(math.cos(theta), math.sin(theta))  # ψ = π/2 − θ wrapped to (−π, π]
+    ax, ay = accel_enu
+    forward = ax * math.cos(theta) + ay * math.sin(theta)
+    right = ax * math.sin(theta) - ay * math.cos(theta)
+    return VehicleState(
+        t=float(t),
+        lat=float(lat),
+        lon=float(lon),
+        alt=float(elevation_m),
+        v_north=vy,
+        v_east=vx,
+        yaw=psi,
+        yaw_rate=-omega,
+        accel_forward=forward,
+        accel_right=right,
+        accel_down=-GRAVITY,
+        throttle=min(max(float(throttle), 0.0), 1.0) if math.isfinite(throttle) else 0.0,
+    )
+
+
+def heartbeat(ml, system_status: int | None = None):
+    status = ml.MAV_STATE_ACTIVE if system_status is None else system_status
+    base_mode = ml.MAV_MODE_FLAG_SAFETY_ARMED | ml.MAV_MODE_FLAG_AUTO_ENABLED | ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    return ml.MAVLink_heartbeat_message(ml.MAV_TYPE_FIXED_WING, ml.MAV_AUTOPILOT_GENERIC, base_mode, 0, status, 3)
+
+
+def global_position_int(ml, s: VehicleState):
+    return ml.MAVLink_global_position_int_message(
+        time_boot_ms(s.t),
+        deg_e7(s.lat),
+        deg_e7(s.lon),
+        mm(s.alt),
+        0,  # relative altitude: on the ground
+        int16(s.v_north * 100.0),
+        int16(s.v_east * 100.0),
+        0,
+        centidegrees(s.heading_deg),
+    )
+
+
+def attitude(ml, s: VehicleState):
+    return ml.MAVLink_attitude_message(time_boot_ms(s.t), 0.0, 0.0, s.yaw, 0.0, 0.0, s.yaw_rate)
+
+
+def vfr_hud(ml, s: VehicleState):
+    heading = clamp_int(s.heading_deg, 0, 359) if round(s.heading_deg) < 360 else 0
+    return ml.MAVLink_vfr_hud_message(
+        s.ground_speed, s.ground_speed, heading, uint16(s.throttle * 100.0), s.alt, 0.0
+    )
+
+
+def gps_raw_int(ml, s: VehicleState):
+    return ml.MAVLink_gps_raw_int_message(
+        time_usec(s.t),
+        ml.GPS_FIX_TYPE_3D_FIX,
+        deg_e7(s.lat),
+        deg_e7(s.lon),
+        mm(s.alt),
+        100,  # HDOP × 100
+        150,  # VDOP × 100
+        uint16(s.ground_speed * 100.0),
+        centidegrees(s.course_deg),
+        12,
+    )
+
+
+def sys_status(ml):
+    """All sensors healthy, including the geofence bit (else MAVProxy reports a fence breach)."""
+    sensors = ml.MAV_SYS_STATUS_SENSOR_GPS | ml.MAV_SYS_STATUS_GEOFENCE
+    return ml.MAVLink_sys_status_message(sensors, sensors, sensors, 0, 0, -1, -1, 0, 0, 0, 0, 0, 0)
+
+
+def extended_sys_state(ml):
+    return ml.MAVLink_extended_sys_state_message(ml.MAV_VTOL_STATE_UNDEFINED, ml.MAV_LANDED_STATE_ON_GROUND)
+
+
+def home_position(ml, lat: float, lon: float, alt: float, t: float):
+    return ml.MAVLink_home_position_message(
+        deg_e7(lat), deg_e7(lon), mm(alt), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, time_usec(t)
+    )
+
+
+def named_value_float(ml, t: float, name: str, value: float):
+    """NAMED_VALUE_FLOAT; name is at most 10 characters on the wire."""
+    return ml.MAVLink_named_value_float_message(time_boot_ms(t), name[:10].encode("ascii"), float(value))
+
+
+def statustext(ml, text: str, severity: int | None = None):
+    level = ml.MAV_SEVERITY_INFO if severity is None else severity
+    return ml.MAVLink_statustext_message(level, text[:50].encode("ascii", "replace"))
+
+
+def yaw_quaternion(yaw: float) -> list[float]:
+    """[w, x, y, z] of a pure yaw ψ [rad] about the NED down axis (level aircraft)."""
+    return [math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0)]
+
+
+def hil_state_quaternion(ml, s: VehicleState):
+    return ml.MAVLink_hil_state_quaternion_message(
+        time_usec(s.t),
+        yaw_quaternion(s.yaw),
+        0.0,
+        0.0,
+        s.yaw_rate,
+        deg_e7(s.lat),
+        deg_e7(s.lon),
+        mm(s.alt),
+        int16(s.v_north * 100.0),
+        int16(s.v_east * 100.0),
+        0,
+        uint16(s.ground_speed * 100.0),
+        uint16(s.ground_speed * 100.0),
+        int16(s.accel_forward / GRAVITY * 1000.0),
+        int16(s.accel_right / GRAVITY * 1000.0),
+        int16(s.accel_down / GRAVITY * 1000.0),
+    )
+
+
+def local_position_ned(ml, t: float, x: np.ndarray):
+    """LOCAL_POSITION_NED about the airport reference: float32 position, far finer than degE7."""
+    px, py, vx, vy = (float(v) for v in x[:4])
+    return ml.MAVLink_local_position_ned_message(time_boot_ms(t), py, px, 0.0, vy, vx, 0.0)
+
+
+def hil_gps(ml, s: VehicleState):
+    return ml.MAVLink_hil_gps_message(
+        time_usec(s.t),
+        3,
+        deg_e7(s.lat),
+        deg_e7(s.lon),
+        mm(s.alt),
+        100,
+        150,
+        uint16(s.ground_speed * 100.0),
+        int16(s.v_north * 100.0),
+        int16(s.v_east * 100.0),
+        0,
+        centidegrees(s.course_deg),
+        12,
+    )
+
+
+def standard_pressure_hpa(alt_m: float) -> float:
+    """ISA static pressure [hPa] at an altitude [m]."""
+    return 1013.25 * (1.0 - 2.25577e-5 * alt_m) ** 5.25588
+
+
+def hil_sensor(ml, s: VehicleState):
+    """HIL_SENSOR: body FRD specific force incl. gravity [m/s²], gyro [rad/s], a simple magnetic field [gauss]."""
+    horizontal, down = 0.2, 0.45  # a mid-latitude field, enough for a compass heading
+    mag_x = horizontal * math.cos(s.yaw)
+    mag_y = -horizontal * math.sin(s.yaw)
+    return ml.MAVLink_hil_sensor_message(
+        time_usec(s.t),
+        s.accel_forward,
+        s.accel_right,
+        s.accel_down,
+        0.0,
+        0.0,
+        s.yaw_rate,
+        mag_x,
+        mag_y,
+        down,
+        standard_pressure_hpa(s.alt),
+        0.5 * 1.225 * s.ground_speed**2 / 100.0,
+        s.alt,
+        15.0 - 0.0065 * s.alt,
+        0x1FFF,
+    )

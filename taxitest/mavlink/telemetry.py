@@ -1,0 +1,245 @@
+"""The telemetry sink: streams a run to ground stations over MAVLink and/or records it to a tlog.
+
+Every message is scheduled by SIMULATED time, so the same run always emits the same stream
+(a message with rate f [Hz] goes out on the first control step of each slot [k/f, (k+1)/f)).
+Requests from ground stations (parameters, mission download, home position) are read without
+blocking in update() and answered at once. Sending never feeds back into the run.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from taxitest.errors import InputError
+from taxitest.interfaces import RunInfo, StepRecord
+from taxitest.mavlink import link, messages
+from taxitest.mavlink.mission import mission_item, route_points
+from taxitest.mavlink.tlog import TlogWriter
+
+# Default stream rates [Hz] in simulated time; the control step rate caps what is reachable.
+DEFAULT_RATES: dict[str, float] = {
+    "HEARTBEAT": 1.0,
+    "GLOBAL_POSITION_INT": 10.0,
+    "ATTITUDE": 10.0,
+    "VFR_HUD": 4.0,
+    "GPS_RAW_INT": 2.0,
+    "SYS_STATUS": 1.0,
+    "EXTENDED_SYS_STATE": 1.0,
+    "HOME_POSITION": 0.5,
+    "NAMED_VALUE_FLOAT": 2.0,  # each of h_ref, h_obs_min, xtrack, solve_ms
+}
+
+MAV_CMD_REQUEST_MESSAGE = 512
+MAV_CMD_GET_HOME_POSITION = 410
+HOME_POSITION_ID = 242
+
+
+def resolve_rates(overrides: dict[str, float] | None) -> dict[str, float]:
+    """DEFAULT_RATES with overrides applied; unknown names or negative rates are an InputError."""
+    rates = dict(DEFAULT_RATES)
+    for name, hz in (overrides or {}).items():
+        key = name.upper()
+        if key not in rates:
+            raise InputError(f"--mavlink-rate {name}: unknown message; expected one of {', '.join(rates)}")
+        if not (isinstance(hz, (int, float)) and math.isfinite(hz) and hz >= 0):
+            raise InputError(f"--mavlink-rate {name}={hz}: expected a rate >= 0 [Hz]")
+        rates[key] = float(hz)
+    return rates
+
+
+class RateSchedule:
+    """Decides, from simulated time alone, whether a stream is due (deterministic decimation)."""
+
+    def __init__(self, rates: dict[str, float]):
+        self.rates = rates
+        self._last_slot: dict[str, int] = {}
+
+    def due(self, name: str, t: float) -> bool:
+        hz = self.rates.get(name, 0.0)
+        if hz <= 0.0:
+            return False
+        slot = math.floor(t * hz + 1e-9)
+        if self._last_slot.get(name) == slot:
+            return False
+        self._last_slot[name] = slot
+        return True
+
+
+class TelemetrySink:
+    """A Sink streaming to open pymavlink links and/or a TlogWriter (both optional)."""
+
+    def __init__(self, links: list, tlog: TlogWriter | None, *, system_id: int = 1, component_id: int = 1,
+                 rates: dict[str, float] | None = None):
+        self.ml = link.dialect()
+        self.links = list(links)
+        self.tlog = tlog
+        self.system_id = system_id
+        self.component_id = component_id
+        self.schedule = RateSchedule(resolve_rates(rates))
+        self._encoder = link.encoder(system_id, component_id)
+        self._info: RunInfo | None = None
+        self._home: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._points: list[tuple[float, float]] = []
+        self._t = 0.0
+        self.params = {
+            "TT_SYSID": float(system_id),
+            "TT_COMPID": float(component_id),
+            "TT_RATE_POS": self.schedule.rates["GLOBAL_POSITION_INT"],
+            "TT_RATE_ATT": self.schedule.rates["ATTITUDE"],
+            "TT_RATE_HUD": self.schedule.rates["VFR_HUD"],
+            "TT_RATE_GPS": self.schedule.rates["GPS_RAW_INT"],
+        }
+        self.sent = 0  # messages sent (counting each link once)
+        self.bad_packets = 0  # malformed packets received from ground stations
+
+    # -- Sink ---------------------------------------------------------------------------------
+    def start(self, info: RunInfo) -> None:
+        self._info = info
+        lat, lon = info.frame.to_geodetic(info.start.x, info.start.y)
+        self._home = (float(lat), float(lon), float(info.elevation_m))
+        self._points = route_points(info.frame, info.route_xy)
+        self._emit(messages.statustext(self.ml, f"taxitest run {info.name}"), 0.0)
+
+    def update(self, record: StepRecord) -> None:
+        if self._info is None:
+            raise RuntimeError("TelemetrySink.update before start")
+        self._t = t = float(record.t)
+        self._answer_requests()
+        ml, due = self.ml, self.schedule.due
+        if due("HEARTBEAT", t):
+            self._emit(messages.heartbeat(ml), t)
+        if due("SYS_STATUS", t):
+            self._emit(messages.sys_status(ml), t)
+        if due("EXTENDED_SYS_STATE", t):
+            self._emit(messages.extended_sys_state(ml), t)
+        if due("HOME_POSITION", t):
+            self._emit(self._home_message(), t)
+        wanted = [n for n in ("GLOBAL_POSITION_INT", "ATTITUDE", "VFR_HUD", "GPS_RAW_INT") if due(n, t)]
+        if wanted:
+            throttle = float(record.raw.get("throttle", 0.0)) if record.raw else 0.0
+            state = messages.vehicle_state(t, record.x, self._info.frame, self._info.elevation_m, throttle=throttle)
+            builders = {
+                "GLOBAL_POSITION_INT": messages.global_position_int,
+                "ATTITUDE": messages.attitude,
+                "VFR_HUD": messages.vfr_hud,
+                "GPS_RAW_INT": messages.gps_raw_int,
+            }
+            for name in wanted:
+                self._emit(builders[name](ml, state), t)
+        if due("NAMED_VALUE_FLOAT", t):
+            values = {"h_ref": record.h_ref, "h_obs_min": record.h_obs_min, "xtrack": record.cross_track,
+                      "solve_ms": record.info.solve_ms}
+            for name, value in values.items():
+                if value is not None and math.isfinite(value):
+                    self._emit(messages.named_value_float(ml, t, name, value), t)
+
+    def close(self) -> None:
+        if self._info is not None:
+            self._emit(messages.statustext(self.ml, f"taxitest run {self._info.name} finished"), self._t)
+        for conn in self.links:
+            try:
+                conn.close()
+            except OSError:
+                pass
+        self.links = []
+        if self.tlog is not None:
+            self.tlog.close()
+
+    # -- sending -------------------------------------------------------------------------------
+    def _emit(self, msg, t: float, to=None) -> None:
+        """Send msg on every link (or only on `to`) and record it in the tlog."""
+        targets = self.links if to is None else [to]
+        for conn in targets:
+            link.send(conn, msg)
+        if self.tlog is not None:
+            # the bytes the first link just sent (packing costs more than anything else here)
+            packet = msg.get_msgbuf() if targets else msg.pack(self._encoder)
+            self.tlog.write(t, packet)
+        self.sent += 1
+
+    def _home_message(self):
+        lat, lon, alt = self._home
+        return messages.home_position(self.ml, lat, lon, alt, self._t)
+
+    # -- answering ground stations --------------------------------------------------------------
+    def _answer_requests(self) -> None:
+        for conn in self.links:
+            received, bad = link.receive(conn, limit=50)
+            self.bad_packets += bad
+            for msg in received:
+                self._answer(conn, msg)
+
+    def _for_us(self, msg) -> bool:
+        target = getattr(msg, "target_system", 0)
+        return target in (0, self.system_id)
+
+    def _answer(self, conn, msg) -> None:
+        ml, kind, t = self.ml, msg.get_type(), self._t
+        if not self._for_us(msg):
+            return
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if kind == "PARAM_REQUEST_LIST":
+            for index in range(len(self.params)):
+                self._emit(self._param_value(index), t, conn)
+        elif kind in ("PARAM_REQUEST_READ", "PARAM_SET"):
+            index = self._param_index(msg)
+            if index is not None:
+                self._emit(self._param_value(index), t, conn)  # read-only: PARAM_SET gets the current value
+        elif kind == "MISSION_REQUEST_LIST":
+            count = len(self._points) if getattr(msg, "mission_type", 0) == ml.MAV_MISSION_TYPE_MISSION else 0
+            mission_type = getattr(msg, "mission_type", 0)
+            self._emit(ml.MAVLink_mission_count_message(*src, count, mission_type), t, conn)
+        elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            if 0 <= msg.seq < len(self._points) and getattr(msg, "mission_type", 0) == ml.MAV_MISSION_TYPE_MISSION:
+                item = mission_item(ml, self._points, msg.seq, self._home[2], *src)
+                self._emit(item, t, conn)
+            else:
+                ack = ml.MAVLink_mission_ack_message(*src, ml.MAV_MISSION_INVALID_SEQUENCE,
+                                                     getattr(msg, "mission_type", 0))
+                self._emit(ack, t, conn)
+        elif kind in ("MISSION_COUNT", "MISSION_CLEAR_ALL", "MISSION_SET_CURRENT"):
+            ack = ml.MAVLink_mission_ack_message(*src, ml.MAV_MISSION_DENIED, getattr(msg, "mission_type", 0))
+            self._emit(ack, t, conn)
+        elif kind == "COMMAND_LONG":
+            self._answer_command(conn, msg, src)
+
+    def _answer_command(self, conn, msg, src) -> None:
+        ml, t = self.ml, self._t
+        wants_home = msg.command == MAV_CMD_GET_HOME_POSITION or (
+            msg.command == MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == HOME_POSITION_ID
+        )
+        result = ml.MAV_RESULT_ACCEPTED if wants_home else ml.MAV_RESULT_UNSUPPORTED
+        self._emit(ml.MAVLink_command_ack_message(msg.command, result, 0, 0, *src), t, conn)
+        if wants_home:
+            self._emit(self._home_message(), t, conn)
+
+    def _param_index(self, msg) -> int | None:
+        names = list(self.params)
+        index = getattr(msg, "param_index", -1)
+        if 0 <= index < len(names):
+            return index
+        name = msg.param_id.decode("ascii", "replace") if isinstance(msg.param_id, bytes) else msg.param_id
+        name = name.rstrip("\x00")
+        return names.index(name) if name in names else None
+
+    def _param_value(self, index: int):
+        name = list(self.params)[index]
+        return self.ml.MAVLink_param_value_message(
+            name.encode("ascii"), self.params[name], self.ml.MAV_PARAM_TYPE_REAL32, len(self.params), index
+        )
+
+
+def make_sinks(mavlink_urls: list[str], tlog_path: Path | None, *, system_id: int = 1, component_id: int = 1,
+               rates: dict[str, float] | None = None) -> list:
+    """The sinks for `taxitest run --mavlink URL... --tlog FILE`: one TelemetrySink, or none when both are absent."""
+    if not mavlink_urls and tlog_path is None:
+        return []
+    if not 1 <= system_id <= 255:
+        raise InputError(f"--mavlink-sysid {system_id}: expected 1..255")
+    if not 0 <= component_id <= 255:
+        raise InputError(f"--mavlink-compid {component_id}: expected 0..255 (ground stations expect 1)")
+    resolve_rates(rates)
+    links = [link.open_link(url, system_id, component_id) for url in mavlink_urls]
+    tlog = TlogWriter(Path(tlog_path)) if tlog_path is not None else None
+    return [TelemetrySink(links, tlog, system_id=system_id, component_id=component_id, rates=rates)]

@@ -1,0 +1,40 @@
+"""Telemetry logs (.tlog): repeated [uint64 big-endian µs since the Unix epoch][one MAVLink packet].
+
+This is the format mavlogdump, MAVProxy, MAVExplorer and QGroundControl's replay read. The
+writer stores what we send (pymavlink's own logfile only records what it receives). Timestamps
+are the run's start wall time plus simulated time, so a replay plays in simulated time.
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+from pathlib import Path
+
+from taxitest.errors import InputError
+
+_STAMP = struct.Struct(">Q")
+
+
+class TlogWriter:
+    """Append-only tlog file; epoch [s since the Unix epoch] is the wall time of simulated t = 0."""
+
+    def __init__(self, path: Path, epoch: float | None = None):
+        self.path = Path(path)
+        self.epoch = time.time() if epoch is None else float(epoch)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "wb")
+        except OSError as exc:
+            raise InputError(f"--tlog {self.path}: cannot write the file ({exc.strerror})") from None
+        self.packets = 0
+
+    def write(self, t_sim: float, packet: bytes) -> None:
+        """Record one packed MAVLink packet sent at simulated time t_sim [s]."""
+        usec = int(round((self.epoch + t_sim) * 1e6))
+        self._file.write(_STAMP.pack(usec) + bytes(packet))
+        self.packets += 1
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
