@@ -67,6 +67,7 @@ class Reference:
         self.turn_radius = turn_radius
         self.length = float(segments.s0[-1] + segments.length[-1])
         self.duration = float(profile.t0[-1] + profile.dt[-1])
+        self._segment_ends, _, _ = self.at_length(segments.s0 + segments.length)
 
     @staticmethod
     def straight(start, end, speed: float) -> "Reference":
@@ -135,40 +136,33 @@ class Reference:
 
     def project(self, point) -> tuple[float, float]:
         """Nearest point of the path to a point [m]: (s along the path [m], signed cross-track
-        distance [m], left of the direction of travel positive)."""
+        distance [m], left of the direction of travel positive). All segments are tried at once."""
         q = np.asarray(point, dtype=float)
         seg = self._seg
-        best = (math.inf, 0.0, 0.0)  # (distance, s, signed cross-track)
-        for i in range(len(seg.s0)):
-            L, kap, th0 = seg.length[i], seg.kappa[i], seg.theta0[i]
-            if kap == 0.0:
-                t0 = np.array([math.cos(th0), math.sin(th0)])
-                sigma = float(np.clip((q - seg.start[i]) @ t0, 0.0, L))
-            else:
-                rel = q - seg.center[i]
-                # Angle swept from the arc's start radius to q's radius, in the direction of travel.
-                sign = 1.0 if kap > 0 else -1.0
-                r0 = seg.start[i] - seg.center[i]
-                phi0 = math.atan2(r0[1], r0[0])
-                phi = math.atan2(rel[1], rel[0])
-                dphi = sign * (phi - phi0)
-                dphi = (dphi + math.pi) % (2 * math.pi) - math.pi
-                span = L * abs(kap)
-                if dphi < 0.0 or dphi > span:
-                    # Outside the arc's angular range: the nearer end.
-                    d_start = np.linalg.norm(q - seg.start[i])
-                    p_end, _, _ = self.at_length(seg.s0[i] + L)
-                    sigma = 0.0 if d_start <= np.linalg.norm(q - p_end) else L
-                else:
-                    sigma = dphi / abs(kap)
-            s = float(seg.s0[i] + sigma)
-            foot, theta, _ = self.at_length(s)
-            r = q - foot
-            dist = float(np.hypot(*r))
-            if dist < best[0] - 1e-12:
-                cross = math.cos(theta) * r[1] - math.sin(theta) * r[0]
-                best = (dist, s, dist if cross >= 0 else -dist)
-        return best[1], best[2]
+        is_arc = seg.kappa != 0.0
+        tangent0 = np.stack([np.cos(seg.theta0), np.sin(seg.theta0)], axis=-1)
+        sigma = np.clip(np.einsum("ij,ij->i", q - seg.start, tangent0), 0.0, seg.length)
+        if np.any(is_arc):
+            # Angle swept from each arc's start radius to q's radius, in the direction of travel.
+            sign = np.sign(seg.kappa)
+            r0 = seg.start - seg.center
+            rel = q - seg.center
+            dphi = sign * (np.arctan2(rel[:, 1], rel[:, 0]) - np.arctan2(r0[:, 1], r0[:, 0]))
+            dphi = (dphi + math.pi) % (2 * math.pi) - math.pi
+            span = seg.length * np.abs(seg.kappa)
+            inside = (dphi >= 0.0) & (dphi <= span)
+            # Outside an arc's angular range the nearer of its two ends is the foot.
+            nearer_start = np.linalg.norm(q - seg.start, axis=1) <= np.linalg.norm(q - self._segment_ends, axis=1)
+            arc_sigma = np.where(inside, dphi / np.where(is_arc, np.abs(seg.kappa), 1.0),
+                                 np.where(nearer_start, 0.0, seg.length))
+            sigma = np.where(is_arc, arc_sigma, sigma)
+        s_all = seg.s0 + sigma
+        foot, theta, _ = self.at_length(s_all)
+        r = q - foot
+        dist = np.hypot(r[:, 0], r[:, 1])
+        i = int(np.argmin(dist))
+        cross = math.cos(theta[i]) * r[i, 1] - math.sin(theta[i]) * r[i, 0]
+        return float(s_all[i]), float(dist[i] if cross >= 0 else -dist[i])
 
 
 def build_reference(

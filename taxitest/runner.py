@@ -38,12 +38,6 @@ class StepStats:
     h_obs_min: float = math.inf
     violation_s: float = 0.0
 
-    def add(self, h_ref: float, h_obs: float, dt: float):
-        self.h_ref_min = min(self.h_ref_min, h_ref)
-        self.h_obs_min = min(self.h_obs_min, h_obs)
-        if h_ref < 0 or h_obs < 0:
-            self.violation_s += dt
-
 
 @dataclass
 class Loop:
@@ -84,32 +78,32 @@ class Loop:
         if state.status:
             return Outcome("plant_stopped", state.t, state.status)
         n_steps = int(math.ceil(self.duration / plant.dt - 1e-9))
-        stats = StepStats()
         pending: tuple | None = None
+        held_t: list[float] = []  # the plant states of the current hold, judged together when it ends
+        held_p: list[np.ndarray] = []
         u = np.zeros(2)
         for k in range(n_steps + 1):
             t = k * plant.dt
             self._t = t
             p = state.x[:2]
-            h_ref, h_obs, _ = self.monitor.evaluate(t, p)
             control = k % hold == 0
-            reached = t >= self.earliest_goal_time and float(np.linalg.norm(p - self.goal)) <= self.goal_tolerance
+            reached = t >= self.earliest_goal_time and math.dist(p, self.goal) <= self.goal_tolerance
             final = reached or k == n_steps
             if pending is not None and (not control or final):
-                stats.add(h_ref, h_obs, plant.dt)
+                held_t.append(t)
+                held_p.append(p)
             if final:
                 if pending is not None:
-                    self._emit(pending, stats)
+                    self._emit(pending, held_t, held_p)
                 if reached:
                     return Outcome("reached_goal", t, "", time_to_goal=t)
                 return Outcome("timeout", t, f"goal not reached within {self.duration:g} s")
             if control:
                 if pending is not None:
-                    self._emit(pending, stats)
+                    self._emit(pending, held_t, held_p)
                 u, cinfo = controller.make_step(t, state.x.copy())
-                pending = (t, state, u, cinfo, h_ref, h_obs)
-                stats = StepStats()
-                stats.add(h_ref, h_obs, plant.dt)
+                pending = (t, state, u, cinfo)
+                held_t, held_p = [t], [p]
                 if self.pacer is not None:
                     self.pacer.wait_until(t)
                 if self.progress is not None:
@@ -117,17 +111,20 @@ class Loop:
             state = plant.step(u)
             if state.status or not np.all(np.isfinite(state.x)):
                 self._t = state.t
-                self._emit(pending, stats)
+                self._emit(pending, held_t, held_p)
                 return Outcome("plant_stopped", state.t, state.status or "plant state is not finite (NaN or inf)")
         raise AssertionError("unreachable: the loop returns at its last step")
 
-    def _emit(self, pending, stats: StepStats):
-        t, state, u, cinfo, h_ref, h_obs = pending
+    def _emit(self, pending, held_t: list[float], held_p: list[np.ndarray]):
+        t, state, u, cinfo = pending
+        h_ref, h_obs, _ = self.monitor.evaluate(np.asarray(held_t), np.asarray(held_p))
+        unsafe = (h_ref < 0) | (h_obs < 0)
+        stats = StepStats(float(h_ref.min()), float(h_obs.min()), float(np.count_nonzero(unsafe)) * self.plant.dt)
         ref = self.monitor.reference.sample(t)
         _, cross = self.monitor.reference.project(state.x[:2])
         record = StepRecord(
             t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=np.asarray(ref.p), theta_ref=float(ref.theta),
-            h_ref=h_ref, h_obs_min=h_obs, cross_track=float(cross), info=cinfo, raw=state.raw,
+            h_ref=float(h_ref[0]), h_obs_min=float(h_obs[0]), cross_track=float(cross), info=cinfo, raw=state.raw,
         )
         if self.on_step is not None:
             self.on_step(record, stats)

@@ -19,13 +19,16 @@ class SafetyMonitor:
     obstacles: Sequence[Obstacle]
     w: float  # corridor half-width [m]
 
-    def evaluate(self, t: float, p: np.ndarray) -> tuple[float, float, float]:
-        """(h_ref [m²], smallest h_obs [m²] (+inf without obstacles), distance to p_ref(t) [m]) at time t [s]."""
+    def evaluate(self, t, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """At times t [s] (k,) and positions p [m] (k, 2): h_ref [m²], the smallest h_obs [m²] (+inf
+        without obstacles) and the distance to p_ref(t) [m], each of shape (k,)."""
+        t = np.asarray(t, dtype=float)
+        p = np.asarray(p, dtype=float)
         ref = self.reference.sample(t)
-        err = float(np.linalg.norm(p - ref.p))
+        err = np.linalg.norm(p - ref.p, axis=-1)
         h_ref = 0.5 * (self.w**2 - err**2)
-        h_obs = np.inf
+        h_obs = np.full(t.shape, np.inf)
         for ob in self.obstacles:
-            d2 = float(np.sum((p - ob.position(t)) ** 2))
-            h_obs = min(h_obs, 0.5 * (d2 - ob.safe_distance**2))
+            d2 = np.sum((p - ob.position(t)) ** 2, axis=-1)
+            h_obs = np.minimum(h_obs, 0.5 * (d2 - ob.safe_distance**2))
         return h_ref, h_obs, err
