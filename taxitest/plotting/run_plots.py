@@ -127,7 +127,10 @@ def _draw_h(ax, runs, column, label):
     ax.set_ylabel(label)
     ax.set_yscale("symlog", linthresh=1.0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no obstacles", transform=ax.transAxes, ha="center", color="0.5")
 
 
 def _barriers(path, runs):

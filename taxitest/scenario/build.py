@@ -63,7 +63,7 @@ def build_parts(scenario: Scenario) -> RunParts:
         _check_on_airport(scenario, airport, waypoints[0])
     else:
         route = _plan(scenario, airport, q, max_turn)
-        waypoints = np.asarray(route.xy, dtype=float)
+        waypoints = np.asarray(route.taxi_xy, dtype=float)  # stand manoeuvres (pushback, pivot) are not tracked
     try:
         reference = build_reference(
             waypoints, turn_radius=q, speed=r.speed, max_lateral_accel=r.max_lateral_accel,
@@ -143,7 +143,7 @@ def _check_on_airport(scenario: Scenario, airport, point: np.ndarray):
         best = min(best, float(np.linalg.norm(point - (a + f * ab))))
     if best > START_OFF_AIRPORT_M:
         raise InputError(
-            f"{scenario.source}: key route.line: the start ({point[0]:.0f}, {point[1]:.0f}) m is {best:.0f} m from the "
+            f"{scenario.source}: key route.line: the start ({point[0]:.0f}, {point[1]:.0f}) m is off the airport, {best:.0f} m from the "
             f"nearest taxiway of {airport.icao}; expected a start on the airport (within {START_OFF_AIRPORT_M:g} m)"
         )
 

@@ -232,8 +232,8 @@ def _controller(t: Table) -> ControllerSpec:
         if len(vec) != n or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 for v in vec):
             t.fail(key, f"expected {n} non-negative numbers, got {vec!r}")
     discrete_cbf = t.take("discrete_cbf", bool, False)
-    gamma = t.take("gamma", float, 0.3, low=1e-6, high=1.0)
-    slack_weight = t.take("slack_weight", float, 1e7, low=0.0)
+    gamma = t.take("gamma", float, 0.2, low=1e-6, high=1.0)
+    slack_weight = t.take("slack_weight", float, 1e6, low=0.0)
     pid = t.table("pid")
     gains = {
         name: pid.take(name, float, default, low=0.0)
@@ -302,6 +302,18 @@ def _obstacles(items: list, source: str) -> tuple[ObstacleSpec, ...]:
 
 def resolved_dict(s: Scenario) -> dict:
     """The scenario as a TOML-ready dict with every default filled in (None values are left out)."""
+    return _without_none(_resolved(s))
+
+
+def _without_none(value):
+    if isinstance(value, dict):
+        return {k: _without_none(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list):
+        return [_without_none(v) for v in value]
+    return value
+
+
+def _resolved(s: Scenario) -> dict:
     r, c = s.route, s.controller
     route = {
         "from": r.start, "to": r.goal, "nodes": list(r.nodes) if r.nodes else None,

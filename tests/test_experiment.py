@@ -1,0 +1,69 @@
+"""A whole scenario run, end to end, on a straight stretch of KLAF runway 10/28."""
+
+import json
+import tomllib
+
+import numpy as np
+import pytest
+
+from taxitest.experiment import run_scenario
+from taxitest.recorder import BASE_COLUMNS, read_log
+from taxitest.scenario import load_scenario
+
+# RWY 10 entry node of airports/KLAF.geojson and 150 m down runway 10 (true heading 100°).
+RUNWAY_LINE = "[[-1122.8, 174.5], [-975.1, 148.5]]"
+
+
+def write_scenario(tmp_path, extra: str = "", controller: str = "mpc_cbf") -> str:
+    path = tmp_path / "runway.toml"
+    path.write_text(
+        f'name = "runway"\nairport = "KLAF"\n[route]\nline = {RUNWAY_LINE}\nspeed = 3.0\n'
+        f'[controller]\ntype = "{controller}"\n' + extra
+    )
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def straight_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("run")
+    scenario = load_scenario(write_scenario(tmp))
+    return run_scenario(scenario, tmp / "out", progress=False)
+
+
+def test_results_folder_is_complete(straight_run):
+    out = straight_run.out_dir
+    for name in ("scenario.toml", "log.csv", "metrics.json", "trajectory.png", "barriers.png", "inputs.png"):
+        assert (out / name).stat().st_size > 0, name
+    log = read_log(out / "log.csv")
+    assert all(c in log for c in BASE_COLUMNS)
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("reached_goal", "rms_cross_track_m", "max_cross_track_m", "min_h_ref", "min_h_obs",
+                "time_in_violation_s", "time_to_goal_s", "solve_ms_median", "solve_ms_p95", "solve_ms_max",
+                "infeasible_steps", "cbf_active_steps"):
+        assert key in metrics, key
+
+
+def test_resolved_scenario_runs_again_unchanged(straight_run):
+    text = (straight_run.out_dir / "scenario.toml").read_text()
+    data = tomllib.loads(text)
+    assert data["controller"]["horizon"] == 20 and data["route"]["turn_radius"] == 5.0
+    again = load_scenario(straight_run.out_dir / "scenario.toml")
+    assert again.resolved == data
+
+
+def test_straight_reference_is_tracked_to_the_goal(straight_run):
+    m = straight_run.metrics
+    assert m["reached_goal"] and m["min_h_ref"] > 0 and m["time_in_violation_s"] == 0.0
+    log = read_log(straight_run.out_dir / "log.csv")
+    # the logged rows are one per control step at 10 Hz
+    assert np.allclose(np.diff(log["t"]), 0.1)
+    # converged: over the last 10 s the aircraft is on the line
+    tail = np.asarray(log["t"]) > log["t"][-1] - 10.0
+    assert np.max(np.abs(np.asarray(log["cross_track"])[tail])) < 0.05
+
+
+def test_logged_barrier_matches_its_definition(straight_run):
+    log = read_log(straight_run.out_dir / "log.csv")
+    err2 = (np.asarray(log["x"]) - log["x_ref"]) ** 2 + (np.asarray(log["y"]) - log["y_ref"]) ** 2
+    assert np.allclose(log["h_ref"], 0.5 * (8.0**2 - err2), atol=1e-6)
+    assert np.all(np.asarray(log["h_ref_min_hold"]) <= np.asarray(log["h_ref"]) + 1e-9)
