@@ -21,6 +21,9 @@ def mavutil():
     os.environ["MAVLINK20"] = "1"
     from pymavlink import mavutil as module
 
+    if module.mavlink.WIRE_PROTOCOL_VERSION != "2.0":
+        # imported earlier in this process without MAVLINK20: load the MAVLink 2 build of the dialect
+        module.set_dialect(module.current_dialect)
     return module
 
 

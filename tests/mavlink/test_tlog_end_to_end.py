@@ -1,0 +1,41 @@
+"""`taxitest run ... --tlog FILE`: the recorded stream reads back with pymavlink and matches log.csv."""
+
+import numpy as np
+import pytest
+
+from taxitest.cli import main
+from taxitest.frames import LocalFrame
+from taxitest.recorder import read_log
+
+pytest.importorskip("pymavlink")
+
+SCENARIO = (
+    'name = "runway_tlog"\nairport = "KLAF"\n[route]\nline = [[-1122.8, 174.5], [-1024.3, 157.2]]\nspeed = 3.0\n'
+    "[output]\nplots = false\n"
+)
+KLAF_REF = (40.412304, -86.936898)
+
+
+def test_tlog_positions_match_the_log(tmp_path):
+    from pymavlink import mavutil
+
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO)
+    tlog = tmp_path / "run.tlog"
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--tlog", str(tlog), "--mavlink-sysid", "42"]) == 0
+    log = read_log(out / "log.csv")
+    frame = LocalFrame(*KLAF_REF, 184.65)
+    lat, lon = frame.to_geodetic(np.asarray(log["x"]), np.asarray(log["y"]))
+    by_time = {round(t * 1000): i for i, t in enumerate(log["t"])}
+
+    conn = mavutil.mavlink_connection(str(tlog))
+    matched = 0
+    while (msg := conn.recv_match(type="GLOBAL_POSITION_INT")) is not None:
+        assert msg.get_srcSystem() == 42
+        i = by_time.get(msg.time_boot_ms)
+        assert i is not None, msg.time_boot_ms
+        assert abs(msg.lat / 1e7 - lat[i]) < 2e-7 and abs(msg.lon / 1e7 - lon[i]) < 2e-7
+        matched += 1
+    # 10 Hz stream over the whole run: one position per logged control step
+    assert matched >= 0.9 * len(log["t"])
