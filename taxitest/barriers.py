@@ -1,0 +1,153 @@
+"""Control barrier functions of the paper, with the corrected derivatives (DESIGN.md "Barrier functions, corrected").
+
+Both barriers are discs about a moving centre c(t) with r = p − c(t), q = v − ċ(t):
+
+    obstacle (keep out, σ = +1, ρ = Δ):   h_o = ½(‖r‖² − Δ²)
+    reference (keep in, σ = −1, ρ = w):   h_r = ½(w² − ‖r‖²)
+
+so with h = σ ½(‖r‖² − ρ²):  ḣ = σ rᵀq,  ḧ = σ(‖q‖² + rᵀ(v̇ − c̈)),  v̇ = −(f0/m) v + (u_F/m) e(θ) + d/m.
+For the obstacle this is ḣ_o = (p − p_o)ᵀ(v − v_o), ḧ_o = ‖v − v_o‖² + (p − p_o)ᵀ(v̇ − a_o); for the
+reference ḣ_r = (p − p_ref)ᵀ(v_ref − v), ḧ_r = (p − p_ref)ᵀ(a_ref − v̇) − ‖v_ref − v‖².
+
+HOCBF: ψ0 = h, ψ1 = ḣ + α0 h, condition ψ̇1 + α1 ψ1 = ḧ + (α0 + α1) ḣ + α0 α1 h ≥ 0, which is affine in u
+and free of u_τ: a·u + b ≥ 0 with a = [σ rᵀe(θ)/m, 0]. The disturbance d defaults to 0: the controller
+does not know it. All functions take x (..., 6), u (..., 2) and t (...) and broadcast.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from taxitest.aircraft import ModelParams
+from taxitest.dynamics import heading_vector
+
+CenterFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _dot(a, b):
+    return np.sum(a * b, axis=-1)
+
+
+@dataclass(frozen=True)
+class DiscBarrier:
+    """h = σ ½(‖p − c(t)‖² − ρ²) with its HOCBF gains.
+
+    name: for logs; sign σ: +1 keeps the vehicle out of the disc, −1 keeps it in; radius ρ [m];
+    alpha0, alpha1 [1/s]: class-K gains of ψ1 = ḣ + α0 h and ψ̇1 + α1 ψ1 ≥ 0; center(t) returns
+    the centre's position [m], velocity [m/s] and acceleration [m/s²], each (..., 2).
+    """
+
+    name: str
+    sign: float
+    radius: float
+    alpha0: float
+    alpha1: float
+    center: CenterFn
+
+    def _relative(self, x, t):
+        x = np.asarray(x, dtype=float)
+        c, c_dot, c_ddot = self.center(np.asarray(t, dtype=float))
+        return x[..., 0:2] - c, x[..., 2:4] - c_dot, c_ddot
+
+    def h(self, x, t):
+        """h(x, t) [m²]."""
+        r, _, _ = self._relative(x, t)
+        return self.sign * 0.5 * (_dot(r, r) - self.radius**2)
+
+    def h_dot(self, x, t):
+        """ḣ [m²/s]."""
+        r, q, _ = self._relative(x, t)
+        return self.sign * _dot(r, q)
+
+    def h_ddot(self, x, u, t, params: ModelParams, d=(0.0, 0.0)):
+        """ḧ [m²/s²] under the model with input u and disturbance force d [N]."""
+        x = np.asarray(x, dtype=float)
+        r, q, c_ddot = self._relative(x, t)
+        accel = _acceleration(x, u, params, d)
+        return self.sign * (_dot(q, q) + _dot(r, accel - c_ddot))
+
+    def psi0(self, x, t):
+        return self.h(x, t)
+
+    def psi1(self, x, t):
+        """ψ1 = ḣ + α0 h [m²/s]."""
+        return self.h_dot(x, t) + self.alpha0 * self.h(x, t)
+
+    def condition(self, x, t, params: ModelParams, d=(0.0, 0.0)):
+        """(a (..., 2), b (...)) with ψ̇1 + α1 ψ1 = a·u + b; a[..., 1] = 0 (no u_τ)."""
+        x = np.asarray(x, dtype=float)
+        r, q, c_ddot = self._relative(x, t)
+        k = params.friction / params.mass
+        drift = -k * x[..., 2:4] + np.asarray(d, dtype=float) / params.mass - c_ddot
+        h = self.sign * 0.5 * (_dot(r, r) - self.radius**2)
+        h_dot = self.sign * _dot(r, q)
+        b = self.sign * (_dot(q, q) + _dot(r, drift)) + (self.alpha0 + self.alpha1) * h_dot
+        b = b + self.alpha0 * self.alpha1 * h
+        a_force = self.sign * _dot(r, heading_vector(x[..., 4])) / params.mass
+        a = np.stack([a_force, np.zeros_like(a_force)], axis=-1)
+        return a, b
+
+    def condition_value(self, x, u, t, params: ModelParams, d=(0.0, 0.0)):
+        """ψ̇1 + α1 ψ1 at (x, u): must be ≥ 0."""
+        a, b = self.condition(x, t, params, d)
+        return _dot(a, np.asarray(u, dtype=float)) + b
+
+    def condition_gradients(self, x, u, t, params: ModelParams, d=(0.0, 0.0)):
+        """(value, ∂/∂x (..., 6), ∂/∂u (..., 2)) of the condition, for linearising it in the MPC."""
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
+        r, q, c_ddot = self._relative(x, t)
+        m, k = params.mass, params.friction / params.mass
+        s, a01, a_sum = self.sign, self.alpha0 * self.alpha1, self.alpha0 + self.alpha1
+        heading = heading_vector(x[..., 4])
+        accel = -k * x[..., 2:4] + (u[..., 0:1] / m) * heading + np.asarray(d, dtype=float) / m
+        rel_accel = accel - c_ddot
+        value = s * (_dot(q, q) + _dot(r, rel_accel) + a_sum * _dot(r, q) + a01 * 0.5 * (_dot(r, r) - self.radius**2))
+        normal = np.stack([-heading[..., 1], heading[..., 0]], axis=-1)
+        grad = np.zeros(value.shape + (6,))
+        grad[..., 0:2] = s * (rel_accel + a_sum * q + a01 * r)
+        grad[..., 2:4] = s * (2.0 * q + (a_sum - k) * r)
+        grad[..., 4] = s * u[..., 0] / m * _dot(r, normal)
+        grad_u = np.zeros(value.shape + (2,))
+        grad_u[..., 0] = s * _dot(r, heading) / m
+        return value, grad, grad_u
+
+    def h_gradient(self, x, t):
+        """(h, ∂h/∂x (..., 6)), for the discrete-time CBF h(x_{k+1}) ≥ (1 − γ) h(x_k)."""
+        x = np.asarray(x, dtype=float)
+        r, _, _ = self._relative(x, t)
+        grad = np.zeros(x.shape[:-1] + (6,))
+        grad[..., 0:2] = self.sign * r
+        return self.sign * 0.5 * (_dot(r, r) - self.radius**2), grad
+
+
+def _acceleration(x, u, params: ModelParams, d):
+    u = np.asarray(u, dtype=float)
+    k = params.friction / params.mass
+    return (
+        -k * x[..., 2:4]
+        + (u[..., 0:1] / params.mass) * heading_vector(x[..., 4])
+        + np.asarray(d, dtype=float) / params.mass
+    )
+
+
+def obstacle_barrier(obstacle, alpha0: float = 10.0, alpha1: float = 10.0) -> DiscBarrier:
+    """Keep at least obstacle.safe_distance Δ [m] from a taxitest.obstacles.Obstacle (static or moving)."""
+
+    def center(t):
+        return obstacle.position(t), obstacle.velocity_at(t), obstacle.acceleration_at(t)
+
+    return DiscBarrier(obstacle.name, 1.0, float(obstacle.safe_distance), alpha0, alpha1, center)
+
+
+def reference_barrier(reference, width: float = 8.0, alpha0: float = 10.0, alpha1: float = 10.0) -> DiscBarrier:
+    """Stay within width w [m] of the time-stamped reference point p_ref(t) (a Reference with sample(t))."""
+
+    def center(t):
+        sample = reference.sample(t)
+        return np.asarray(sample.p), np.asarray(sample.velocity), np.asarray(sample.acceleration)
+
+    return DiscBarrier("reference", -1.0, float(width), alpha0, alpha1, center)

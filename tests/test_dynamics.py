@@ -1,0 +1,87 @@
+"""The unicycle model: physics known answers and exact RK4 Jacobians against finite differences."""
+
+import numpy as np
+import pytest
+
+from taxitest.aircraft import ModelParams
+from taxitest.dynamics import derivative, derivative_jacobians, rk4_step, rk4_step_jacobians, state_from_pose
+
+PARAMS = ModelParams(mass=2.0, yaw_inertia=0.5, friction=0.3)
+
+
+def _fd_jacobian(fn, z, eps=1e-6):
+    cols = []
+    for i in range(len(z)):
+        dz = np.zeros_like(z)
+        dz[i] = eps
+        cols.append((fn(z + dz) - fn(z - dz)) / (2 * eps))
+    return np.stack(cols, axis=-1)
+
+
+def test_derivative_is_the_paper_model():
+    x = np.array([1.0, 2.0, 3.0, -1.0, np.pi / 6, 0.2])
+    u = np.array([4.0, -1.0])
+    d = np.array([0.5, -1.5])
+    f = derivative(x, u, PARAMS, d)
+    k = 0.3 / 2.0
+    expected_accel = -k * x[2:4] + 2.0 * np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)]) + d / 2.0
+    np.testing.assert_allclose(f, [3.0, -1.0, *expected_accel, 0.2, -2.0])
+
+
+def test_terminal_speed_under_constant_force_is_force_over_friction():
+    x = state_from_pose(0.0, 0.0, 0.3, 0.0)
+    for _ in range(3000):
+        x = rk4_step(x, [1.5, 0.0], 0.05, PARAMS)
+    np.testing.assert_allclose(np.hypot(x[2], x[3]), 1.5 / 0.3, rtol=1e-6)
+    np.testing.assert_allclose(np.arctan2(x[3], x[2]), 0.3, atol=1e-9)
+
+
+def test_rk4_is_fourth_order_on_a_turning_trajectory():
+    x0 = state_from_pose(0.0, 0.0, 0.0, 2.0)
+    x0[5] = 0.4
+    u = np.array([1.0, 0.3])
+
+    def run(dt, total=2.0):
+        x = x0
+        for _ in range(int(round(total / dt))):
+            x = rk4_step(x, u, dt, PARAMS)
+        return x
+
+    exact = run(0.001)
+    err_coarse = np.linalg.norm(run(0.1) - exact)
+    err_fine = np.linalg.norm(run(0.05) - exact)
+    assert 12.0 < err_coarse / err_fine < 20.0  # 2⁴ = 16
+
+
+def test_derivative_jacobians_match_finite_differences():
+    x = np.array([1.0, 2.0, 3.0, -1.0, 0.7, 0.2])
+    u = np.array([2.5, -1.0])
+    fx, fu = derivative_jacobians(x, u, PARAMS)
+    np.testing.assert_allclose(fx, _fd_jacobian(lambda z: derivative(z, u, PARAMS), x), atol=1e-8)
+    np.testing.assert_allclose(fu, _fd_jacobian(lambda z: derivative(x, z, PARAMS), u), atol=1e-8)
+
+
+@pytest.mark.parametrize("dt", [0.01, 0.1, 0.5])
+def test_rk4_jacobians_match_finite_differences(dt):
+    rng = np.random.default_rng(3)
+    d = np.array([-1.5, 0.4])
+    for _ in range(5):
+        x = rng.normal(size=6) * [10, 10, 2, 2, 2, 0.5]
+        u = rng.normal(size=2) * [2, 3]
+        x_next, a, b = rk4_step_jacobians(x, u, dt, PARAMS, d)
+        np.testing.assert_allclose(x_next, rk4_step(x, u, dt, PARAMS, d), atol=1e-12)
+        np.testing.assert_allclose(a, _fd_jacobian(lambda z: rk4_step(z, u, dt, PARAMS, d), x), atol=1e-7)
+        np.testing.assert_allclose(b, _fd_jacobian(lambda z: rk4_step(x, z, dt, PARAMS, d), u), atol=1e-7)
+
+
+def test_rk4_jacobians_vectorise_over_a_horizon():
+    rng = np.random.default_rng(4)
+    xs = rng.normal(size=(7, 6))
+    us = rng.normal(size=(7, 2))
+    x_next, a, b = rk4_step_jacobians(xs, us, 0.1, PARAMS)
+    assert a.shape == (7, 6, 6) and b.shape == (7, 6, 2)
+    for k in range(7):
+        xk, ak, bk = rk4_step_jacobians(xs[k], us[k], 0.1, PARAMS)
+        np.testing.assert_allclose(x_next[k], xk)
+        np.testing.assert_allclose(a[k], ak)
+        np.testing.assert_allclose(b[k], bk)
