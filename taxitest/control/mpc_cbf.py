@@ -17,6 +17,12 @@ allocated for a fixed number of obstacles; unused rows are disabled by zero para
 With discrete_cbf=True each row is the discrete-time CBF h(x_{k+1}) ≥ (1 − γ) h(x_k) linearised
 about the same trajectory instead of the continuous HOCBF condition.
 
+Disturbance observer (ours, off by default as in the paper): with observer_gain L ∈ (0, 1] the
+controller estimates the unknown force d from how the measured velocity departs from its own
+one-step prediction, d̂ ← d̂ + L m (v_meas − v_pred)/dt, and predicts (dynamics and CBF rows) with
+d̂: offset-free MPC. It absorbs a constant crosswind and, on a real aircraft, the lumped
+longitudinal and lateral mismatch of the unicycle model.
+
 Failure policy (never silent): if Clarabel does not return an optimal (or optimal_inaccurate)
 solution, the step applies the next input of the shifted previous plan and reports
 "<status>:previous_plan"; after N consecutive failures (no plan left) it brakes: u_F = force_min,
@@ -62,7 +68,8 @@ class MpcCbf:
     cvxpy's compiled map and calls Clarabel itself (taxitest.control.clarabel_direct, fast),
     "cvxpy" calls problem.solve (the same problem, slower per step); input_reference: penalise
     u − u_ref (u_ref: the force that holds the reference against friction) instead of the paper's u,
-    which removes the paper cost's steady along-track lag.
+    which removes the paper cost's steady along-track lag; observer_gain: L of the disturbance
+    observer (0 = off, the paper's controller that never learns the wind).
     """
 
     def __init__(
@@ -88,6 +95,7 @@ class MpcCbf:
         solver_options: dict | None = None,
         backend: str = "direct",
         input_reference: bool = False,
+        observer_gain: float = 0.0,
     ):
         q = np.asarray(Q, dtype=float).reshape(-1)
         r = np.asarray(R, dtype=float).reshape(-1)
@@ -118,6 +126,11 @@ class MpcCbf:
         self.backend = backend
         self.input_reference = bool(input_reference)
         self.solver_options = dict(DEFAULT_SOLVER_OPTIONS if solver_options is None else solver_options)
+        if not 0.0 <= observer_gain <= 1.0:
+            raise ValueError(f"observer_gain must be in [0, 1], got {observer_gain}")
+        self.observer_gain = float(observer_gain)
+        self.disturbance = np.zeros(2)  # d̂ [N], the observer's estimate (stays 0 when it is off)
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # (x, u) of the previous step
         self._build(q, r, float(slack_weight))
         self._plan_x: np.ndarray | None = None
         self._plan_u: np.ndarray | None = None
@@ -197,6 +210,7 @@ class MpcCbf:
         times = t + self.dt * np.arange(self.horizon + 1)
         ref = self.reference.sample(times)
         x[4] = ref.theta[0] + wrap_angle(x[4] - ref.theta[0])  # the measured θ unwrapped near θ_ref
+        self._observe(x)
         self._set_reference(ref)
         self._set(self._x0, x)
         if self._plan_u is None:
@@ -221,7 +235,18 @@ class MpcCbf:
         else:
             u, info = self._fallback(x, status)
         info.solve_ms = 1e3 * (time.perf_counter() - start)
+        self._last = (x, u.copy())
         return u, info
+
+    def _observe(self, x: np.ndarray) -> None:
+        """Update d̂ from the velocity the model predicted for this step and the one measured."""
+        if self.observer_gain == 0.0 or self._last is None:
+            return
+        x_prev, u_prev = self._last
+        x_prev = x_prev.copy()
+        x_prev[4] = x[4] - wrap_angle(x[4] - x_prev[4])  # same branch of θ as the measurement
+        predicted = rk4_step(x_prev, u_prev, self.dt, self.model, self.disturbance)
+        self.disturbance = self.disturbance + self.observer_gain * self.model.mass * (x[2:4] - predicted[2:4]) / self.dt
 
     def predicted(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The last accepted plan (states (N+1, 6), inputs (N, 2)), e.g. for plots; None before the first."""
@@ -248,19 +273,20 @@ class MpcCbf:
         u_bar = np.tile([force, 0.0], (self.horizon, 1))
         x_bar = [x]
         for k in range(self.horizon):
-            x_bar.append(rk4_step(x_bar[-1], u_bar[k], self.dt, m))
+            x_bar.append(rk4_step(x_bar[-1], u_bar[k], self.dt, m, self.disturbance))
         return np.array(x_bar), u_bar
 
     def _shifted_plan(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         px, pu = self._plan_x, self._plan_u
         u_bar = np.vstack([pu[1:], pu[-1:]])
-        tail = rk4_step(px[-1], pu[-1], self.dt, self.model)
+        tail = rk4_step(px[-1], pu[-1], self.dt, self.model, self.disturbance)
         x_bar = np.vstack([x[None, :], px[2:], tail[None, :]])
         return x_bar, u_bar
 
     def _linearise(self, x_bar: np.ndarray, u_bar: np.ndarray, times: np.ndarray) -> None:
         n = self.horizon
-        f_bar, a, b = rk4_step_jacobians(x_bar[:n], u_bar, self.dt, self.model)
+        d = self.disturbance
+        f_bar, a, b = rk4_step_jacobians(x_bar[:n], u_bar, self.dt, self.model, d)
         self._set(self._pa, np.stack([a[:, i, j] for i, j in self._varying_a], axis=1))
         self._set(self._pb, np.stack([b[:, i, j] for i, j in self._varying_b], axis=1))
         self._set(self._c, f_bar - np.einsum("kij,kj->ki", a, x_bar[:n]) - np.einsum("kij,kj->ki", b, u_bar))
@@ -278,7 +304,7 @@ class MpcCbf:
                 g1[j], g0[j] = grad[1:], -decay * grad[:n]
                 bb[j] = lin[1:] - decay * lin[:n]
             else:
-                value, grad, grad_u = barrier.condition_gradients(x_bar[:n], u_bar, times[:n], self.model)
+                value, grad, grad_u = barrier.condition_gradients(x_bar[:n], u_bar, times[:n], self.model, d)
                 g0[j], f[j] = grad, grad_u[:, 0]
                 bb[j] = value - np.sum(grad * x_bar[:n], axis=1) - grad_u[:, 0] * u_bar[:, 0]
         self._set(self._g0, g0.reshape(-1, 6))

@@ -7,6 +7,7 @@ name the scenario file and the dotted key.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +54,12 @@ def build_parts(scenario: Scenario) -> RunParts:
         aircraft = load_aircraft(scenario.aircraft)
     except InputError as exc:
         raise _keyed(scenario, "aircraft", exc) from None
+    if scenario.model:
+        model = dataclasses.replace(aircraft.model, **scenario.model)
+        if model.force_min >= model.force_max or model.torque_min >= model.torque_max:
+            raise InputError(f"{scenario.source}: key model: force_min/torque_min must be below force_max/torque_max")
+        aircraft = dataclasses.replace(aircraft, model=model)
+    scenario.resolved["model"] = dataclasses.asdict(aircraft.model)
 
     r = scenario.route
     q = r.turn_radius if r.turn_radius is not None else aircraft.routing.turn_radius_m
@@ -223,6 +230,7 @@ def build_controller(parts: RunParts):
             model, parts.reference, obstacles, horizon=c.horizon, dt=dt, Q=c.q_diag, R=c.r_diag,
             w=c.w, alpha_ref=c.alpha_ref, alpha_obs=c.alpha_obs, reference_cbf=c.reference_cbf,
             discrete_cbf=c.discrete_cbf, gamma=c.gamma, slack_weight=c.slack_weight,
+            observer_gain=c.observer_gain, input_reference=c.input_reference,
         )
     from taxitest.control.pid_cbf import PidCbf, PidGains
 

@@ -57,6 +57,8 @@ class ControllerSpec:
     discrete_cbf: bool
     gamma: float
     slack_weight: float
+    observer_gain: float  # MPC disturbance observer L (0 = off, the paper's)
+    input_reference: bool  # MPC penalises u − u_ref instead of the paper's u
     pid_gains: dict[str, float]
 
 
@@ -102,6 +104,7 @@ class Scenario:
     plant: PlantSpec
     disturbance: DisturbanceSpec
     obstacles: tuple[ObstacleSpec, ...]
+    model: dict[str, float]  # overrides of the aircraft's [model] (the controller's unicycle and the unicycle plant)
     plots: bool
     resolved: dict = field(repr=False, compare=False, default_factory=dict)
 
@@ -131,6 +134,7 @@ def parse_scenario(data: dict, source: str, base_dir: Path | None = None) -> Sce
     plant = _plant(top.table("plant"))
     disturbance = _disturbance(top.table("disturbance"))
     obstacles = _obstacles(top.take("obstacles", list, []), source)
+    model = _model(top.table("model"))
     out = top.table("output")
     plots = out.take("plots", bool, True)
     out.finish()
@@ -160,6 +164,7 @@ def parse_scenario(data: dict, source: str, base_dir: Path | None = None) -> Sce
         plant=plant,
         disturbance=disturbance,
         obstacles=obstacles,
+        model=model,
         plots=plots,
     )
     object.__setattr__(scenario, "resolved", resolved_dict(scenario))
@@ -234,6 +239,8 @@ def _controller(t: Table) -> ControllerSpec:
     discrete_cbf = t.take("discrete_cbf", bool, False)
     gamma = t.take("gamma", float, 0.2, low=1e-6, high=1.0)
     slack_weight = t.take("slack_weight", float, 1e6, low=0.0)
+    observer_gain = t.take("observer_gain", float, 0.0, low=0.0, high=1.0)
+    input_reference = t.take("input_reference", bool, False)
     pid = t.table("pid")
     gains = {
         name: pid.take(name, float, default, low=0.0)
@@ -246,7 +253,8 @@ def _controller(t: Table) -> ControllerSpec:
     t.finish()
     return ControllerSpec(
         kind, rate_hz, w, alpha_ref, alpha_obs, reference_cbf, obstacle_cbf, horizon,
-        tuple(float(v) for v in q_diag), tuple(float(v) for v in r_diag), discrete_cbf, gamma, slack_weight, gains,
+        tuple(float(v) for v in q_diag), tuple(float(v) for v in r_diag), discrete_cbf, gamma, slack_weight,
+        observer_gain, input_reference, gains,
     )
 
 
@@ -266,6 +274,17 @@ def _disturbance(t: Table) -> DisturbanceSpec:
     )
     t.finish()
     return spec
+
+
+MODEL_KEYS = ("mass", "yaw_inertia", "friction", "force_min", "force_max", "torque_min", "torque_max",
+              "max_yaw_rate", "max_speed")
+
+
+def _model(t: Table) -> dict[str, float]:
+    """Optional overrides of the aircraft descriptor's [model] values (same names and units)."""
+    values = {k: t.take(k, float, None) for k in MODEL_KEYS}
+    t.finish()
+    return {k: v for k, v in values.items() if v is not None}
 
 
 def _obstacles(items: list, source: str) -> tuple[ObstacleSpec, ...]:
@@ -340,6 +359,7 @@ def _resolved(s: Scenario) -> dict:
             "alpha_obs": list(c.alpha_obs), "reference_cbf": c.reference_cbf, "obstacle_cbf": c.obstacle_cbf,
             "horizon": c.horizon, "q_diag": list(c.q_diag), "r_diag": list(c.r_diag),
             "discrete_cbf": c.discrete_cbf, "gamma": c.gamma, "slack_weight": c.slack_weight,
+            "observer_gain": c.observer_gain, "input_reference": c.input_reference,
             "pid": dict(c.pid_gains),
         },
         "plant": {"type": s.plant.kind, "rate_hz": s.plant.rate_hz},
@@ -348,6 +368,7 @@ def _resolved(s: Scenario) -> dict:
             "wind_speed": s.disturbance.wind_speed, "wind_from_deg": s.disturbance.wind_from_deg,
         },
         "obstacles": obstacles,
+        "model": dict(s.model),
         "output": {"plots": s.plots},
     }
 
