@@ -1,0 +1,48 @@
+"""The paper's four conditions on KLAF (Purdue University Hangar 1 to runway 28), run from the
+scenario files in scenarios/, judged on the plant's logged barrier values.
+
+What the paper claims and what these runs show (numbers in README.md, "Results"):
+- MPC-CBF (with the disturbance observer, the code's braking bounds) reaches the hold point with
+  h_ref ≥ 0 and h_obs ≥ 0 at every plant step in all four conditions;
+- under the crosswind, the paper's MPC without the reference CBF is blown off the route, while the
+  paper's MPC-CBF stays near it, though its error to p_ref(t) exceeds w for a while (no observer);
+- PID-CBF with the paper's gains does not reach the goal safely.
+"""
+
+from pathlib import Path
+
+import pytest
+
+from taxitest.experiment import run_scenario
+from taxitest.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+pytestmark = pytest.mark.slow
+
+
+def _run(name: str, tmp_path_factory) -> dict:
+    scenario = load_scenario(SCENARIOS / f"{name}.toml")
+    return run_scenario(scenario, tmp_path_factory.mktemp(name), progress=False, plots=False).metrics
+
+
+@pytest.mark.parametrize("condition", ["none", "obstacles", "crosswind", "crosswind_obstacles"])
+def test_mpc_cbf_is_safe_in_all_four_conditions(condition, tmp_path_factory):
+    m = _run(f"klaf_mpc_{condition}", tmp_path_factory)
+    assert m["reached_goal"], m["status"]
+    assert m["min_h_ref"] >= 0.0
+    assert m["time_in_violation_s"] == 0.0
+    if "obstacles" in condition:
+        assert m["min_h_obs"] >= 0.0
+    else:
+        assert m["min_h_obs"] is None
+
+
+def test_without_the_reference_cbf_the_crosswind_pushes_mpc_out(tmp_path_factory):
+    """The paper's Fig. 4 in its own setting (u_F in [0, 4], no observer)."""
+    with_cbf = _run("klaf_mpc_crosswind_paper_bounds", tmp_path_factory)
+    without = _run("klaf_mpc_crosswind_no_ref_cbf", tmp_path_factory)
+    assert without["max_cross_track_m"] > 5 * 8.0 and not without["reached_goal"]
+    assert with_cbf["reached_goal"] and with_cbf["max_cross_track_m"] < 8.0
+    # but not "safe for all time": the tracking error to p_ref(t) exceeds w for a while
+    assert with_cbf["min_h_ref"] < 0.0
