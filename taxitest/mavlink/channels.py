@@ -14,6 +14,12 @@ Mode "actuators" (what an autopilot's mixer would output):
 MANUAL_CONTROL (a ground-station joystick, axes −1000..1000): x > 0 throttle, x < 0 brakes on
 both sides, r steering (positive right); mapped through the "actuators" rules.
 HIL_ACTUATOR_CONTROLS with the armed bit (mode & 128) clear means idle thrust and full brakes.
+
+Every decoded message is a Command: u for plants that take force and torque, plus the actuator
+positions themselves when the message (or the failsafe) gave positions. A plant with an
+`override` attribute (the JSBSim plant) is driven by those positions directly, bypassing its
+force/torque adapter: throttle as is, brake = the mean of the two sides, steer_cmd = steering
+(JSBSim steers right for a positive command).
 """
 
 from __future__ import annotations
@@ -31,8 +37,38 @@ FLAG_LOCKSTEP = 1
 
 
 @dataclass(frozen=True)
+class Actuators:
+    """Actuator positions: throttle 0..1, brakes 0..1 per side, steering −1..1 (positive = nose right)."""
+
+    throttle: float
+    brake_left: float
+    brake_right: float
+    steering: float
+
+    @staticmethod
+    def clipped(throttle: float, brake_left: float, brake_right: float, steering: float) -> "Actuators":
+        return Actuators(float(np.clip(throttle, 0.0, 1.0)), float(np.clip(brake_left, 0.0, 1.0)),
+                         float(np.clip(brake_right, 0.0, 1.0)), float(np.clip(steering, -1.0, 1.0)))
+
+    def jsbsim(self) -> tuple[float, float, float]:
+        """(throttle, brake, steer_cmd) for JsbsimPlant.override; its one brake command is the mean of the sides."""
+        return self.throttle, 0.5 * (self.brake_left + self.brake_right), self.steering
+
+
+IDLE_FULL_BRAKES = Actuators(0.0, 1.0, 1.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Command:
+    """One decoded command: u = [u_F, u_τ] for force/torque plants; actuators when positions were given."""
+
+    u: np.ndarray
+    actuators: Actuators | None = None
+
+
+@dataclass(frozen=True)
 class ChannelMap:
-    """Converts between MAVLink control channels and u; dt is the plant step [s] (for no-reverse braking)."""
+    """Converts between MAVLink control channels and commands; dt is the plant step [s] (for no-reverse braking)."""
 
     model: ModelParams
     dt: float
@@ -62,37 +98,40 @@ class ChannelMap:
         controls[1] = float(u[1]) / self.torque_scale
         return controls
 
-    def decode(self, controls, x: np.ndarray) -> np.ndarray:
-        """16 channels -> u, in this map's mode; NaN or infinite channels count as zero."""
+    def decode(self, controls, x: np.ndarray) -> Command:
+        """16 channels -> a Command, in this map's mode; NaN or infinite channels count as zero."""
         c = [float(v) if math.isfinite(v) else 0.0 for v in list(controls)[:4]] + [0.0] * 4
         if self.mode == "force_torque":
-            return self.clip(c[0] * self.force_scale, c[1] * self.torque_scale)
-        return self.actuators(c[0], c[1], c[2], c[3], x)
+            return Command(self.clip(c[0] * self.force_scale, c[1] * self.torque_scale))
+        return self.from_actuators(Actuators.clipped(c[0], c[1], c[2], c[3]), x)
 
     # -- actuator mode ---------------------------------------------------------------------------
+    def from_actuators(self, a: Actuators, x: np.ndarray) -> Command:
+        """Actuator positions -> a Command carrying them and their force/torque equivalent."""
+        return Command(self.actuators(a.throttle, a.brake_left, a.brake_right, a.steering, x), a)
+
     def actuators(self, throttle: float, brake_left: float, brake_right: float, steering: float,
                   x: np.ndarray) -> np.ndarray:
         """Throttle, brakes (0..1) and steering (−1..1, right positive) -> u, never reversing under brakes."""
         m = self.model
-        throttle = float(np.clip(throttle, 0.0, 1.0))
-        bl, br = float(np.clip(brake_left, 0.0, 1.0)), float(np.clip(brake_right, 0.0, 1.0))
-        steering = float(np.clip(steering, -1.0, 1.0))
+        a = Actuators.clipped(throttle, brake_left, brake_right, steering)
+        bl, br = a.brake_left, a.brake_right
         brake = 0.5 * (bl + br)
         theta, omega = float(x[4]), float(x[5])
         along = float(x[2]) * math.cos(theta) + float(x[3]) * math.sin(theta)  # forward speed [m/s]
-        u_f = throttle * m.force_max
+        u_f = a.throttle * m.force_max
         stop_force = m.mass * max(along, 0.0) / self.dt + u_f  # what brings the speed to 0 in one step [N]
         u_f -= min(brake * abs(m.force_min), max(stop_force, 0.0))
-        u_t = -steering * self.torque_scale + 0.5 * (bl - br) * self.torque_scale
+        u_t = -a.steering * self.torque_scale + 0.5 * (bl - br) * self.torque_scale
         damping = -m.yaw_inertia * omega / self.dt  # torque that stops the yaw in one step [N m]
         u_t += brake * float(np.clip(damping, -self.torque_scale, self.torque_scale))
         return self.clip(u_f, u_t)
 
-    def failsafe(self, x: np.ndarray) -> np.ndarray:
+    def failsafe(self, x: np.ndarray) -> Command:
         """Idle thrust and full brakes on both sides, steering centred."""
-        return self.actuators(0.0, 1.0, 1.0, 0.0, x)
+        return self.from_actuators(IDLE_FULL_BRAKES, x)
 
-    def manual(self, x_axis: int, r_axis: int, x: np.ndarray) -> np.ndarray:
-        """MANUAL_CONTROL axes (−1000..1000) -> u: x forward = throttle, x back = brakes, r = steering."""
+    def manual(self, x_axis: int, r_axis: int, x: np.ndarray) -> Command:
+        """MANUAL_CONTROL axes (−1000..1000) -> a Command: x forward = throttle, x back = brakes, r = steering."""
         fwd = float(np.clip(x_axis / 1000.0, -1.0, 1.0))
-        return self.actuators(max(fwd, 0.0), max(-fwd, 0.0), max(-fwd, 0.0), r_axis / 1000.0, x)
+        return self.from_actuators(Actuators.clipped(max(fwd, 0.0), max(-fwd, 0.0), max(-fwd, 0.0), r_axis / 1000.0), x)

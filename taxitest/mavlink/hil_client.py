@@ -8,7 +8,9 @@ first state at or after each multiple of its dt (zero-order hold, like the in-pr
 every state is answered with one HIL_ACTUATOR_CONTROLS (armed, lockstep flag set) carrying the
 held command in the "force_torque" channel map.
 
-    python -m taxitest.mavlink.hil_client SCENARIO.toml --link tcp:127.0.0.1:4560 [--signing-key FILE]
+    python -m taxitest.mavlink.hil_client SCENARIO.toml --link tcp:127.0.0.1:4560 [--signing-key FILE] [--set K=V]
+
+Give it the scenario file and --set overrides the server was given, so both sides build the same run.
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ class HilClient:
         last_heard = time.monotonic()
         while time.monotonic() - last_heard < self.idle_timeout:
             self.conn.select(0.05)
-            received, _ = link.receive(self.conn, limit=200)
+            received, _ = link.receive(self.conn, limit=200, until=self._is_power_off)
             if received:
                 last_heard = time.monotonic()
             for msg in received:
@@ -65,9 +67,13 @@ class HilClient:
                     self._local = msg
                 elif kind == "HIL_STATE_QUATERNION":
                     self._answer(msg)
-                elif kind == "HEARTBEAT" and msg.system_status == self.ml.MAV_STATE_POWEROFF:
+                elif self._is_power_off(msg):
                     return self.records
         return self.records
+
+    def _is_power_off(self, msg) -> bool:
+        """The server's last word: a HEARTBEAT with state POWEROFF."""
+        return msg.get_type() == "HEARTBEAT" and msg.system_status == self.ml.MAV_STATE_POWEROFF
 
     def state_from(self, msg) -> np.ndarray:
         """x = [p_x, p_y, v_x, v_y, θ, ω] from HIL_STATE_QUATERNION (+ the LOCAL_POSITION_NED of the same step)."""
@@ -109,21 +115,29 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m taxitest.mavlink.hil_client", description=__doc__.splitlines()[0])
     parser.add_argument("scenario", help="the scenario file the server runs")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario value, as given to the server (repeatable)")
     parser.add_argument("--link", default="tcp:127.0.0.1:4560", help="the server's pymavlink URL")
     parser.add_argument("--signing-key", metavar="FILE", help="32-byte MAVLink 2 signing key")
-    parser.add_argument("--sysid", type=int, default=245, help="this client's MAVLink system id")
+    parser.add_argument("--sysid", type=int, default=245, help="this client's MAVLink system id (default 245)")
+    parser.add_argument("--idle-timeout", type=float, default=5.0, metavar="S",
+                        help="stop when the server is silent this long [s] (default 5)")
     args = parser.parse_args(argv)
     try:
-        parts = build_parts(load_scenario(args.scenario))
-        controller = build_controller(parts)
+        if not 1 <= args.sysid <= 255:
+            raise InputError(f"--sysid {args.sysid}: expected 1..255")
+        if not args.idle_timeout > 0:
+            raise InputError(f"--idle-timeout {args.idle_timeout}: expected a positive number of seconds")
         signing = SigningGuard(read_key(args.signing_key), link_id=1) if args.signing_key else None
+        parts = build_parts(load_scenario(args.scenario, args.overrides))
+        controller = build_controller(parts)
         conn = link.open_link(args.link, args.sysid, 1)
     except InputError as exc:
         print(f"hil_client: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    channels = ChannelMap(parts.aircraft.model, dt=0.01)
+    channels = ChannelMap(parts.aircraft.model, dt=1.0 / parts.scenario.plant.rate_hz)
     client = HilClient(controller, conn, frame=parts.info.frame, channels=channels,
-                       start_theta=parts.start.theta, signing=signing)
+                       start_theta=parts.start.theta, signing=signing, idle_timeout=args.idle_timeout)
     records = client.run()
     conn.close()
     print(f"hil_client: {len(records)} steps answered", file=sys.stderr)

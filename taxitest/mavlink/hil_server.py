@@ -15,6 +15,8 @@ Link loss: no command for longer than `timeout` [s of wall time] -> idle thrust 
 said once on stderr and flagged per step (ServerRecord.failsafe, HEARTBEAT state CRITICAL).
 In lockstep the wait for a command is that timeout; after it the server keeps stepping on its
 own at wall-clock pace with the failsafe command, and a fresh command resumes lockstep.
+Actuator positions (mode "actuators", MANUAL_CONTROL, the failsafe) drive a plant that has an
+`override` attribute (JSBSim) directly; force/torque commands clear the override (see channels.py).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import numpy as np
 from taxitest.frames import LocalFrame
 from taxitest.interfaces import Plant, PlantState, Pose
 from taxitest.mavlink import link, messages
-from taxitest.mavlink.channels import MODE_FLAG_ARMED, ChannelMap
+from taxitest.mavlink.channels import MODE_FLAG_ARMED, Actuators, ChannelMap, Command
 from taxitest.mavlink.signing import SigningGuard
 
 IDLE_RESEND_S = 0.1  # how often the start state is repeated while waiting for a first command [s]
@@ -40,8 +42,10 @@ IDLE_RESEND_S = 0.1  # how often the start state is repeated while waiting for a
 class ServerRecord:
     t: float  # simulated time after the step [s]
     x: np.ndarray
-    u: np.ndarray  # command held during the step
+    u: np.ndarray  # command held during the step (force/torque, or the equivalent of the actuator positions)
     failsafe: bool
+    actuators: Actuators | None = None  # the positions held, when the command gave positions
+    raw: dict = field(default_factory=dict)  # the plant's own values after the step (PlantState.raw)
 
 
 @dataclass
@@ -75,8 +79,9 @@ class HilServer:
         self.clock, self.sleep, self.say = clock, sleep, say
         self.ml = link.dialect()
         self.result = ServerResult()
-        self._pending: deque[np.ndarray] = deque()  # lockstep: one command per step
-        self._held: np.ndarray | None = None  # free run: the latest command
+        self._pending: deque[Command] = deque()  # lockstep: one command per step
+        self._held: Command | None = None  # free run: the latest command
+        self._direct = hasattr(plant, "override")  # the plant takes actuator positions itself
         self._last_command_wall: float | None = None
         self._failsafe = False
         self._state: PlantState | None = None
@@ -95,21 +100,28 @@ class HilServer:
         next_wall = self.clock()
         for _ in range(n_steps):
             if self.lockstep:
-                u = self._lockstep_command()
+                command = self._lockstep_command()
             else:
                 next_wall += self.plant.dt
                 self._sleep_until(next_wall)
-                u = self._free_run_command()
-            state = self.plant.step(u)
+                command = self._free_run_command()
+            state = self._step(command)
             self._accel = (np.asarray(state.x[2:4], float) - self._prev_v) / self.plant.dt
             self._prev_v = np.asarray(state.x[2:4], dtype=float)
             self._state = state
-            self.result.records.append(ServerRecord(state.t, state.x.copy(), np.asarray(u, float), self._failsafe))
+            self.result.records.append(ServerRecord(state.t, state.x.copy(), np.asarray(command.u, float),
+                                                    self._failsafe, command.actuators, dict(state.raw)))
             self._send_state(state)
             if state.status is not None:
                 self.result.status = f"plant: {state.status}"
                 break
         return self._finish()
+
+    def _step(self, command: Command) -> PlantState:
+        """One plant step holding command: positions straight to a plant that takes them, else u."""
+        if self._direct:
+            self.plant.override = command.actuators.jsbsim() if command.actuators is not None else None
+        return self.plant.step(command.u)
 
     def _finish(self) -> ServerResult:
         link.send(self.conn, messages.statustext(self.ml, f"taxitest serve: {self.result.status}"))
@@ -132,7 +144,7 @@ class HilServer:
                     return True
         return False
 
-    def _lockstep_command(self) -> np.ndarray:
+    def _lockstep_command(self) -> Command:
         wait = self.plant.dt if self._failsafe else self.timeout
         deadline = self.clock() + wait
         while not self._pending:
@@ -146,7 +158,7 @@ class HilServer:
         self._enter_failsafe()
         return self.channels.failsafe(self._state.x)
 
-    def _free_run_command(self) -> np.ndarray:
+    def _free_run_command(self) -> Command:
         self._poll(0.0)
         if self._last_command_wall is None or self.clock() - self._last_command_wall > self.timeout:
             self._enter_failsafe()
@@ -191,13 +203,14 @@ class HilServer:
         kind = msg.get_type()
         x = self._state.x
         if kind == "HIL_ACTUATOR_CONTROLS":
-            u = self.channels.decode(msg.controls, x) if msg.mode & MODE_FLAG_ARMED else self.channels.failsafe(x)
+            armed = msg.mode & MODE_FLAG_ARMED
+            command = self.channels.decode(msg.controls, x) if armed else self.channels.failsafe(x)
             if self.lockstep:
                 if msg.time_usec < messages.time_usec(self._state.t):
                     self.result.counters.stale += 1
                     return
-                self._pending.append(u)
-            self._held = u
+                self._pending.append(command)
+            self._held = command
         elif kind == "MANUAL_CONTROL" and not self.lockstep:
             if getattr(msg, "target", 0) not in (0, self._system_id()):
                 return

@@ -14,11 +14,13 @@ import struct
 from taxitest.errors import InputError
 
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+NETWORK_SCHEMES = ("tcp", "tcpin", "udp", "udpin", "udpout", "udpbcast")
 
 
 def mavutil():
     """The pymavlink mavutil module, imported with MAVLink 2 enabled."""
-    os.environ["MAVLINK20"] = "1"
+    if os.environ.get("MAVLINK20") != "1":
+        os.environ["MAVLINK20"] = "1"
     from pymavlink import mavutil as module
 
     if module.mavlink.WIRE_PROTOCOL_VERSION != "2.0":
@@ -43,9 +45,20 @@ def encoder(system_id: int, component_id: int):
 def url_host(url: str) -> str | None:
     """The host part of a pymavlink URL such as tcpin:127.0.0.1:4560 (None when it has none)."""
     parts = url.split(":")
-    if len(parts) == 3 and parts[0] in ("tcp", "tcpin", "udp", "udpin", "udpout", "udpbcast"):
+    if len(parts) == 3 and parts[0] in NETWORK_SCHEMES:
         return parts[1]
     return None
+
+
+def check_network_url(url: str) -> None:
+    """A network URL must be SCHEME:HOST:PORT with a port 1..65535 (pymavlink's own errors are cryptic)."""
+    scheme = url.split(":", 1)[0]
+    if scheme not in NETWORK_SCHEMES:
+        return
+    parts = url.split(":")
+    port = parts[2] if len(parts) == 3 else ""
+    if not (len(parts) == 3 and parts[1] and port.isdigit() and 1 <= int(port) <= 65535):
+        raise InputError(f"link {url!r}: expected {scheme}:HOST:PORT with a port 1..65535, e.g. {scheme}:127.0.0.1:4560")
 
 
 def check_loopback(url: str, allow_remote: bool) -> None:
@@ -60,21 +73,26 @@ def check_loopback(url: str, allow_remote: bool) -> None:
 
 def open_link(url: str, system_id: int, component_id: int):
     """A pymavlink connection speaking MAVLink 2; a bad URL or a busy port is an InputError."""
+    check_network_url(url)
     mu = mavutil()
     try:
         conn = mu.mavlink_connection(
             url, source_system=system_id, source_component=component_id, robust_parsing=True, autoreconnect=False
         )
-    except Exception as exc:  # OSError for busy ports; pyserial/bare exceptions for unknown URL schemes
+    except OSError as exc:
+        hint = {98: "; is another server on that port?", 111: "; is the server running?"}.get(exc.errno, "")
+        raise InputError(f"cannot open MAVLink link {url!r}: {exc.strerror or exc}{hint}") from None
+    except Exception as exc:  # pyserial/bare exceptions for unknown URL schemes
         raise InputError(f"cannot open MAVLink link {url!r}: {exc}") from None
     conn.mav.WIRE_PROTOCOL_VERSION = "2.0"
     return conn
 
 
-def receive(conn, limit: int = 100) -> tuple[list, int]:
+def receive(conn, limit: int = 100, until=None) -> tuple[list, int]:
     """Read what is waiting without blocking: (decoded messages, count of malformed/rejected packets).
 
     Never raises on garbage: pymavlink's parse errors, struct errors and socket errors count as bad.
+    until(msg) -> True stops reading after msg (e.g. the peer's last word, before its socket closes).
     """
     mu = mavutil()
     messages, bad = [], 0
@@ -93,6 +111,8 @@ def receive(conn, limit: int = 100) -> tuple[list, int]:
             bad += 1
             continue
         messages.append(msg)
+        if until is not None and until(msg):
+            break
     return messages, bad
 
 

@@ -4,6 +4,11 @@ Every message is scheduled by SIMULATED time, so the same run always emits the s
 (a message with rate f [Hz] goes out on the first control step of each slot [k/f, (k+1)/f)).
 Requests from ground stations (parameters, mission download, home position) are read without
 blocking in update() and answered at once. Sending never feeds back into the run.
+
+The packets of one call (start, update, close) go out together: one write per link, i.e. one UDP
+datagram holding several MAVLink packets (as PX4 does; pymavlink, MAVProxy and QGroundControl
+parse datagrams as byte streams). The packets are the ones conn.mav.send would make, with the
+same sequence numbers and signatures; only the number of system calls differs.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ DEFAULT_RATES: dict[str, float] = {
     "NAMED_VALUE_FLOAT": 2.0,  # each of h_ref, h_obs_min, xtrack, solve_ms
 }
 
+DATAGRAM_BYTES = 1200  # flush a link's batch before it grows past this (below a 1500-byte MTU) [bytes]
 MAV_CMD_REQUEST_MESSAGE = 512
 MAV_CMD_GET_HOME_POSITION = 410
 HOME_POSITION_ID = 242
@@ -82,6 +88,7 @@ class TelemetrySink:
         self._home: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._points: list[tuple[float, float]] = []
         self._t = 0.0
+        self._batches: dict[int, list[bytes]] = {}  # per link (by index): packets not yet written
         self.params = {
             "TT_SYSID": float(system_id),
             "TT_COMPID": float(component_id),
@@ -100,6 +107,7 @@ class TelemetrySink:
         self._home = (float(lat), float(lon), float(info.elevation_m))
         self._points = route_points(info.frame, info.route_xy)
         self._emit(messages.statustext(self.ml, f"taxitest run {info.name}"), 0.0)
+        self._flush()
 
     def update(self, record: StepRecord) -> None:
         if self._info is None:
@@ -133,10 +141,12 @@ class TelemetrySink:
             for name, value in values.items():
                 if value is not None and math.isfinite(value):
                     self._emit(messages.named_value_float(ml, t, name, value), t)
+        self._flush()
 
     def close(self) -> None:
         if self._info is not None:
             self._emit(messages.statustext(self.ml, f"taxitest run {self._info.name} finished"), self._t)
+        self._flush()
         for conn in self.links:
             try:
                 conn.close()
@@ -148,15 +158,44 @@ class TelemetrySink:
 
     # -- sending -------------------------------------------------------------------------------
     def _emit(self, msg, t: float, to=None) -> None:
-        """Send msg on every link (or only on `to`) and record it in the tlog."""
-        targets = self.links if to is None else [to]
-        for conn in targets:
-            link.send(conn, msg)
+        """Queue msg for every link (or only for `to`) and record it in the tlog."""
+        packet = None
+        for index, conn in enumerate(self.links):
+            if to is None or conn is to:
+                packet = self._queue(index, conn, msg)
         if self.tlog is not None:
-            # the bytes the first link just sent (packing costs more than anything else here)
-            packet = msg.get_msgbuf() if targets else msg.pack(self._encoder)
-            self.tlog.write(t, packet)
+            # the bytes just packed for a link (packing costs more than anything else here)
+            self.tlog.write(t, packet if packet is not None else msg.pack(self._encoder))
         self.sent += 1
+
+    def _queue(self, index: int, conn, msg) -> bytes:
+        """Pack msg as conn.mav.send would (its sequence number and signing) and add it to the link's batch."""
+        mav = conn.mav
+        packet = msg.pack(mav)
+        mav.seq = (mav.seq + 1) % 256
+        mav.total_packets_sent += 1
+        mav.total_bytes_sent += len(packet)
+        batch = self._batches.get(index)
+        if batch and sum(map(len, batch)) + len(packet) > DATAGRAM_BYTES:
+            self._write(index, conn)
+            batch = None
+        if batch is None:
+            batch = self._batches[index] = []
+        batch.append(packet)
+        return packet
+
+    def _flush(self) -> None:
+        for index, conn in enumerate(self.links):
+            self._write(index, conn)
+
+    def _write(self, index: int, conn) -> None:
+        """One write of the link's batch; a vanished peer or a full socket is not an error for a stream."""
+        batch = self._batches.pop(index, None)
+        if batch:
+            try:
+                conn.write(b"".join(batch))
+            except OSError:
+                pass
 
     def _home_message(self):
         lat, lon, alt = self._home

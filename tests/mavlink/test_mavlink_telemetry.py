@@ -143,3 +143,33 @@ def test_answers_parameters_and_mission_over_udp():
     items = sorted(got["MISSION_ITEM_INT"], key=lambda m: m.seq)
     lat, lon = info.frame.to_geodetic(100.0, 80.0)
     assert items[2].x == round(lat * 1e7) and items[2].y == round(lon * 1e7)
+
+
+def test_udp_datagrams_carry_exactly_the_recorded_packets(tmp_path):
+    """Batching packs a step into one datagram: the bytes on the wire are the tlog's packets, in order,
+    with consecutive sequence numbers, and a pymavlink peer decodes every one."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs:
+        gcs.bind(("127.0.0.1", 0))
+        gcs.settimeout(0.5)
+        sinks = make_sinks([f"udpout:127.0.0.1:{gcs.getsockname()[1]}"], tmp_path / "run.tlog")
+        run_sink(sinks[0], klaf_run(), straight_records(30))
+        datagrams = []
+        try:
+            while True:
+                datagrams.append(gcs.recv(65536))
+        except socket.timeout:
+            pass
+    data = (tmp_path / "run.tlog").read_bytes()
+    packets, i = [], 0
+    while i < len(data):
+        length = data[i + 9]  # after the 8-byte stamp: 0xFD, payload length
+        packets.append(data[i + 8:i + 8 + 12 + length])
+        i += 8 + 12 + length
+    assert b"".join(datagrams) == b"".join(packets)
+    assert len(datagrams) < len(packets) and max(map(len, datagrams)) <= 1500
+    assert [p[4] for p in packets] == [k % 256 for k in range(len(packets))]
+    parser = link.encoder(255, 190)
+    decoded = [m for d in datagrams for m in (parser.parse_buffer(d) or [])]
+    assert len(decoded) == len(packets) == sinks[0].sent
