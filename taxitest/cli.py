@@ -13,7 +13,7 @@ import sys
 from taxitest.errors import EXIT_BAD_INPUT, InputError
 
 # Sub-command modules under taxitest.commands, each with add_parser(subparsers) that sets func.
-COMMANDS = ("airport", "plan", "run", "batch", "compare", "calibrate", "serve")
+COMMANDS = ("airport", "plan", "run", "batch", "compare", "mismatch", "calibrate", "serve")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -24,7 +24,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="taxitest", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="taxitest", description="A testbed for safe autonomous aircraft taxiing: airport routing, "
+                     "MPC-CBF and PID-CBF on the paper's unicycle model, JSBSim aircraft, MAVLink.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         try:

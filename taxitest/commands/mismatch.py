@@ -1,0 +1,64 @@
+"""`taxitest mismatch SCENARIO... --out DIR`: the model-mismatch study. Each scenario runs twice, on the
+unicycle plant (the controller's own model) and on the JSBSim plant (the aircraft on its gear), with
+everything else equal; the result is one overlay figure per scenario and a table of both plants.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from taxitest.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, InputError
+
+PLANTS = (("unicycle", ["plant.type=\"unicycle\"", "plant.rate_hz=100.0"]),
+          ("jsbsim", ["plant.type=\"jsbsim\"", "plant.rate_hz=120.0"]))
+
+
+def add_parser(sub):
+    p = sub.add_parser("mismatch", help="run scenarios on the unicycle and on the JSBSim plant and compare")
+    p.add_argument("scenarios", nargs="+", help="scenario files (TOML); their plant section is replaced")
+    p.add_argument("--out", default="results/mismatch", help="folder for the runs, figures and table")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override applied to every run (repeatable)")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from taxitest.commands.compare import table
+    from taxitest.experiment import run_scenario
+    from taxitest.plotting.run_plots import plot_comparison
+    from taxitest.recorder import read_log
+    from taxitest.scenario import load_scenario
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    worst = EXIT_OK
+    rows = []
+    for path in args.scenarios:
+        runs = []
+        for plant, overrides in PLANTS:
+            try:
+                scenario = load_scenario(path, list(args.overrides) + overrides)
+                result = run_scenario(scenario, out / scenario.name / plant, plots=False)
+            except InputError as exc:
+                print(f"taxitest: error: {exc}", file=sys.stderr)
+                worst = EXIT_BAD_INPUT
+                break
+            m = result.metrics
+            rows.append((f"{scenario.name} / {plant}", m))
+            runs.append((plant, result))
+            print(f"{scenario.name} on {plant}: {result.outcome.status} at t = {result.outcome.stopped_at:.1f} s")
+            if not result.ok and worst == EXIT_OK:
+                worst = EXIT_RUN_FAILED
+        if len(runs) == len(PLANTS):
+            parts = runs[0][1].parts
+            logs = [(plant, read_log(r.out_dir / "log.csv")) for plant, r in runs]
+            figure = plot_comparison(out / scenario.name / "mismatch.png", logs, parts.reference, parts.obstacles,
+                                     parts.scenario.controller.w, parts.airport)
+            print(f"  figure: {figure}")
+    if rows:
+        md = table(rows, markdown=True)
+        (out / "mismatch.md").write_text(md + "\n")
+        print(table(rows, markdown=False))
+        print(f"table: {out / 'mismatch.md'}")
+    return worst

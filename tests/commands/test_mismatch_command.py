@@ -1,0 +1,26 @@
+"""`taxitest mismatch`: one scenario on both plants, a table and an overlay figure."""
+
+import pytest
+
+from taxitest.cli import main
+
+SCENARIO = (
+    'name = "mismatch_line"\nairport = "KLAF"\naircraft = "c172p"\n'
+    "[route]\nline = [[-1122.8, 174.5], [-1063.7, 164.1]]\nspeed = 3.0\nstop_at_end = true\ndecel = 0.5\n"
+    "[output]\nplots = false\n"
+)
+
+
+@pytest.mark.jsbsim
+def test_mismatch_runs_both_plants_and_writes_table_and_figure(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO)
+    code = main(["mismatch", str(path), "--out", str(tmp_path / "out")])
+    text = capsys.readouterr().out
+    table = (tmp_path / "out" / "mismatch.md").read_text()
+    assert "mismatch_line / unicycle" in table and "mismatch_line / jsbsim" in table
+    assert (tmp_path / "out" / "mismatch_line" / "mismatch.png").stat().st_size > 0
+    for plant in ("unicycle", "jsbsim"):
+        assert (tmp_path / "out" / "mismatch_line" / plant / "log.csv").exists()
+        assert f"mismatch_line on {plant}: reached_goal" in text
+    assert code == 0
