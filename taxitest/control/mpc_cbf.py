@@ -17,6 +17,14 @@ allocated for a fixed number of obstacles; unused rows are disabled by zero para
 With discrete_cbf=True each row is the discrete-time CBF h(x_{k+1}) ≥ (1 − γ) h(x_k) linearised
 about the same trajectory instead of the continuous HOCBF condition.
 
+Row scaling (numerics, not a change of the problem): a CBF row far inside its safe set, e.g. an
+obstacle 200 m away, has a value of order 10⁶ next to rows of order 1, and Clarabel then declared the
+QP infeasible although every row has a slack (seen on the JSBSim c172p with two obstacles: removing
+any one row made it solve). Each row whose value at the linearisation point exceeds ROW_SCALE is
+divided by value / ROW_SCALE. Dividing by a positive number leaves the row's feasible set unchanged;
+rows near or past their boundary (value ≤ ROW_SCALE) are untouched, so their slack and its penalty
+mean what they did.
+
 Disturbance observer (ours, off by default as in the paper): with observer_gain L ∈ (0, 1] the
 controller estimates the unknown force d from how the measured velocity departs from its own
 one-step prediction, d̂ ← d̂ + L m (v_meas − v_pred)/dt, and predicts (dynamics and CBF rows) with
@@ -48,6 +56,9 @@ from taxitest.obstacles import Obstacle
 DEFAULT_Q = (1e3, 1e3, 1e3, 1e3, 1e3, 1e3)  # paper: Q = 10³ I (the authors' code weights θ by 10⁵)
 DEFAULT_R = (1e3, 1e3)  # paper: R = 10³ I
 _ACCEPTED = ("optimal", "optimal_inaccurate")
+# A CBF row whose value at the linearisation point exceeds this [m²/s², discrete m²] is divided by
+# value / ROW_SCALE (see the module docstring: row scaling).
+ROW_SCALE = 100.0
 # Iterative refinement roughly doubles Clarabel's time on this problem without changing the solution
 # measurably (checked against refinement on in the tests); the step is re-linearised anyway.
 DEFAULT_SOLVER_OPTIONS = {"iterative_refinement_enable": False}
@@ -307,6 +318,11 @@ class MpcCbf:
                 value, grad, grad_u = barrier.condition_gradients(x_bar[:n], u_bar, times[:n], self.model, d)
                 g0[j], f[j] = grad, grad_u[:, 0]
                 bb[j] = value - np.sum(grad * x_bar[:n], axis=1) - grad_u[:, 0] * u_bar[:, 0]
+        value = np.sum(g0 * x_bar[None, :n], axis=2) + bb + f * u_bar[None, :, 0]
+        if self.discrete_cbf:
+            value += np.sum(g1 * x_bar[None, 1:], axis=2)
+        scale = 1.0 / np.maximum(1.0, value / ROW_SCALE)[:, :, None]  # rows far inside their safe set
+        g0, g1, f, bb = g0 * scale, g1 * scale, f * scale[:, :, 0], bb * scale[:, :, 0]
         self._set(self._g0, g0.reshape(-1, 6))
         self._set(self._b, bb.reshape(-1))
         if self.discrete_cbf:

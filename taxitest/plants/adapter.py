@@ -13,6 +13,8 @@ Longitudinal (speed u along the body axis [m/s], measured acceleration a [m/s²]
     a_prop ≥ A_T(0): throttle = A_T⁻¹(a_prop), brakes 0
     a_prop < A_T(0): throttle 0, brake = A_B⁻¹(A_T(0) − a_prop)
 
+The aircraft follows the model's a_model for any f0: the descriptors' f0 is the tyre side grip of
+the model (large, see taxitest/calibration.py), not the aircraft's drag, which r(u) compensates.
 A_T(thr) [m/s²] is the static thrust map divided by the mass (jets: A_idle + (A_max − A_idle) thr²),
 A_B(b) [m/s²] the braking deceleration map; both are piecewise linear tables from calibration,
 monotone, and their inverses saturate at the table ends. Engine spool lag is left to the feedback
@@ -23,17 +25,28 @@ idle creep; u_ref and the integral reset.
 Lateral (yaw rate ω [rad/s], counter-clockwise positive):
 
     ω_ref  += (u_τ / I) dt, ω_ref ← ω on a new command, |ω_ref| ≤ ω_max
-    δ_ff    = atan(ω_ref (L + K u²) / u)             inverted bicycle model with understeer K [s²/m]
+    ω_ff    = ω_ref + τ(u) u_τ / I,  τ(u) = c_τ u    lead over the aircraft's yaw lag
+    δ_ff    = atan(ω_ff (L + K u²) / u)              inverted bicycle model with understeer K [s²/m]
     δ       = δ_ff + k_r (ω_ref − ω) + k_ri ∫(ω_ref − ω) dt,  |δ| ≤ δ_max
     steer_cmd = −δ / δ_max                           JSBSim steers right for a positive command
 
 with u floored at u_min in the feedforward. "A new command" is a change of u between two plant
 steps: the runner holds u between controller steps, so u_ref and ω_ref are the model's own
 prediction over one hold, started from the measured state.
+
+Why the lead term: the model's yaw is an integrator (ω̇ = u_τ / I) but the aircraft's yaw rate
+follows the steering with a first-order lag τ(u) ≈ c_τ u (c_τ = yaw_lag_s2_per_m, calibrated; 0.37 s
+for the c172p at 3 m/s). Without compensation ω trails the ramp ω_ref by τ u_τ / I, and because ω_ref
+restarts from the measured ω at every new command that lag is never made up: the MPC sees its yaw
+commands take effect late and over-corrects, a heading limit cycle at the yaw-rate bound (seen on the
+c172p: ±0.3 rad swings that grew until the corridor CBF went infeasible). For a first-order lag with
+ω = ω_ref at the start of the hold, steering for ω_ref + τ ω̇_ref makes ω follow the ramp exactly.
+c_τ = 0 gives the plain feedforward.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -55,10 +68,21 @@ class MonotoneMap:
             raise InputError(f"map needs ≥ 2 points, strictly increasing in both columns; got {self.xs} -> {self.ys}")
 
     def __call__(self, x: float) -> float:
-        return float(np.interp(x, self.xs, self.ys))
+        return _interp(x, self.xs, self.ys)
 
     def inverse(self, y: float) -> float:
-        return float(np.interp(y, self.ys, self.xs))
+        return _interp(y, self.ys, self.xs)
+
+
+def _interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
+    """np.interp for one scalar on a short table, in plain Python (np.interp costs ~3 µs per scalar call)."""
+    if x <= xs[0]:
+        return float(ys[0])
+    if x >= xs[-1]:
+        return float(ys[-1])
+    i = bisect.bisect_right(xs, x)
+    x0, x1, y0, y1 = xs[i - 1], xs[i], ys[i - 1], ys[i]
+    return float(y0 + (y1 - y0) * (x - x0) / (x1 - x0))
 
 
 @dataclass(frozen=True)
@@ -75,6 +99,7 @@ class AdapterParams:
     wheelbase: float  # L [m]
     max_steer: float  # δ_max [rad]
     understeer: float  # K [s²/m]
+    yaw_lag: float = 0.0  # c_τ [s²/m]: yaw-rate time constant per unit speed (lead term)
     speed_gain: float = 1.0  # k_u [1/s]
     speed_integral: float = 0.3  # k_i [1/s²]
     yaw_gain: float = 0.5  # k_r [rad per rad/s]
@@ -146,7 +171,8 @@ class Adapter:
         p, dt = self.p, self.dt
         self._w_ref = min(max(self._w_ref + u_tau / p.yaw_inertia * dt, -p.max_yaw_rate), p.max_yaw_rate)
         u = max(speed, p.min_steer_speed)
-        delta_ff = math.atan(self._w_ref * (p.wheelbase + p.understeer * u * u) / u)
+        w_ff = self._w_ref + p.yaw_lag * u * u_tau / p.yaw_inertia
+        delta_ff = math.atan(w_ff * (p.wheelbase + p.understeer * u * u) / u)
         error = self._w_ref - omega
         delta = delta_ff + p.yaw_gain * error + p.yaw_integral * self._yaw_int
         if abs(delta) < p.max_steer and speed >= p.stop_speed:

@@ -7,7 +7,11 @@ local ENU frame: x = [p_x, p_y, v_x, v_y, θ, ω] with θ = π/2 − ψ and ω =
 Starting on the ground: engines are set running before run_ic (no full-thrust lurch), the aircraft
 is placed so that its main-gear midpoint is at the requested pose, ground-trimmed
 (simulation/do_simple_trim = 2), then held on its brakes for start_hold_s while the engine settles;
-plant time starts after that. Aircraft are loaded from the project's copies (aircraft/jsbsim: the 737
+plant time starts after that. During the hold the throttle sits at start_throttle ([jsbsim], default 0):
+a jet spooled up from idle gives almost no thrust for ~2 s (737: 0.08 m/s² after 2 s at full throttle),
+while the reference leaves at v_ref at once, so the 737 fell 8 m behind and out of the corridor before it
+moved. Holding break-away thrust against the brakes (as crews do) removes that dead time; the brakes
+hold it easily (737 at 0.5: 1.0 m/s² of thrust against 6.5 m/s² of brake). Aircraft are loaded from the project's copies (aircraft/jsbsim: the 737
 without its network <input> ports, both with an external "wind" force) or, for other models, from
 JSBSim's own aircraft folder.
 """
@@ -21,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from taxitest.errors import InputError
-from taxitest.frames import LocalFrame, heading_to_theta, theta_to_heading
+from taxitest.frames import LocalFrame, theta_to_heading
 from taxitest.interfaces import PlantState, Pose
 from taxitest.plants.adapter import Adapter, AdapterParams, MonotoneMap
 from taxitest.plants.crosswind import WindApplier, WindSpec
@@ -43,7 +47,7 @@ class JsbsimConfig:
     wheelbase: float  # L [m]
     max_steer: float  # δ_max [rad]
     understeer: float  # K [s²/m]
-    yaw_lag_per_speed: float  # yaw-rate time constant / speed [s²/m] (calibration result, informative)
+    yaw_lag_per_speed: float  # yaw-rate time constant / speed [s²/m] (calibration; the adapter's yaw lead)
     resistance: tuple[float, float]  # r0 [m/s²], r2 [1/m]
     thrust: MonotoneMap  # throttle -> [m/s²]
     brake: MonotoneMap  # brake cmd -> [m/s²]
@@ -51,6 +55,7 @@ class JsbsimConfig:
     side_area: float  # [m²]
     front_area: float  # [m²]
     start_hold_s: float  # [s]
+    start_throttle: float  # throttle held against the brakes during the start hold (engine pre-spool)
     gains: dict
 
     @staticmethod
@@ -83,6 +88,7 @@ class JsbsimConfig:
             side_area=take("side_area_m2", float, 0.0, low=0.0),
             front_area=take("front_area_m2", float, 0.0, low=0.0),
             start_hold_s=take("start_hold_s", float, 6.0, low=0.0, high=60.0),
+            start_throttle=take("start_throttle", float, 0.0, low=0.0, high=1.0),
             gains=gains,
             **maps,
         )
@@ -103,6 +109,7 @@ def adapter_params(aircraft, cfg: JsbsimConfig) -> AdapterParams:
         wheelbase=cfg.wheelbase,
         max_steer=cfg.max_steer,
         understeer=cfg.understeer,
+        yaw_lag=cfg.yaw_lag_per_speed,
         **cfg.gains,
     )
 
@@ -140,6 +147,36 @@ def open_fdm(model: str, dt: float, aircraft_root: Path | None = None):
 def _wrap(a: float) -> float:
     """An angle [rad] wrapped to [−π, π) with scalar math (wrap_angle's numpy costs ~20 µs per step)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class _Nodes:
+    """Bound getters and setters of the properties read and written every step.
+
+    fdm["name"] looks the name up on every call (a write costs ~1.1 µs, a node's setter 0.15 µs);
+    these are looked up once per FGFDMExec.
+    """
+
+    def __init__(self, fdm, engines: int):
+        pm = fdm.get_property_manager()
+
+        def get(name):
+            return pm.get_node(name).get_double_value
+
+        def put(name):
+            return pm.get_node(name).set_double_value
+
+        self.r, self.psi, self.u = get("velocities/r-rad_sec"), get("attitude/psi-deg"), get("velocities/u-fps")
+        self.v_east, self.v_north = get("velocities/v-east-fps"), get("velocities/v-north-fps")
+        self.lat, self.lon = get("position/lat-geod-deg"), get("position/long-gc-deg")
+        self.throttle = get("fcs/throttle-cmd-norm[0]")
+        self.brake_left, self.brake_right = get("fcs/left-brake-cmd-norm"), get("fcs/right-brake-cmd-norm")
+        self.steer_cmd, self.steer_deg = get("fcs/steer-cmd-norm"), get("fcs/steer-pos-deg[0]")
+        self.thrust = [get(f"propulsion/engine[{i}]/thrust-lbs") for i in range(engines)]
+        self.wow = [get(f"gear/unit[{i}]/WOW") for i in range(3)]
+        self.set_throttle = [put(f"fcs/throttle-cmd-norm[{i}]") for i in range(engines)]
+        self.set_mixture = [put(f"fcs/mixture-cmd-norm[{i}]") for i in range(engines)]
+        self.set_brake_left, self.set_brake_right = put("fcs/left-brake-cmd-norm"), put("fcs/right-brake-cmd-norm")
+        self.set_steer = put("fcs/steer-cmd-norm")
 
 
 class JsbsimPlant:
@@ -190,6 +227,7 @@ class JsbsimPlant:
             raise InputError(f"start pose ({pose.x:.0f}, {pose.y:.0f}) m is more than 50 km from the airport")
         fresh, self._fresh = self._fresh, None
         self.fdm = fdm = fresh or open_fdm(self.aircraft.jsbsim_model, self.dt, self.aircraft_root)
+        self._nodes = _Nodes(fdm, self.config.engines)
         psi = float(theta_to_heading(pose.theta))
         fdm["ic/terrain-elevation-ft"] = self.elevation_m / FT
         fdm["ic/h-agl-ft"] = 3.0
@@ -208,7 +246,7 @@ class JsbsimPlant:
         self._winds = WindApplier(self.wind, self.config.side_area, self.config.front_area, mass_kg)
         self._winds.start(fdm)
         if pose.speed == 0.0:
-            self._actuate(0.0, 1.0, 0.0)
+            self._actuate(self.config.start_throttle, 1.0, 0.0)
             for _ in range(int(round(self.config.start_hold_s / self.dt))):
                 fdm.run()
         self._t = 0.0
@@ -242,20 +280,20 @@ class JsbsimPlant:
 
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, u: np.ndarray) -> PlantState:
-        fdm = self.fdm
+        n = self._nodes
         speed = self._last_speed
-        omega = -fdm["velocities/r-rad_sec"]
+        omega = -n.r()
         if self.override is not None:
             throttle, brake, steer = self.override
             info = None
         else:
-            info = self.adapter.step(np.asarray(u, float), speed, omega)
+            info = self.adapter.step(u, speed, omega)
             throttle, brake, steer = info.throttle, info.brake, info.steer_cmd
         self._actuate(throttle, brake, steer)
-        theta = float(heading_to_theta(fdm["attitude/psi-deg"]))
-        v_cg = np.array([fdm["velocities/v-east-fps"], fdm["velocities/v-north-fps"]]) * FT
-        self._winds.update(fdm, theta, v_cg)
-        fdm.run()
+        theta = math.pi / 2 - math.radians(n.psi())
+        v_cg = np.array([n.v_east() * FT, n.v_north() * FT])
+        self._winds.update(self.fdm, theta, v_cg)
+        self.fdm.run()
         self._t += self.dt
         state = self._state(info)
         self._accel = (state.raw["speed"] - speed) / self.dt
@@ -264,53 +302,54 @@ class JsbsimPlant:
         return state
 
     def _actuate(self, throttle: float, brake: float, steer: float) -> None:
-        fdm = self.fdm
-        for i in range(self.config.engines):
-            fdm[f"fcs/throttle-cmd-norm[{i}]"] = throttle
-            fdm[f"fcs/mixture-cmd-norm[{i}]"] = 1.0
-        fdm["fcs/left-brake-cmd-norm"] = brake
-        fdm["fcs/right-brake-cmd-norm"] = brake
-        fdm["fcs/steer-cmd-norm"] = steer
+        n = self._nodes
+        for set_throttle, set_mixture in zip(n.set_throttle, n.set_mixture):
+            set_throttle(throttle)
+            set_mixture(1.0)
+        n.set_brake_left(brake)
+        n.set_brake_right(brake)
+        n.set_steer(steer)
 
     def _state(self, info) -> PlantState:
-        fdm = self.fdm
-        lat, lon = fdm["position/lat-geod-deg"], fdm["position/long-gc-deg"]
+        n = self._nodes
+        lat, lon = n.lat(), n.lon()
         cx, cy = self.frame.to_local(lat, lon)
-        psi = fdm["attitude/psi-deg"]
+        psi = n.psi()
         theta = self._theta + _wrap(math.pi / 2 - math.radians(psi) - self._theta)  # continuous, no 2π jumps
         self._theta = theta
-        omega = -fdm["velocities/r-rad_sec"]
-        ve, vn = fdm["velocities/v-east-fps"] * FT, fdm["velocities/v-north-fps"] * FT
+        omega = -n.r()
+        ve, vn = n.v_east() * FT, n.v_north() * FT
         d = self._gear_offset
         c, s = math.cos(theta), math.sin(theta)
         # tracked point p = p_cg − d e(θ); its velocity v_cg − d ω e⊥(θ), e⊥ = (−sin θ, cos θ)
         x = np.array([cx - d * c, cy - d * s, ve + d * omega * s, vn - d * omega * c, theta, omega])
-        speed = fdm["velocities/u-fps"] * FT
+        speed = n.u() * FT
+        force = self._winds.force_body if hasattr(self, "_winds") else (0.0, 0.0)
         raw = {
-            "throttle": fdm["fcs/throttle-cmd-norm[0]"],
-            "brake_left": fdm["fcs/left-brake-cmd-norm"],
-            "brake_right": fdm["fcs/right-brake-cmd-norm"],
-            "steer_cmd": fdm["fcs/steer-cmd-norm"],
-            "steer_deg": fdm["fcs/steer-pos-deg[0]"],
+            "throttle": n.throttle(),
+            "brake_left": n.brake_left(),
+            "brake_right": n.brake_right(),
+            "steer_cmd": n.steer_cmd(),
+            "steer_deg": n.steer_deg(),
             "lat": lat,
             "lon": lon,
             "psi_deg": psi,
             "speed": speed,
             "ground_speed": math.hypot(ve, vn),
-            "thrust_n": sum(fdm[f"propulsion/engine[{i}]/thrust-lbs"] for i in range(self.config.engines)) * 4.4482216,
-            "wind_fx_n": float(self._winds.force_body[0]) if self.fdm and hasattr(self, "_winds") else 0.0,
-            "wind_fy_n": float(self._winds.force_body[1]) if self.fdm and hasattr(self, "_winds") else 0.0,
+            "thrust_n": sum(get() for get in n.thrust) * 4.4482216,
+            "wind_fx_n": float(force[0]),
+            "wind_fy_n": float(force[1]),
             "a_model": info.a_model if info else 0.0,
             "u_ref": info.u_ref if info else 0.0,
             "omega_ref": info.omega_ref if info else 0.0,
             "accel": self._accel,
         }
-        for i in range(3):
-            raw[f"wow_{i}"] = fdm[f"gear/unit[{i}]/WOW"]
+        for i, get in enumerate(n.wow):
+            raw[f"wow_{i}"] = get()
         return PlantState(self._t, x, raw, self._health(x, raw))
 
     def _health(self, x: np.ndarray, raw: dict) -> str | None:
-        if not all(math.isfinite(v) for v in x):
+        if not math.isfinite(x.sum()):  # a NaN or inf anywhere makes the sum non-finite
             return "diverged: non-finite state"
         for i in range(3):
             if raw[f"wow_{i}"] < 0.5:

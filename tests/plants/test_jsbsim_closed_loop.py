@@ -1,0 +1,79 @@
+"""Closed loop on real JSBSim: MPC-CBF drives the c172p and the 737 on KLAF; a diverging plant stops the run.
+
+The scenario runs take ~15 s each on this machine (about 15x real time); the divergence run ~1 s.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("jsbsim")
+
+from taxitest.experiment import run_scenario  # noqa: E402
+from taxitest.interfaces import ControlInfo  # noqa: E402
+from taxitest.recorder import CsvRecorder, read_log  # noqa: E402
+from taxitest.runner import Loop  # noqa: E402
+from taxitest.scenario.build import build_parts, build_plant  # noqa: E402
+from taxitest.scenario.schema import load_scenario  # noqa: E402
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios" / "jsbsim"
+# Distance to each obstacle may fall short of Δ by at most 1 cm (h_obs = ½(d² − Δ²) ≈ Δ (d − Δ)):
+# the c172p with the paper's two obstacles dips to h_obs = −0.05 m² (5 mm) where the MPC rides the
+# boundary with bang-bang force commands the engine cannot follow exactly (see the closed-loop report).
+H_OBS_TOLERANCE = 0.1  # [m²]
+
+pytestmark = [pytest.mark.slow, pytest.mark.jsbsim]
+
+
+def _used(log: dict, column: str) -> bool:
+    return bool(np.any(np.abs(np.asarray(log[column], float)) > 1e-3))
+
+
+@pytest.mark.parametrize(
+    "name, h_obs_tolerance",
+    [("klaf_c172p_mpc_obstacles", H_OBS_TOLERANCE), ("klaf_737_to_runway", 0.0)],
+)
+def test_mpc_cbf_drives_the_aircraft_to_the_hold_point_safely(tmp_path, name, h_obs_tolerance):
+    scenario = load_scenario(SCENARIOS / f"{name}.toml")
+    result = run_scenario(scenario, tmp_path, progress=False, plots=False)
+    m = result.metrics
+    assert m["reached_goal"], m["reason"]
+    assert m["min_h_ref"] >= 0.0
+    if scenario.obstacles:
+        assert m["min_h_obs"] >= -h_obs_tolerance
+    assert m["max_cross_track_m"] < 3.0  # the corridor is 8 m; tracking is far better than that
+    log = read_log(tmp_path / "log.csv")
+    for column in ("raw_throttle", "raw_brake_left", "raw_steer_cmd"):
+        assert _used(log, column), f"{column} never used"
+    steer = np.asarray(log["raw_steer_cmd"], float)
+    assert steer.min() < -0.1 and steer.max() > 0.1  # steered both ways
+
+
+class FullThrottle:
+    """A trivial controller: always the largest forward command, no torque."""
+
+    dt = 0.1
+
+    def make_step(self, t, x):
+        return np.array([50.0, 0.0]), ControlInfo(status="full_throttle")
+
+
+def test_a_diverging_plant_stops_the_run_with_its_status_and_keeps_the_log(tmp_path):
+    parts = build_parts(load_scenario(SCENARIOS / "klaf_737_to_runway.toml"))
+    plant = build_plant(parts)
+    recorder = CsvRecorder(tmp_path / "log.csv")
+    loop = Loop(plant=plant, controller=FullThrottle(), monitor=parts.monitor, start=parts.start, duration=120.0,
+                goal=np.array([1e6, 1e6]), goal_tolerance=1.0, info=parts.info, on_step=recorder)
+    try:
+        outcome = loop.run()
+    finally:
+        recorder.close()
+    assert outcome.status == "plant_stopped"
+    assert outcome.reason.startswith("overspeed")
+    assert 5.0 < outcome.stopped_at < 60.0
+    log = read_log(tmp_path / "log.csv")
+    assert recorder.rows == len(log["t"]) >= int(outcome.stopped_at / FullThrottle.dt)
+    assert float(log["t"][-1]) == pytest.approx(outcome.stopped_at, abs=0.11)
+    assert max(float(v) for v in log["raw_ground_speed"]) > 25.0  # it really sped up (60 kt = 30.9 m/s)
+    assert all(s == "full_throttle" for s in log["status"])
