@@ -33,11 +33,20 @@ def derivative(x, u, params: ModelParams, d=(0.0, 0.0)):
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
     d = np.asarray(d, dtype=float)
-    k = params.friction / params.mass
-    v = x[..., 2:4]
-    accel = -k * v + (u[..., 0:1] / params.mass) * heading_vector(x[..., 4]) + d / params.mass
-    omega_dot = u[..., 1:2] / params.yaw_inertia
-    return np.concatenate([v, accel, x[..., 5:6], omega_dot], axis=-1)
+    m = params.mass
+    k = params.friction / m
+    force = u[..., 0] / m
+    theta = x[..., 4]
+    if x.ndim >= u.ndim and x.ndim >= d.ndim:
+        out = np.empty_like(x)  # the common case; broadcast_shapes costs more than the arithmetic
+    else:
+        out = np.empty(np.broadcast_shapes(x.shape[:-1], u.shape[:-1], d.shape[:-1]) + (6,))
+    out[..., 0:2] = x[..., 2:4]
+    out[..., 2] = -k * x[..., 2] + force * np.cos(theta) + d[..., 0] / m
+    out[..., 3] = -k * x[..., 3] + force * np.sin(theta) + d[..., 1] / m
+    out[..., 4] = x[..., 5]
+    out[..., 5] = u[..., 1] / params.yaw_inertia
+    return out
 
 
 def derivative_jacobians(x, u, params: ModelParams):

@@ -67,6 +67,14 @@ class Reference:
         self.turn_radius = turn_radius
         self.length = float(segments.s0[-1] + segments.length[-1])
         self.duration = float(profile.t0[-1] + profile.dt[-1])
+        is_arc = segments.kappa != 0.0
+        base = np.where(is_arc[:, None], segments.center, segments.start)
+        self._geometry = {
+            "ax": base[:, 0].copy(), "ay": base[:, 1].copy(),
+            "b": np.divide(1.0, segments.kappa, out=np.zeros_like(segments.kappa), where=is_arc),
+            "c": np.where(is_arc, 0.0, 1.0),
+            "cos0": np.cos(segments.theta0), "sin0": np.sin(segments.theta0),
+        }
         self._segment_ends, _, _ = self.at_length(segments.s0 + segments.length)
 
     @staticmethod
@@ -81,35 +89,35 @@ class Reference:
         )
 
     def at_length(self, s):
-        """Geometry at path length s [m] (clipped to [0, length]): (p (...,2), theta, kappa)."""
-        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
-        seg = self._seg
-        k = np.clip(np.searchsorted(seg.s0, s, side="right") - 1, 0, len(seg.s0) - 1)
+        """Geometry at path length s [m] (clipped to [0, length]): (p (...,2), theta, kappa).
+
+        One formula for lines and arcs, p = a + b (sin θ, −cos θ) + c σ (cos θ0, sin θ0), with per-segment
+        a (start or centre), b (1/κ on arcs, 0 on lines), c (1 on lines, 0 on arcs) made once; this runs
+        several times per control step on short arrays, where numpy's call overhead is the cost."""
+        s = np.minimum(np.maximum(np.asarray(s, dtype=float), 0.0), self.length)
+        seg, g = self._seg, self._geometry
+        k = np.minimum(np.maximum(np.searchsorted(seg.s0, s, side="right") - 1, 0), len(seg.s0) - 1)
         sigma = s - seg.s0[k]
         kappa = seg.kappa[k]
         theta = seg.theta0[k] + kappa * sigma
-        th0 = seg.theta0[k]
-        is_arc = kappa != 0.0
-        tangent0 = np.stack([np.cos(th0), np.sin(th0)], axis=-1)
-        p_line = seg.start[k] + sigma[..., None] * tangent0
-        # On an arc: p = C − sign·q·n(θ) with n(θ) = (−sin θ, cos θ), sign·q = 1/κ.
-        inv_k = np.divide(1.0, kappa, out=np.zeros_like(kappa), where=is_arc)
-        p_arc = seg.center[k] - inv_k[..., None] * np.stack([-np.sin(theta), np.cos(theta)], axis=-1)
-        p = np.where(is_arc[..., None], p_arc, p_line)
+        b, c_sigma = g["b"][k], g["c"][k] * sigma
+        p = np.empty(s.shape + (2,))
+        p[..., 0] = g["ax"][k] + b * np.sin(theta) + c_sigma * g["cos0"][k]
+        p[..., 1] = g["ay"][k] - b * np.cos(theta) + c_sigma * g["sin0"][k]
         return p, theta, kappa
 
     def _s_of_t(self, t):
         prof = self._prof
-        tc = np.clip(t, 0.0, self.duration)
-        k = np.clip(np.searchsorted(prof.t0, tc, side="right") - 1, 0, len(prof.t0) - 1)
+        tc = np.minimum(np.maximum(t, 0.0), self.duration)
+        k = np.minimum(np.maximum(np.searchsorted(prof.t0, tc, side="right") - 1, 0), len(prof.t0) - 1)
         tau = np.minimum(tc - prof.t0[k], prof.dt[k])
-        v = prof.v0[k] + prof.alpha[k] * tau
-        s = prof.s0[k] + prof.v0[k] * tau + 0.5 * prof.alpha[k] * tau**2
-        alpha = prof.alpha[k]
+        v0, alpha = prof.v0[k], prof.alpha[k]
+        v = v0 + alpha * tau
+        s = prof.s0[k] + v0 * tau + 0.5 * alpha * tau**2
         outside = (t < 0.0) | (t > self.duration)
         v = np.where(outside, 0.0, np.maximum(v, 0.0))
         alpha = np.where(outside, 0.0, alpha)
-        return np.clip(s, 0.0, self.length), v, alpha
+        return np.minimum(np.maximum(s, 0.0), self.length), v, alpha
 
     def sample(self, t) -> ReferenceSample:
         """The reference at time(s) t [s]. Before 0: the start point; after duration: the end point,
@@ -117,10 +125,14 @@ class Reference:
         t = np.asarray(t, dtype=float)
         s, v, alpha = self._s_of_t(t)
         p, theta, kappa = self.at_length(s)
-        tangent = np.stack([np.cos(theta), np.sin(theta)], axis=-1)
-        normal = np.stack([-np.sin(theta), np.cos(theta)], axis=-1)
-        velocity = v[..., None] * tangent
-        acceleration = alpha[..., None] * tangent + (kappa * v**2)[..., None] * normal
+        c, sn = np.cos(theta), np.sin(theta)
+        lateral = kappa * v**2
+        velocity = np.empty(t.shape + (2,))
+        velocity[..., 0] = v * c
+        velocity[..., 1] = v * sn
+        acceleration = np.empty(t.shape + (2,))
+        acceleration[..., 0] = alpha * c - lateral * sn
+        acceleration[..., 1] = alpha * sn + lateral * c
         return ReferenceSample(t, p, theta, velocity, acceleration, kappa, s, v)
 
     def samples(self, dt: float) -> ReferenceSample:

@@ -117,13 +117,12 @@ class Loop:
 
     def _emit(self, pending, held_t: list[float], held_p: list[np.ndarray]):
         t, state, u, cinfo = pending
-        h_ref, h_obs, _ = self.monitor.evaluate(np.asarray(held_t), np.asarray(held_p))
+        h_ref, h_obs, ref = self.monitor.evaluate(np.asarray(held_t), np.asarray(held_p))
         unsafe = (h_ref < 0) | (h_obs < 0)
         stats = StepStats(float(h_ref.min()), float(h_obs.min()), float(np.count_nonzero(unsafe)) * self.plant.dt)
-        ref = self.monitor.reference.sample(t)
         _, cross = self.monitor.reference.project(state.x[:2])
         record = StepRecord(
-            t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=np.asarray(ref.p), theta_ref=float(ref.theta),
+            t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=ref.p[0], theta_ref=float(ref.theta[0]),
             h_ref=float(h_ref[0]), h_obs_min=float(h_obs[0]), cross_track=float(cross), info=cinfo, raw=state.raw,
         )
         if self.on_step is not None:

@@ -19,16 +19,16 @@ class SafetyMonitor:
     obstacles: Sequence[Obstacle]
     w: float  # corridor half-width [m]
 
-    def evaluate(self, t, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, t, p):
         """At times t [s] (k,) and positions p [m] (k, 2): h_ref [m²], the smallest h_obs [m²] (+inf
-        without obstacles) and the distance to p_ref(t) [m], each of shape (k,)."""
+        without obstacles), each of shape (k,), and the reference sampled at t."""
         t = np.asarray(t, dtype=float)
         p = np.asarray(p, dtype=float)
         ref = self.reference.sample(t)
-        err = np.linalg.norm(p - ref.p, axis=-1)
-        h_ref = 0.5 * (self.w**2 - err**2)
+        err2 = np.sum((p - ref.p) ** 2, axis=-1)
+        h_ref = 0.5 * (self.w**2 - err2)
         h_obs = np.full(t.shape, np.inf)
         for ob in self.obstacles:
             d2 = np.sum((p - ob.position(t)) ** 2, axis=-1)
             h_obs = np.minimum(h_obs, 0.5 * (d2 - ob.safe_distance**2))
-        return h_ref, h_obs, err
+        return h_ref, h_obs, ref

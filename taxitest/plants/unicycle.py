@@ -32,11 +32,11 @@ class UnicyclePlant:
 
     def step(self, u) -> PlantState:
         p = self.params
-        u = np.asarray(u, dtype=float).reshape(2)
-        applied = np.array([np.clip(u[0], p.force_min, p.force_max), np.clip(u[1], p.torque_min, p.torque_max)])
+        applied = np.array([min(max(float(u[0]), p.force_min), p.force_max),
+                            min(max(float(u[1]), p.torque_min), p.torque_max)])
         self._x = rk4_step(self._x, applied, self.dt, p, self.disturbance)
         self._steps += 1
-        status = None if np.all(np.isfinite(self._x)) else "unicycle state is not finite"
+        status = None if np.isfinite(self._x).all() else "unicycle state is not finite"
         return self._state(applied, status)
 
     def _state(self, applied, status=None) -> PlantState:
