@@ -221,7 +221,10 @@ def build_controller(parts: RunParts):
     s = parts.scenario
     c = s.controller
     model = parts.aircraft.model
-    obstacles = parts.obstacles if c.obstacle_cbf else []
+    # The controller may keep a margin beyond Δ (robustness to the plant it does not model); the safety
+    # monitor keeps judging with Δ itself.
+    obstacles = [dataclasses.replace(o, safe_distance=o.safe_distance + c.obstacle_margin) for o in parts.obstacles]
+    obstacles = obstacles if c.obstacle_cbf else []
     dt = 1.0 / c.rate_hz
     if c.kind == "mpc_cbf":
         from taxitest.control.mpc_cbf import MpcCbf

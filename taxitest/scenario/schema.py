@@ -58,6 +58,7 @@ class ControllerSpec:
     gamma: float
     slack_weight: float
     observer_gain: float  # MPC disturbance observer L (0 = off, the paper's)
+    obstacle_margin: float  # [m] the controller keeps Δ + margin; safety is still judged with Δ
     input_reference: bool  # MPC penalises u − u_ref instead of the paper's u
     pid_gains: dict[str, float]
 
@@ -240,6 +241,7 @@ def _controller(t: Table) -> ControllerSpec:
     gamma = t.take("gamma", float, 0.2, low=1e-6, high=1.0)
     slack_weight = t.take("slack_weight", float, 1e6, low=0.0)
     observer_gain = t.take("observer_gain", float, 0.0, low=0.0, high=1.0)
+    obstacle_margin = t.take("obstacle_margin", float, 0.0, low=0.0, high=50.0)
     input_reference = t.take("input_reference", bool, False)
     pid = t.table("pid")
     gains = {
@@ -254,7 +256,7 @@ def _controller(t: Table) -> ControllerSpec:
     return ControllerSpec(
         kind, rate_hz, w, alpha_ref, alpha_obs, reference_cbf, obstacle_cbf, horizon,
         tuple(float(v) for v in q_diag), tuple(float(v) for v in r_diag), discrete_cbf, gamma, slack_weight,
-        observer_gain, input_reference, gains,
+        observer_gain, obstacle_margin, input_reference, gains,
     )
 
 
@@ -359,7 +361,8 @@ def _resolved(s: Scenario) -> dict:
             "alpha_obs": list(c.alpha_obs), "reference_cbf": c.reference_cbf, "obstacle_cbf": c.obstacle_cbf,
             "horizon": c.horizon, "q_diag": list(c.q_diag), "r_diag": list(c.r_diag),
             "discrete_cbf": c.discrete_cbf, "gamma": c.gamma, "slack_weight": c.slack_weight,
-            "observer_gain": c.observer_gain, "input_reference": c.input_reference,
+            "observer_gain": c.observer_gain, "obstacle_margin": c.obstacle_margin,
+            "input_reference": c.input_reference,
             "pid": dict(c.pid_gains),
         },
         "plant": {"type": s.plant.kind, "rate_hz": s.plant.rate_hz},

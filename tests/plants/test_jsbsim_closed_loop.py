@@ -18,10 +18,6 @@ from taxitest.scenario.build import build_parts, build_plant  # noqa: E402
 from taxitest.scenario.schema import load_scenario  # noqa: E402
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios" / "jsbsim"
-# Distance to each obstacle may fall short of Δ by at most 1 cm (h_obs = ½(d² − Δ²) ≈ Δ (d − Δ)):
-# the c172p with the paper's two obstacles dips to h_obs = −0.05 m² (5 mm) where the MPC rides the
-# boundary with bang-bang force commands the engine cannot follow exactly (see the closed-loop report).
-H_OBS_TOLERANCE = 0.1  # [m²]
 
 pytestmark = [pytest.mark.slow, pytest.mark.jsbsim]
 
@@ -30,18 +26,15 @@ def _used(log: dict, column: str) -> bool:
     return bool(np.any(np.abs(np.asarray(log[column], float)) > 1e-3))
 
 
-@pytest.mark.parametrize(
-    "name, h_obs_tolerance",
-    [("klaf_c172p_mpc_obstacles", H_OBS_TOLERANCE), ("klaf_737_to_runway", 0.0)],
-)
-def test_mpc_cbf_drives_the_aircraft_to_the_hold_point_safely(tmp_path, name, h_obs_tolerance):
+@pytest.mark.parametrize("name", ["klaf_c172p_mpc_crosswind_obstacles", "klaf_737_to_runway"])
+def test_mpc_cbf_drives_the_aircraft_to_the_hold_point_safely(tmp_path, name):
     scenario = load_scenario(SCENARIOS / f"{name}.toml")
     result = run_scenario(scenario, tmp_path, progress=False, plots=False)
     m = result.metrics
     assert m["reached_goal"], m["reason"]
     assert m["min_h_ref"] >= 0.0
     if scenario.obstacles:
-        assert m["min_h_obs"] >= -h_obs_tolerance
+        assert m["min_h_obs"] >= 0.0  # judged with Δ; the controller plans with Δ + obstacle_margin
     assert m["max_cross_track_m"] < 3.0  # the corridor is 8 m; tracking is far better than that
     log = read_log(tmp_path / "log.csv")
     for column in ("raw_throttle", "raw_brake_left", "raw_steer_cmd"):
