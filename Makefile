@@ -4,7 +4,7 @@ PYTHON ?= python3.11
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test paper mismatch bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,6 +17,12 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q
+
+paper: $(STAMP)
+	$(VENV)/bin/taxitest batch scenarios/klaf_*.toml --out results/paper
+
+mismatch: $(STAMP)
+	$(VENV)/bin/taxitest mismatch scenarios/jsbsim/klaf_c172p_mpc_*.toml --out results/mismatch
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(VENV)/bin/python $$b || exit 1; done

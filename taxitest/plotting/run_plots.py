@@ -112,7 +112,7 @@ def _draw_unrolled(ax, runs, reference, obstacles, w):
     ax.set_xlabel("along-track s [m]")
     ax.set_ylabel("cross-track d [m] (left +)")
     ax.set_ylim(-2.5 * w, 2.5 * w)
-    ax.set_title("unrolled along the route: the corridor is |d| ≤ w (obstacles: static positions)")
+    ax.set_title("unrolled along the route (corridor: |d| ≤ w)")
     ax.legend(loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
 
