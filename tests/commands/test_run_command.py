@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -52,3 +53,15 @@ def test_unknown_override_key_is_bad_input(tmp_path, capsys):
 def test_missing_scenario_file(tmp_path, capsys):
     assert main(["run", str(tmp_path / "nope.toml")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_jsbsim_model_that_fails_to_load_is_bad_input(tmp_path):
+    c172p = (Path(__file__).resolve().parents[2] / "aircraft" / "c172p.toml").read_text()
+    descriptor = tmp_path / "ghost.toml"
+    descriptor.write_text(c172p.replace('jsbsim_model = "c172p"', 'jsbsim_model = "no_such_model"'))
+    text = f'aircraft = "{descriptor}"\n[route]\nline = [[-1122.8, 174.5], [-1063.7, 164.1]]\n[plant]\ntype = "jsbsim"\n'
+    result = _run(tmp_path, text)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
+    assert "no_such_model" in lines[0]
