@@ -25,6 +25,7 @@ from taxitest.aircraft import ModelParams
 from taxitest.dynamics import heading_vector
 
 CenterFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+_NORMAL_SIGN = np.array([-1.0, 1.0])  # (cos θ, sin θ) reversed times this = e⊥(θ) = (−sin θ, cos θ)
 
 
 def _dot(a, b):
@@ -95,24 +96,39 @@ class DiscBarrier:
         a, b = self.condition(x, t, params, d)
         return _dot(a, np.asarray(u, dtype=float)) + b
 
-    def condition_gradients(self, x, u, t, params: ModelParams, d=(0.0, 0.0)):
-        """(value, ∂/∂x (..., 6), ∂/∂u (..., 2)) of the condition, for linearising it in the MPC."""
+    def condition_gradients(self, x, u, t, params: ModelParams, d=(0.0, 0.0), center=None):
+        """(value, ∂/∂x (..., 6), ∂/∂u (..., 2)) of the condition, for linearising it in the MPC.
+
+        center: the centre's (position, velocity, acceleration) at t when the caller has it already
+        (the MPC samples the reference once per step), else center(t) is evaluated.
+        """
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
-        r, q, c_ddot = self._relative(x, t)
+        c, c_dot, c_ddot = self.center(np.asarray(t, dtype=float)) if center is None else center
+        r = x[..., 0:2] - c
+        q = x[..., 2:4] - c_dot
         m, k = params.mass, params.friction / params.mass
         s, a01, a_sum = self.sign, self.alpha0 * self.alpha1, self.alpha0 + self.alpha1
-        heading = heading_vector(x[..., 4])
-        accel = -k * x[..., 2:4] + (u[..., 0:1] / m) * heading + np.asarray(d, dtype=float) / m
-        rel_accel = accel - c_ddot
-        value = s * (_dot(q, q) + _dot(r, rel_accel) + a_sum * _dot(r, q) + a01 * 0.5 * (_dot(r, r) - self.radius**2))
-        normal = np.stack([-heading[..., 1], heading[..., 0]], axis=-1)
+        theta = x[..., 4]
+        force = u[..., 0] / m
+        # rows: q, relative acceleration v̇ − c̈, r, e(θ), e⊥(θ); their dot products with r in one matmul
+        batch = r.shape[:-1] if r.shape[:-1] == u.shape[:-1] else np.broadcast_shapes(r.shape[:-1], u.shape[:-1])
+        rows = np.empty(batch + (5, 2))
+        rows[..., 0, :] = q
+        rows[..., 3, 0] = np.cos(theta)
+        rows[..., 3, 1] = np.sin(theta)
+        rows[..., 4, :] = rows[..., 3, ::-1] * _NORMAL_SIGN
+        rows[..., 1, :] = -k * x[..., 2:4] + force[..., None] * rows[..., 3, :] + np.asarray(d, dtype=float) / m - c_ddot
+        rows[..., 2, :] = r
+        r_dot = (rows @ r[..., :, None])[..., 0]  # r·q, r·(v̇ − c̈), r·r, r·e, r·e⊥
+        q_q = q[..., 0] * q[..., 0] + q[..., 1] * q[..., 1]
+        value = s * (q_q + r_dot[..., 1] + a_sum * r_dot[..., 0] + a01 * 0.5 * (r_dot[..., 2] - self.radius**2))
         grad = np.zeros(value.shape + (6,))
-        grad[..., 0:2] = s * (rel_accel + a_sum * q + a01 * r)
+        grad[..., 0:2] = s * (rows[..., 1, :] + a_sum * q + a01 * r)
         grad[..., 2:4] = s * (2.0 * q + (a_sum - k) * r)
-        grad[..., 4] = s * u[..., 0] / m * _dot(r, normal)
+        grad[..., 4] = (s * force) * r_dot[..., 4]
         grad_u = np.zeros(value.shape + (2,))
-        grad_u[..., 0] = s * _dot(r, heading) / m
+        grad_u[..., 0] = (s / m) * r_dot[..., 3]
         return value, grad, grad_u
 
     def h_gradient(self, x, t):

@@ -14,6 +14,8 @@ u (..., 2), so a whole MPC horizon is linearised in one call.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from taxitest.aircraft import ModelParams
@@ -74,6 +76,8 @@ def derivative_jacobians(x, u, params: ModelParams):
 def rk4_step(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
     """One classical Runge-Kutta step of length dt [s] holding u and d."""
     x = np.asarray(x, dtype=float)
+    if x.shape == (STATE_SIZE,) and np.shape(u) == (INPUT_SIZE,) and np.shape(d) == (2,):
+        return _rk4_step_single(x, u, dt, params, d)
     k1 = derivative(x, u, params, d)
     k2 = derivative(x + 0.5 * dt * k1, u, params, d)
     k3 = derivative(x + 0.5 * dt * k2, u, params, d)
@@ -81,36 +85,105 @@ def rk4_step(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
     return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+def _rk4_step_single(x: np.ndarray, u, dt: float, params: ModelParams, d) -> np.ndarray:
+    """rk4_step of one state in plain floats: the same stages, ~10x fewer numpy calls."""
+    m = params.mass
+    k = params.friction / m
+    force, torque = float(u[0]) / m, float(u[1]) / params.yaw_inertia
+    dx, dy = float(d[0]) / m, float(d[1]) / m
+
+    def f(s):
+        return (s[2], s[3], -k * s[2] + force * math.cos(s[4]) + dx, -k * s[3] + force * math.sin(s[4]) + dy, s[5], torque)
+
+    x0 = x.tolist()
+    half = 0.5 * dt
+    k1 = f(x0)
+    k2 = f([a + half * b for a, b in zip(x0, k1)])
+    k3 = f([a + half * b for a, b in zip(x0, k2)])
+    k4 = f([a + dt * b for a, b in zip(x0, k3)])
+    w = dt / 6.0
+    return np.array([a + w * (p + 2.0 * q + 2.0 * r + s) for a, p, q, r, s in zip(x0, k1, k2, k3, k4)])
+
+
+_STAGE_C = (0.0, 0.5, 0.5, 1.0)  # RK4 stage offsets c_i
+_STAGE_W = (1.0, 2.0, 2.0, 1.0)  # RK4 stage weights w_i
+_STAGE_W_ARRAY = np.array(_STAGE_W)
+_NORMAL_SIGN = np.array([-1.0, 1.0])  # (cos, sin) reversed times this = (−sin, cos)
+
+
 def rk4_step_jacobians(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
     """x⁺ = rk4_step(x, u) and its exact Jacobians A = ∂x⁺/∂x (..., 6, 6), B = ∂x⁺/∂u (..., 6, 2).
 
-    The chain rule through the four stages: stage i is evaluated at x_i = x + c_i dt k_{i−1}, so
-    ∂k_i/∂x = F_x(x_i) (I + c_i dt ∂k_{i−1}/∂x) and ∂k_i/∂u = F_x(x_i) c_i dt ∂k_{i−1}/∂u + F_u(x_i).
+    The chain rule through the four stages (stage i at x_i = x + c_i dt k_{i−1}), written out for this
+    model rather than as 6×6 products (numpy's per-call cost dominates on a 20-step horizon). Only
+    θ_i enters nonlinearly; with a = u_F/m, e_i = e(θ_i), g_i = a ∂e/∂θ(θ_i), k = f0/m, h = dt:
+    ∂k_i^v/∂v = r_i I (r_1 = −k, r_i = −k(1 + c_i h r_{i−1})), and the velocity stages' derivatives
+    z_i with respect to (θ, ω, u_F, u_τ) follow z_i = −k c_i h z_{i−1} + drive_i with drive_i =
+    (g_i, c_i h g_i, e_i/m, c_i h c_{i−1} h g_i / I); the position stages' are c_i h z_{i−1}.
     """
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
-    batch = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
-    x = np.broadcast_to(x, batch + (6,))
-    eye = np.broadcast_to(np.eye(6), batch + (6, 6))
-    stages, dk_dx, dk_du = [], [], []
-    x_stage = x
-    for i, c in enumerate((0.0, 0.5, 0.5, 1.0)):
-        if i > 0:
-            x_stage = x + c * dt * stages[-1]
-        k = derivative(x_stage, u, params, d)
-        fx, fu = derivative_jacobians(x_stage, u, params)
-        if i == 0:
-            jx, ju = fx, fu
-        else:
-            jx = fx @ (eye + c * dt * dk_dx[-1])
-            ju = fx @ (c * dt * dk_du[-1]) + fu
-        stages.append(k)
-        dk_dx.append(jx)
-        dk_du.append(ju)
-    weights = (1.0, 2.0, 2.0, 1.0)
-    x_next = x + (dt / 6.0) * sum(w * k for w, k in zip(weights, stages))
-    a = eye + (dt / 6.0) * sum(w * j for w, j in zip(weights, dk_dx))
-    b = (dt / 6.0) * sum(w * j for w, j in zip(weights, dk_du))
+    d = np.asarray(d, dtype=float)
+    batch = x.shape[:-1] if x.shape[:-1] == u.shape[:-1] else np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+    h = float(dt)
+    m, inertia = params.mass, params.yaw_inertia
+    k = params.friction / m
+    c, w = _STAGE_C, _STAGE_W
+    if x.shape[:-1] != batch:
+        x = np.broadcast_to(x, batch + (6,))
+    if u.shape[:-1] != batch:
+        u = np.broadcast_to(u, batch + (2,))
+    theta, omega = x[..., 4], x[..., 5]
+    force = u[..., 0] / m
+    beta = u[..., 1] / inertia
+    # ω̇ = β is constant over the step, so the stages' headings are explicit: θ_i = θ + α_i ω + γ_i β
+    stage_col = (4,) + (1,) * len(batch)
+    alpha = np.array([0.0, 0.5 * h, 0.5 * h, h]).reshape(stage_col)
+    gamma = np.array([0.0, 0.0, 0.25 * h * h, 0.5 * h * h]).reshape(stage_col)
+    thetas = theta + alpha * omega + gamma * beta
+    heading = np.empty((4,) + batch + (2,))  # e_i
+    heading[..., 0] = np.cos(thetas)
+    heading[..., 1] = np.sin(thetas)
+    normal = heading[..., ::-1] * _NORMAL_SIGN  # ∂e/∂θ at θ_i
+    # stages of (p, v): st[i] = (v_i, k^v_i), v_i = v + c_i h k^v_{i−1}
+    push = force[..., None] * heading + d / m  # (u_F/m) e_i + d/m
+    v0 = x[..., 2:4]
+    st = np.empty((4,) + batch + (4,))
+    st[0, ..., 0:2] = v0
+    st[0, ..., 2:4] = push[0] - k * v0
+    for i in (1, 2, 3):
+        st[i, ..., 0:2] = v0 + (c[i] * h) * st[i - 1, ..., 2:4]
+        st[i, ..., 2:4] = push[i] - k * st[i, ..., 0:2]
+    x_next = np.empty(np.broadcast_shapes(batch, d.shape[:-1]) + (6,))
+    x_next[..., 0:4] = x[..., 0:4] + (_STAGE_W_ARRAY @ st.reshape(4, -1)).reshape(st.shape[1:]) * (h / 6.0)
+    x_next[..., 4] = theta + (h / 6.0) * (6.0 * omega + 3.0 * h * beta)
+    x_next[..., 5] = omega + h * beta
+    # derivatives of the velocity stages with respect to (θ, ω, u_F, u_τ): z (4, ..., 2, 4)
+    g = force[..., None] * normal  # g_i
+    coef = np.array([[1.0, c[i] * h, 0.0, c[i] * h * c[i - 1] * h / inertia if i >= 2 else 0.0] for i in range(4)])
+    z = g[..., None] * coef.reshape((4,) + (1,) * (g.ndim - 1) + (4,))
+    z[..., 2] = heading / m
+    for i in (1, 2, 3):
+        z[i] += (-k * c[i] * h) * z[i - 1]
+    r = [-k]
+    for i in (1, 2, 3):
+        r.append(-k * (1.0 + c[i] * h * r[-1]))
+    weights = np.array([[h / 6.0 * w[i] for i in range(4)],  # velocity rows: Σ w_i z_i
+                        [h / 6.0 * w[i + 1] * c[i + 1] * h if i < 3 else 0.0 for i in range(4)]])  # position rows
+    rows = (weights @ z.reshape(4, -1)).reshape((2,) + z.shape[1:])  # (2, ..., 2, 4)
+    a_const = np.eye(6)
+    a_const[0, 2] = a_const[1, 3] = h / 6.0 * (w[0] + sum(w[i] * (1.0 + c[i] * h * r[i - 1]) for i in (1, 2, 3)))
+    a_const[2, 2] = a_const[3, 3] = 1.0 + h / 6.0 * sum(w[i] * r[i] for i in range(4))
+    a_const[4, 5] = h
+    a = np.empty(batch + (6, 6))
+    a[...] = a_const
+    a[..., 0:2, 4:6] = rows[1, ..., 0:2]
+    a[..., 2:4, 4:6] = rows[0, ..., 0:2]
+    b = np.zeros(batch + (6, 2))
+    b[..., 0:2, :] = rows[1, ..., 2:4]
+    b[..., 2:4, :] = rows[0, ..., 2:4]
+    b[..., 4, 1] = 0.5 * h * h / inertia
+    b[..., 5, 1] = h / inertia
     return x_next, a, b
 
 

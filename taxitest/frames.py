@@ -34,6 +34,11 @@ class LocalFrame:
         x, y = self._proj(lon, lat)
         return x, y
 
+    def to_local_point(self, lat: float, lon: float) -> tuple[float, float]:
+        """to_local for one point of plain floats: the same projection without Proj.__call__'s
+        argument handling (a plant converts its position every step)."""
+        return self._proj.transform(lon, lat)
+
     def to_geodetic(self, x, y):
         """Local (x, y) [m] -> (lat, lon) [deg]; scalars or arrays."""
         lon, lat = self._proj(x, y, inverse=True)

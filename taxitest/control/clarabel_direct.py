@@ -86,7 +86,9 @@ class DirectClarabel:
         vec[self._constant_col] = 1.0
         for param, col, size in self._params:
             value = param.value if values is None else values[param.id]
-            vec[col : col + size] = np.asarray(value, dtype=float).reshape(-1, order="F")
+            if not isinstance(value, np.ndarray) or value.dtype != np.float64:
+                value = np.asarray(value, dtype=float)
+            vec[col : col + size] = value.ravel(order="F")
         return vec
 
     def data(self, values: dict | None = None):
@@ -95,6 +97,8 @@ class DirectClarabel:
         vec = self._param_vector(values)
         flat = self._a_map @ vec
         a = sp.csc_matrix((-flat[: self._a_nnz], self._a_indices, self._a_indptr), shape=(self._m, self._n))
+        if not a.has_canonical_format:  # solve() updates A by its nonzero values in this order
+            raise ValueError("DirectClarabel needs the conic A in canonical CSC form (sorted, no duplicates)")
         b = np.zeros(self._m)
         b[self._b_rows] = flat[self._a_nnz :]
         q = np.asarray(self._q_map @ vec).reshape(-1)[: self._n]
@@ -102,11 +106,19 @@ class DirectClarabel:
 
     def solve(self, values: dict | None = None) -> str:
         """Solve for the Parameters' values (or values, see data()); returns a cvxpy-style status."""
-        P, q, a, b = self.data(values)
         if self._solver is None:
+            P, q, a, b = self.data(values)
             self._solver = clarabel.DefaultSolver(P, q, a, b, self._cones, self._settings)
         else:
-            self._solver.update(q=q, A=a, b=b)
+            # A's pattern is fixed and canonical (checked in data()), so only its nonzero values are
+            # passed, and as lists: Clarabel reads a numpy array element by element (~5x slower than
+            # a list), and building a scipy matrix per solve costs more than the map itself.
+            vec = self._param_vector(values)
+            flat = self._a_map @ vec
+            b = np.zeros(self._m)
+            b[self._b_rows] = flat[self._a_nnz :]
+            q = (self._q_map @ vec)[: self._n]
+            self._solver.update(q=q.tolist(), A=(-flat[: self._a_nnz]).tolist(), b=b.tolist())
         solution = self._solver.solve()
         self.iterations = solution.iterations
         self.solve_time = solution.solve_time

@@ -132,6 +132,7 @@ class MpcCbf:
             reference, self.obstacles, w=w, alpha_ref=alpha_ref, alpha_obs=alpha_obs, reference_cbf=reference_cbf
         )
         self._n_rows = len(self.barriers) + (n_obs - len(self.obstacles))
+        self._reference_row = 0 if reference_cbf else None  # make_barriers puts the corridor first
         if backend not in ("direct", "cvxpy"):
             raise ValueError(f"backend must be 'direct' or 'cvxpy', got {backend!r}")
         self.backend = backend
@@ -159,6 +160,9 @@ class MpcCbf:
         n, m = self.horizon, self.model
         scale = max(q.max(), r.max())  # normalise the cost; the minimiser is unchanged
         self._varying_a, self._varying_b, a_const, b_const = _jacobian_structure(self.dt, m)
+        # (rows, cols) of the varying entries, to gather them from the horizon's Jacobians in one index
+        self._varying_a_index = tuple(np.array(self._varying_a, dtype=int).reshape(-1, 2).T)
+        self._varying_b_index = tuple(np.array(self._varying_b, dtype=int).reshape(-1, 2).T)
         self._x0 = cp.Parameter(6)
         x0 = cp.Variable(6)
         self._z = z = cp.Variable(6 * n)
@@ -232,7 +236,7 @@ class MpcCbf:
             iterations = 1
         status = "not_solved"
         for _ in range(iterations):
-            self._linearise(x_bar, u_bar, times)
+            self._linearise(x_bar, u_bar, times, ref)
             status = self._solve()
             if status not in _ACCEPTED:
                 break
@@ -294,13 +298,14 @@ class MpcCbf:
         x_bar = np.vstack([x[None, :], px[2:], tail[None, :]])
         return x_bar, u_bar
 
-    def _linearise(self, x_bar: np.ndarray, u_bar: np.ndarray, times: np.ndarray) -> None:
+    def _linearise(self, x_bar: np.ndarray, u_bar: np.ndarray, times: np.ndarray, ref) -> None:
+        """Set the dynamics and CBF Parameters about (x_bar, u_bar); ref: the reference sampled at times."""
         n = self.horizon
         d = self.disturbance
         f_bar, a, b = rk4_step_jacobians(x_bar[:n], u_bar, self.dt, self.model, d)
-        self._set(self._pa, np.stack([a[:, i, j] for i, j in self._varying_a], axis=1))
-        self._set(self._pb, np.stack([b[:, i, j] for i, j in self._varying_b], axis=1))
-        self._set(self._c, f_bar - np.einsum("kij,kj->ki", a, x_bar[:n]) - np.einsum("kij,kj->ki", b, u_bar))
+        self._set(self._pa, a[:, self._varying_a_index[0], self._varying_a_index[1]])
+        self._set(self._pb, b[:, self._varying_b_index[0], self._varying_b_index[1]])
+        self._set(self._c, f_bar - (a @ x_bar[:n, :, None])[:, :, 0] - (b @ u_bar[:, :, None])[:, :, 0])
         if not self._n_rows:
             return
         g0 = np.zeros((self._n_rows, n, 6))
@@ -315,7 +320,8 @@ class MpcCbf:
                 g1[j], g0[j] = grad[1:], -decay * grad[:n]
                 bb[j] = lin[1:] - decay * lin[:n]
             else:
-                value, grad, grad_u = barrier.condition_gradients(x_bar[:n], u_bar, times[:n], self.model, d)
+                center = (ref.p[:n], ref.velocity[:n], ref.acceleration[:n]) if j == self._reference_row else None
+                value, grad, grad_u = barrier.condition_gradients(x_bar[:n], u_bar, times[:n], self.model, d, center)
                 g0[j], f[j] = grad, grad_u[:, 0]
                 bb[j] = value - np.sum(grad * x_bar[:n], axis=1) - grad_u[:, 0] * u_bar[:, 0]
         value = np.sum(g0 * x_bar[None, :n], axis=2) + bb + f * u_bar[None, :, 0]

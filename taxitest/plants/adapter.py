@@ -125,6 +125,7 @@ class Adapter:
     def __init__(self, params: AdapterParams, dt: float):
         self.p = params
         self.dt = dt
+        self._idle = params.thrust_accel(0.0)  # A_T(0) [m/s²]
         self.reset(0.0, 0.0)
 
     def reset(self, speed: float, omega: float) -> None:
@@ -136,9 +137,9 @@ class Adapter:
 
     def step(self, u_cmd: np.ndarray, speed: float, omega: float) -> AdapterOutput:
         """Actuator commands for this step from the held command, speed u [m/s] and yaw rate ω [rad/s]."""
-        p, dt = self.p, self.dt
+        p = self.p
         u_f, u_tau = float(u_cmd[0]), float(u_cmd[1])
-        if self._last_u is None or u_f != self._last_u[0] or u_tau != self._last_u[1]:
+        if (u_f, u_tau) != self._last_u:
             self._u_ref, self._w_ref = speed, omega
             self._last_u = (u_f, u_tau)
         a_model = (u_f - p.friction * speed) / p.mass
@@ -156,7 +157,7 @@ class Adapter:
         a_des = a_model + p.speed_gain * error + p.speed_integral * self._speed_int
         r0, r2 = p.resistance
         a_prop = a_des + r0 + r2 * speed * speed
-        idle = p.thrust_accel(0.0)
+        idle = self._idle
         if a_prop >= idle:
             throttle, brake = p.thrust_accel.inverse(a_prop), 0.0
             saturated = a_prop >= p.thrust_accel.ys[-1]

@@ -215,6 +215,7 @@ class JsbsimPlant:
         self._accel = 0.0
         self._theta = 0.0
         self._last_speed = 0.0
+        self._winds: WindApplier | None = None
 
     # -- set-up -----------------------------------------------------------------------------------
     def reset(self, pose: Pose) -> PlantState:
@@ -291,14 +292,13 @@ class JsbsimPlant:
             throttle, brake, steer = info.throttle, info.brake, info.steer_cmd
         self._actuate(throttle, brake, steer)
         theta = math.pi / 2 - math.radians(n.psi())
-        v_cg = np.array([n.v_east() * FT, n.v_north() * FT])
-        self._winds.update(self.fdm, theta, v_cg)
+        self._winds.update(self.fdm, theta, (n.v_east() * FT, n.v_north() * FT))  # CG velocity [m/s]
         self.fdm.run()
         self._t += self.dt
         state = self._state(info)
-        self._accel = (state.raw["speed"] - speed) / self.dt
-        state.raw["accel"] = self._accel
-        self._last_speed = state.raw["speed"]
+        raw = state.raw
+        self._accel = raw["accel"] = (raw["speed"] - speed) / self.dt
+        self._last_speed = raw["speed"]
         return state
 
     def _actuate(self, throttle: float, brake: float, steer: float) -> None:
@@ -313,7 +313,7 @@ class JsbsimPlant:
     def _state(self, info) -> PlantState:
         n = self._nodes
         lat, lon = n.lat(), n.lon()
-        cx, cy = self.frame.to_local(lat, lon)
+        cx, cy = self.frame.to_local_point(lat, lon)
         psi = n.psi()
         theta = self._theta + _wrap(math.pi / 2 - math.radians(psi) - self._theta)  # continuous, no 2π jumps
         self._theta = theta
@@ -322,9 +322,13 @@ class JsbsimPlant:
         d = self._gear_offset
         c, s = math.cos(theta), math.sin(theta)
         # tracked point p = p_cg − d e(θ); its velocity v_cg − d ω e⊥(θ), e⊥ = (−sin θ, cos θ)
-        x = np.array([cx - d * c, cy - d * s, ve + d * omega * s, vn - d * omega * c, theta, omega])
-        speed = n.u() * FT
-        force = self._winds.force_body if hasattr(self, "_winds") else (0.0, 0.0)
+        values = (cx - d * c, cy - d * s, ve + d * omega * s, vn - d * omega * c, theta, omega)
+        x = np.array(values)
+        fx, fy = self._winds.force_body.tolist() if self._winds is not None else (0.0, 0.0)
+        thrust = 0.0
+        for get in n.thrust:
+            thrust += get()
+        wow = [get() for get in n.wow]
         raw = {
             "throttle": n.throttle(),
             "brake_left": n.brake_left(),
@@ -334,26 +338,27 @@ class JsbsimPlant:
             "lat": lat,
             "lon": lon,
             "psi_deg": psi,
-            "speed": speed,
+            "speed": n.u() * FT,
             "ground_speed": math.hypot(ve, vn),
-            "thrust_n": sum(get() for get in n.thrust) * 4.4482216,
-            "wind_fx_n": float(force[0]),
-            "wind_fy_n": float(force[1]),
+            "thrust_n": thrust * 4.4482216,
+            "wind_fx_n": fx,
+            "wind_fy_n": fy,
             "a_model": info.a_model if info else 0.0,
             "u_ref": info.u_ref if info else 0.0,
             "omega_ref": info.omega_ref if info else 0.0,
             "accel": self._accel,
+            "wow_0": wow[0],
+            "wow_1": wow[1],
+            "wow_2": wow[2],
         }
-        for i, get in enumerate(n.wow):
-            raw[f"wow_{i}"] = get()
-        return PlantState(self._t, x, raw, self._health(x, raw))
+        return PlantState(self._t, x, raw, self._health(values, wow, raw["ground_speed"]))
 
-    def _health(self, x: np.ndarray, raw: dict) -> str | None:
-        if not math.isfinite(x.sum()):  # a NaN or inf anywhere makes the sum non-finite
+    def _health(self, x: tuple[float, ...], wow: list[float], ground_speed: float) -> str | None:
+        if not math.isfinite(sum(x)):  # a NaN or inf anywhere makes the sum non-finite
             return "diverged: non-finite state"
-        for i in range(3):
-            if raw[f"wow_{i}"] < 0.5:
+        for i, contact in enumerate(wow):
+            if contact < 0.5:
                 return f"wheel off the ground: gear unit {i} lost contact at t={self._t:.2f} s"
-        if raw["ground_speed"] > MAX_GROUND_SPEED:
-            return f"overspeed: {raw['ground_speed'] / KT:.1f} kt on the ground (limit 60 kt)"
+        if ground_speed > MAX_GROUND_SPEED:
+            return f"overspeed: {ground_speed / KT:.1f} kt on the ground (limit 60 kt)"
         return None
