@@ -75,7 +75,13 @@ class Reference:
             "c": np.where(is_arc, 0.0, 1.0),
             "cos0": np.cos(segments.theta0), "sin0": np.sin(segments.theta0),
         }
-        self._segment_ends, _, _ = self.at_length(segments.s0 + segments.length)
+        ends, _, _ = self.at_length(segments.s0 + segments.length)
+        r0 = segments.start - segments.center
+        phi0 = np.arctan2(r0[:, 1], r0[:, 0])
+        # per segment, as plain floats for project(): s0, length, start, θ0, κ, centre, start angle, end
+        self._py_segments = [tuple(float(v) for v in row) for row in np.column_stack([
+            segments.s0, segments.length, segments.start, segments.theta0, segments.kappa, segments.center,
+            phi0, ends])]
 
     @staticmethod
     def straight(start, end, speed: float) -> "Reference":
@@ -148,33 +154,40 @@ class Reference:
 
     def project(self, point) -> tuple[float, float]:
         """Nearest point of the path to a point [m]: (s along the path [m], signed cross-track
-        distance [m], left of the direction of travel positive). All segments are tried at once."""
-        q = np.asarray(point, dtype=float)
-        seg = self._seg
-        is_arc = seg.kappa != 0.0
-        tangent0 = np.stack([np.cos(seg.theta0), np.sin(seg.theta0)], axis=-1)
-        sigma = np.clip(np.einsum("ij,ij->i", q - seg.start, tangent0), 0.0, seg.length)
-        if np.any(is_arc):
-            # Angle swept from each arc's start radius to q's radius, in the direction of travel.
-            sign = np.sign(seg.kappa)
-            r0 = seg.start - seg.center
-            rel = q - seg.center
-            dphi = sign * (np.arctan2(rel[:, 1], rel[:, 0]) - np.arctan2(r0[:, 1], r0[:, 0]))
-            dphi = (dphi + math.pi) % (2 * math.pi) - math.pi
-            span = seg.length * np.abs(seg.kappa)
-            inside = (dphi >= 0.0) & (dphi <= span)
-            # Outside an arc's angular range the nearer of its two ends is the foot.
-            nearer_start = np.linalg.norm(q - seg.start, axis=1) <= np.linalg.norm(q - self._segment_ends, axis=1)
-            arc_sigma = np.where(inside, dphi / np.where(is_arc, np.abs(seg.kappa), 1.0),
-                                 np.where(nearer_start, 0.0, seg.length))
-            sigma = np.where(is_arc, arc_sigma, sigma)
-        s_all = seg.s0 + sigma
-        foot, theta, _ = self.at_length(s_all)
-        r = q - foot
-        dist = np.hypot(r[:, 0], r[:, 1])
-        i = int(np.argmin(dist))
-        cross = math.cos(theta[i]) * r[i, 1] - math.sin(theta[i]) * r[i, 0]
-        return float(s_all[i]), float(dist[i] if cross >= 0 else -dist[i])
+        distance [m], left of the direction of travel positive). Plain floats over the segments: this
+        runs every control step, and a few dozen segments cost less this way than as numpy arrays."""
+        qx, qy = float(point[0]), float(point[1])
+        best = (math.inf, 0.0, 0.0)
+        for g in self._py_segments:
+            found = self._py_foot(g, qx, qy)
+            if found[0] < best[0] - 1e-12:
+                best = found
+        return best[1], best[2]
+
+    @staticmethod
+    def _py_foot(g, qx: float, qy: float) -> tuple[float, float, float]:
+        """(distance, s, signed cross-track) of the nearest point of one segment, in plain floats."""
+        s0, length, sx, sy, th0, kappa, cx, cy, phi0, ex, ey = g
+        if kappa == 0.0:
+            c, sn = math.cos(th0), math.sin(th0)
+            sigma = min(max((qx - sx) * c + (qy - sy) * sn, 0.0), length)
+            theta = th0
+            fx, fy = sx + sigma * c, sy + sigma * sn
+        else:
+            # angle swept from the arc's start radius to q's radius, in the direction of travel
+            sign = 1.0 if kappa > 0.0 else -1.0
+            dphi = sign * (math.atan2(qy - cy, qx - cx) - phi0)
+            dphi = (dphi + math.pi) % (2.0 * math.pi) - math.pi
+            if 0.0 <= dphi <= length * abs(kappa):
+                sigma = dphi / abs(kappa)
+            else:  # outside the arc's angular range: the nearer of its two ends
+                sigma = 0.0 if math.hypot(qx - sx, qy - sy) <= math.hypot(qx - ex, qy - ey) else length
+            theta = th0 + kappa * sigma
+            fx, fy = cx + math.sin(theta) / kappa, cy - math.cos(theta) / kappa
+        rx, ry = qx - fx, qy - fy
+        dist = math.hypot(rx, ry)
+        cross = math.cos(theta) * ry - math.sin(theta) * rx
+        return dist, s0 + sigma, dist if cross >= 0.0 else -dist
 
 
 def build_reference(

@@ -82,12 +82,13 @@ class Loop:
         held_t: list[float] = []  # the plant states of the current hold, judged together when it ends
         held_p: list[np.ndarray] = []
         u = np.zeros(2)
+        goal_x, goal_y = float(self.goal[0]), float(self.goal[1])
         for k in range(n_steps + 1):
             t = k * plant.dt
             self._t = t
             p = state.x[:2]
             control = k % hold == 0
-            reached = t >= self.earliest_goal_time and math.dist(p, self.goal) <= self.goal_tolerance
+            reached = t >= self.earliest_goal_time and math.hypot(p[0] - goal_x, p[1] - goal_y) <= self.goal_tolerance
             final = reached or k == n_steps
             if pending is not None and (not control or final):
                 held_t.append(t)
@@ -109,7 +110,8 @@ class Loop:
                 if self.progress is not None:
                     self.progress(t)
             state = plant.step(u)
-            if state.status or not np.all(np.isfinite(state.x)):
+            x = state.x
+            if state.status or not math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5]):
                 self._t = state.t
                 self._emit(pending, held_t, held_p)
                 return Outcome("plant_stopped", state.t, state.status or "plant state is not finite (NaN or inf)")
