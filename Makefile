@@ -22,7 +22,7 @@ paper: $(STAMP)
 	$(VENV)/bin/taxitest batch scenarios/klaf_*.toml --out results/paper
 
 mismatch: $(STAMP)
-	$(VENV)/bin/taxitest mismatch scenarios/jsbsim/klaf_c172p_mpc_*.toml --out results/mismatch
+	$(VENV)/bin/taxitest mismatch $(foreach c,none obstacles crosswind crosswind_obstacles,scenarios/jsbsim/klaf_c172p_mpc_$(c).toml) --out results/mismatch
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(VENV)/bin/python $$b || exit 1; done
