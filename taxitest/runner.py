@@ -20,7 +20,7 @@ from taxitest.safety_monitor import SafetyMonitor
 
 @dataclass
 class Outcome:
-    """How a run ended. status: reached_goal | timeout | plant_stopped | error."""
+    """How a run ended. status: reached_goal | timeout | plant_stopped | error | interrupted."""
 
     status: str
     stopped_at: float  # simulated time [s]
@@ -54,7 +54,6 @@ class Loop:
     pacer: object | None = None  # has wait_until(t_sim)
     progress: Callable[[float], None] | None = None
     earliest_goal_time: float = 0.0  # [s] the goal counts only after this (a route may pass near its end)
-    _records: int = field(default=0, init=False)
     _t: float = field(default=0.0, init=False)
 
     def run(self) -> Outcome:
@@ -65,6 +64,8 @@ class Loop:
             outcome = self._loop()
         except Exception as exc:  # noqa: BLE001 - a failing part must not lose the log
             outcome = Outcome("error", self._t, f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+        except KeyboardInterrupt:  # Ctrl-C: stop, and keep what was logged
+            outcome = Outcome("interrupted", self._t, "interrupted by the user")
         finally:
             for sink in self.sinks:
                 sink.close()
@@ -131,4 +132,3 @@ class Loop:
             self.on_step(record, stats)
         for sink in self.sinks:
             sink.update(record)
-        self._records += 1

@@ -23,16 +23,16 @@ from taxitest.mavlink.mission import mission_item, route_points
 from taxitest.mavlink.tlog import TlogWriter
 
 # Default stream rates [Hz] in simulated time; the control step rate caps what is reachable.
-DEFAULT_RATES: dict[str, float] = {
+DEFAULT_RATES: dict[str, float] = {  # [Hz] of simulated time; the low ends of what ground stations want
     "HEARTBEAT": 1.0,
-    "GLOBAL_POSITION_INT": 10.0,
-    "ATTITUDE": 10.0,
+    "GLOBAL_POSITION_INT": 5.0,
+    "ATTITUDE": 10.0,  # QGroundControl takes the heading from here
     "VFR_HUD": 4.0,
-    "GPS_RAW_INT": 2.0,
+    "GPS_RAW_INT": 1.0,
     "SYS_STATUS": 1.0,
     "EXTENDED_SYS_STATE": 1.0,
     "HOME_POSITION": 0.5,
-    "NAMED_VALUE_FLOAT": 2.0,  # each of h_ref, h_obs_min, xtrack, solve_ms
+    "NAMED_VALUE_FLOAT": 1.0,  # each of h_ref, h_obs_min, xtrack, solve_ms
 }
 
 DATAGRAM_BYTES = 1200  # flush a link's batch before it grows past this (below a 1500-byte MTU) [bytes]
