@@ -36,7 +36,7 @@ def run_sink(sink, info, records):
 def test_tlog_reads_back_with_positions_of_the_run(tmp_path):
     info, records = klaf_run(), straight_records(50)
     path = tmp_path / "run.tlog"
-    (sink,) = make_sinks([], path)
+    (sink,) = make_sinks([], path, rates={"GLOBAL_POSITION_INT": 10.0})
     run_sink(sink, info, records)
     msgs = read_tlog(path)
     gpi = [m for m in msgs if m.get_type() == "GLOBAL_POSITION_INT"]
@@ -57,7 +57,7 @@ def test_tlog_reads_back_with_positions_of_the_run(tmp_path):
 
 def test_stream_rates_follow_simulated_time(tmp_path):
     path = tmp_path / "run.tlog"
-    (sink,) = make_sinks([], path, rates={"ATTITUDE": 2.0})
+    (sink,) = make_sinks([], path, rates={"ATTITUDE": 2.0, "GPS_RAW_INT": 2.0, "NAMED_VALUE_FLOAT": 2.0})
     run_sink(sink, klaf_run(), straight_records(50))  # 5 s of simulated time at 10 Hz
     kinds = [m.get_type() for m in read_tlog(path)]
     assert kinds.count("HEARTBEAT") == 5

@@ -23,7 +23,8 @@ def test_tlog_positions_match_the_log(tmp_path):
     path.write_text(SCENARIO)
     tlog = tmp_path / "run.tlog"
     out = tmp_path / "out"
-    assert main(["run", str(path), "--out", str(out), "--tlog", str(tlog), "--mavlink-sysid", "42"]) == 0
+    assert main(["run", str(path), "--out", str(out), "--tlog", str(tlog), "--mavlink-sysid", "42",
+                 "--mavlink-rate", "GLOBAL_POSITION_INT=10"]) == 0
     log = read_log(out / "log.csv")
     frame = LocalFrame(*KLAF_REF, 184.65)
     lat, lon = frame.to_geodetic(np.asarray(log["x"]), np.asarray(log["y"]))
