@@ -19,7 +19,7 @@ test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q
 
 paper: $(STAMP)
-	$(VENV)/bin/taxitest batch scenarios/klaf_*.toml --out results/paper
+	$(VENV)/bin/taxitest batch scenarios/klaf_*.toml scenarios/runway_*.toml --out results/paper
 
 mismatch: $(STAMP)
 	$(VENV)/bin/taxitest mismatch $(foreach c,none obstacles crosswind crosswind_obstacles,scenarios/jsbsim/klaf_c172p_mpc_$(c).toml) --out results/mismatch

@@ -46,3 +46,12 @@ def test_without_the_reference_cbf_the_crosswind_pushes_mpc_out(tmp_path_factory
     assert with_cbf["reached_goal"] and with_cbf["max_cross_track_m"] < 8.0
     # but not "safe for all time": the tracking error to p_ref(t) exceeds w for a while
     assert with_cbf["min_h_ref"] < 0.0
+
+
+def test_on_a_straight_runway_the_reference_cbf_keeps_mpc_inside_where_mpc_alone_leaves(tmp_path_factory):
+    """The issue's known answer, in the one setting of ours where it holds strictly (discrete-time CBF,
+    θ weight 10⁴, observer; README "Results" lists the settings where it does not)."""
+    with_cbf = _run("runway_crosswind_discrete_ref_cbf", tmp_path_factory)
+    without = _run("runway_crosswind_no_ref_cbf", tmp_path_factory)
+    assert without["min_h_ref"] < 0.0 and without["time_in_violation_s"] > 1.0
+    assert with_cbf["min_h_ref"] >= 0.0 and with_cbf["time_in_violation_s"] == 0.0
