@@ -9,10 +9,12 @@ holds the whole scenario with every default filled in; it is written beside the 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from taxitest.aircraft import ModelParams
 from taxitest.errors import InputError
 from taxitest.toml_input import Table, read_toml
 
@@ -278,8 +280,7 @@ def _disturbance(t: Table) -> DisturbanceSpec:
     return spec
 
 
-MODEL_KEYS = ("mass", "yaw_inertia", "friction", "force_min", "force_max", "torque_min", "torque_max",
-              "max_yaw_rate", "max_speed")
+MODEL_KEYS = tuple(f.name for f in dataclasses.fields(ModelParams))  # the aircraft descriptor's [model] keys
 
 
 def _model(t: Table) -> dict[str, float]:
