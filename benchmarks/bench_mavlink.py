@@ -29,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 from taxitest.experiment import run_scenario  # noqa: E402
 from taxitest.mavlink import make_sinks  # noqa: E402
+from taxitest.mavlink.background import BackgroundSink  # noqa: E402
 from taxitest.scenario import load_scenario  # noqa: E402
 
 DRAIN = """
@@ -99,6 +100,15 @@ def machine() -> str:
     return f"{os.cpu_count()} CPUs (nproc {len(os.sched_getaffinity(0))}), {cpu}, load average {load:.2f}"
 
 
+def count_messages(tlog: Path) -> int:
+    from pymavlink import mavutil
+
+    conn, n = mavutil.mavlink_connection(str(tlog)), 0
+    while conn.recv_match() is not None:
+        n += 1
+    return n
+
+
 def one_run(scenario_path: Path, duration: float, out: Path, sinks) -> tuple[float, float]:
     """(wall, process CPU) seconds of one run_scenario call."""
     scenario = load_scenario(scenario_path, [f"duration={duration:g}"])
@@ -120,12 +130,13 @@ def main() -> int:
         one_run(args.scenario, 3.0, tmp / "warm", [])  # imports, solver set-up, caches
         for i in range(args.repeats):
             plain.append(one_run(args.scenario, args.duration, tmp / f"plain{i}", []))
+            # as `taxitest run --mavlink ... --tlog ...` builds it: the sink works in a child process
             sink = make_sinks([f"udpout:127.0.0.1:{drain.port}"], tmp / f"run{i}.tlog")[0]
-            timed = TimedSink(sink)
+            timed = TimedSink(BackgroundSink(sink))
             streamed.append(one_run(args.scenario, args.duration, tmp / f"streamed{i}", [timed]))
             in_sink.append(timed.seconds)
             in_sink_cpu.append(timed.cpu_seconds)
-            sent, updates = sink.sent, timed.updates
+            sent, updates = count_messages(tmp / f"run{i}.tlog"), timed.updates
     time.sleep(0.3)
     received = drain.finish()
     med = statistics.median
@@ -140,14 +151,14 @@ def main() -> int:
     print(f"  wall [s] with UDP + tlog:   {' '.join(f'{w:.3f}' for w, _ in streamed)}")
     print(f"  median wall without {a:.3f} s, with {b:.3f} s: overhead {wall_overhead:+.2f} %")
     print(f"  median CPU  without {ac:.3f} s, with {bc:.3f} s: overhead {cpu_overhead:+.2f} %")
-    print(f"  inside the sink: median {s * 1e3:.1f} ms wall = {s / a * 100.0:.2f} % of the plain run's wall time, "
+    print(f"  in the loop's calls to the sink: median {s * 1e3:.1f} ms wall = {s / a * 100.0:.2f} % of the plain run's wall time, "
           f"{sc * 1e3:.1f} ms CPU = {sc / ac * 100.0:.2f} % of its CPU time; "
           f"{s / max(updates, 1) * 1e6:.0f} µs wall per control step, {s / max(sent, 1) * 1e6:.0f} µs per message")
     print(f"  messages per run {sent} over {updates} control steps; the ground station received {received} datagrams "
           f"over all runs")
-    verdict = s / a * 100.0
-    print(f"  target < 5 % (judged on the sink's own wall time, the least noisy measure): "
-          f"{'PASS' if verdict < 5.0 else 'FAIL'} ({verdict:.2f} %)")
+    verdict = wall_overhead
+    print(f"  target < 5 % added to the wall time of a headless run (median of the alternating runs): "
+          f"{'PASS' if verdict < 5.0 else 'FAIL'} ({verdict:+.2f} %)")
     return 0 if verdict < 5.0 else 1
 
 

@@ -36,10 +36,12 @@ def add_stream_arguments(parser: argparse.ArgumentParser) -> None:
 
 def sinks_from_args(args: argparse.Namespace) -> list:
     """The sinks the options ask for (empty list when neither --mavlink nor --tlog is given)."""
+    from taxitest.mavlink.background import BackgroundSink
     from taxitest.mavlink.telemetry import make_sinks
 
-    return make_sinks(args.mavlink, args.tlog, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
-                      rates=dict(args.mavlink_rate))
+    sinks = make_sinks(args.mavlink, args.tlog, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
+                       rates=dict(args.mavlink_rate))
+    return [BackgroundSink(sink) for sink in sinks]
 
 
 def streams_from_args(args: argparse.Namespace) -> tuple[list, Pacer | None]:
