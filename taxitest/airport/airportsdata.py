@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
-from taxitest.airport.parts import AirportParts, file_digest
+from taxitest.airport.parts import AirportParts, file_digest, open_csv_table
 from taxitest.errors import InputError
 
 FEET = 0.3048  # [m/ft]
@@ -23,14 +21,7 @@ def read_airportsdata(path: str | Path, icao: str | None = None) -> AirportParts
     """The airport reference point [deg], elevation [ft -> m] and name of one airport."""
     path = Path(path)
     label = path.name
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read the airport table ({exc.strerror})") from None
-    reader = csv.DictReader(io.StringIO(data.decode("utf-8", errors="replace")))
-    missing = [c for c in REQUIRED if c not in (reader.fieldnames or [])]
-    if missing:
-        raise InputError(f"{label}: line 1: missing column(s) {', '.join(missing)}; expected an airportsdata CSV")
+    data, reader = open_csv_table(path, REQUIRED, "an airportsdata CSV")
     rows = [(reader.line_num, r) for r in reader if icao is None or (r.get("icao") or "").upper() == icao.upper()]
     if len(rows) != 1:
         raise InputError(f"{label}: {len(rows)} rows match airport {icao or '(any)'}; expected exactly one")

@@ -6,12 +6,10 @@ here. Closed runways and runways without end coordinates are left out.
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 from taxitest.airport.model import Runway, RunwayEnd
-from taxitest.airport.parts import AirportParts, file_digest
+from taxitest.airport.parts import AirportParts, file_digest, open_csv_table
 from taxitest.errors import InputError
 
 FEET = 0.3048  # [m/ft]
@@ -28,14 +26,7 @@ def read_ourairports_runways(path: str | Path, icao: str | None = None) -> Airpo
     """Runways of one airport from an OurAirports runways.csv. No icao: the file must hold one airport."""
     path = Path(path)
     label = path.name
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read the runways file ({exc.strerror})") from None
-    reader = csv.DictReader(io.StringIO(data.decode("utf-8", errors="replace")))
-    missing = [c for c in REQUIRED if c not in (reader.fieldnames or [])]
-    if missing:
-        raise InputError(f"{label}: line 1: missing column(s) {', '.join(missing)}; expected an OurAirports runways.csv")
+    data, reader = open_csv_table(path, REQUIRED, "an OurAirports runways.csv")
     rows = []
     for row in reader:
         line = reader.line_num

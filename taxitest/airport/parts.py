@@ -6,9 +6,13 @@ Heights are [m] and positions lat/lon [deg] here already; feet stay inside the i
 
 from __future__ import annotations
 
+import csv
+import io
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from taxitest.airport.model import Edge, Node, Runway
+from taxitest.errors import InputError
 
 
 @dataclass
@@ -40,3 +44,17 @@ def file_digest(data: bytes) -> str:
     import hashlib
 
     return hashlib.sha256(data).hexdigest()[:12]
+
+
+def open_csv_table(path: Path, required: tuple[str, ...], what: str) -> tuple[bytes, csv.DictReader]:
+    """A CSV file's bytes (for its digest) and a DictReader over it; a missing file or column is an
+    InputError naming the file and what was expected (what: e.g. "an OurAirports runways.csv")."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    reader = csv.DictReader(io.StringIO(data.decode("utf-8", errors="replace")))
+    missing = [c for c in required if c not in (reader.fieldnames or [])]
+    if missing:
+        raise InputError(f"{path.name}: line 1: missing column(s) {', '.join(missing)}; expected {what}")
+    return data, reader
