@@ -53,6 +53,21 @@ class Aircraft:
     path: Path | None = None
 
 
+# Lower bounds of the [model] values (None: any number); shared with scenario [model] overrides.
+MODEL_LOWS = {"mass": 1e-6, "yaw_inertia": 1e-9, "friction": 0.0, "force_min": None, "force_max": None,
+              "torque_min": None, "torque_max": None, "max_yaw_rate": 0.0, "max_speed": 0.0}
+
+
+def read_model(table: Table, base: ModelParams, source: str) -> ModelParams:
+    """[model] values over base, each checked against MODEL_LOWS, and the bounds' order."""
+    values = {k: table.take(k, float, getattr(base, k), low=low) for k, low in MODEL_LOWS.items()}
+    table.finish()
+    model = ModelParams(**values)
+    if model.force_min >= model.force_max or model.torque_min >= model.torque_max:
+        raise InputError(f"{source}: key {table.prefix}: force_min/torque_min must be below force_max/torque_max")
+    return model
+
+
 def available(directory: Path = AIRCRAFT_DIR) -> list[str]:
     return sorted(p.stem for p in directory.glob("*.toml"))
 
@@ -88,22 +103,7 @@ def load_aircraft(name_or_path: str, directory: Path = AIRCRAFT_DIR) -> Aircraft
     )
     rt.finish()
 
-    mt = top.table("model", required=True)
-    defaults = ModelParams()
-    model = ModelParams(
-        mass=mt.take("mass", float, defaults.mass, low=1e-6),
-        yaw_inertia=mt.take("yaw_inertia", float, defaults.yaw_inertia, low=1e-9),
-        friction=mt.take("friction", float, defaults.friction, low=0.0),
-        force_min=mt.take("force_min", float, defaults.force_min),
-        force_max=mt.take("force_max", float, defaults.force_max),
-        torque_min=mt.take("torque_min", float, defaults.torque_min),
-        torque_max=mt.take("torque_max", float, defaults.torque_max),
-        max_yaw_rate=mt.take("max_yaw_rate", float, defaults.max_yaw_rate, low=0.0),
-        max_speed=mt.take("max_speed", float, defaults.max_speed, low=0.0),
-    )
-    mt.finish()
-    if model.force_min >= model.force_max or model.torque_min >= model.torque_max:
-        raise InputError(f"{path}: key model: force_min/torque_min must be below force_max/torque_max")
+    model = read_model(top.table("model", required=True), ModelParams(), str(path))
     jsbsim = top.take("jsbsim", dict, {})
     top.finish()
     return Aircraft(name, description, wingspan, jsbsim_model, routing, model, jsbsim, path)

@@ -22,6 +22,7 @@ class CsvRecorder:
 
     def __init__(self, path: Path):
         self.path = Path(path)
+        self.path.unlink(missing_ok=True)  # a log left by an earlier run in this folder must not pass for this one
         self._fh = None
         self._writer = None
         self._raw_keys: list[str] = []
@@ -65,7 +66,9 @@ def read_log(path: Path) -> dict[str, list]:
     """log.csv as columns; numbers as floats, empty cells as NaN, text columns as strings."""
     with open(path, newline="") as fh:
         reader = csv.reader(fh)
-        header = next(reader)
+        header = next(reader, None)
+        if header is None:
+            return {}
         rows = list(reader)
     columns: dict[str, list] = {}
     for i, name in enumerate(header):

@@ -92,3 +92,14 @@ def test_controller_exception_is_reported_with_time():
     outcome, records = _loop(ConstantVelocityPlant(), CountingController(explode_at=2.0))
     assert outcome.status == "error" and "solver exploded" in outcome.reason
     assert abs(outcome.stopped_at - 2.0) < 1e-9 and len(records) == 20 and "Traceback" in outcome.traceback
+
+
+def test_recorder_removes_a_log_left_by_an_earlier_run(tmp_path):
+    from taxitest.recorder import CsvRecorder, read_log
+
+    old = tmp_path / "log.csv"
+    old.write_text("t,x\n1,2\n")
+    CsvRecorder(old).close()
+    assert not old.exists()
+    old.write_text("")
+    assert read_log(old) == {}

@@ -40,9 +40,14 @@ def main(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     worst = EXIT_OK
     rows: list[dict] = []
+    seen: dict[str, str] = {}
     for path in args.scenarios:
         try:
             scenario = load_scenario(path, args.overrides)
+            if scenario.name in seen:
+                raise InputError(f"{path}: key name: {scenario.name!r} is also the name of {seen[scenario.name]}; "
+                                 f"expected a name of its own (each run gets out/<name>/)")
+            seen[scenario.name] = path
             result = run_scenario(scenario, out / scenario.name, plots=False if args.no_plots else None)
         except InputError as exc:
             print(f"taxitest: error: {exc}", file=sys.stderr)

@@ -50,7 +50,7 @@ def main(args) -> int:
             print(f"{scenario.name} on {plant}: {result.outcome.status} at t = {result.outcome.stopped_at:.1f} s")
             if not result.ok and worst == EXIT_OK:
                 worst = EXIT_RUN_FAILED
-        if len(runs) == len(PLANTS):
+        if len(runs) == len(PLANTS) and all((r.out_dir / "log.csv").exists() for _, r in runs):
             parts = runs[0][1].parts
             logs = [(plant, read_log(r.out_dir / "log.csv")) for plant, r in runs]
             figure = plot_comparison(out / scenario.name / "mismatch.png", logs, parts.reference, parts.obstacles,

@@ -35,7 +35,12 @@ def main(args) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     out_dir = Path(args.out) if args.out else Path("results") / scenario.name
     sinks, pacer = _streams(args)
-    result = run_scenario(scenario, out_dir, sinks=sinks, pacer=pacer, plots=False if args.no_plots else None)
+    try:
+        result = run_scenario(scenario, out_dir, sinks=sinks, pacer=pacer, plots=False if args.no_plots else None)
+    except BaseException:
+        for sink in sinks:  # started sinks were closed by the run; these never started
+            sink.close()
+        raise
     m, o = result.metrics, result.outcome
     print(f"{scenario.name}: {o.status} at t = {o.stopped_at:.1f} s" + (f" ({o.reason})" if o.reason else ""))
     print(

@@ -52,6 +52,9 @@ class BackgroundSink:
             self._writer = None
 
     def close(self) -> None:
+        if self._process is None:  # never started (the run failed to build): close the sink here
+            self._sink.close()
+            return
         if self._writer is None:
             return
         try:
@@ -64,6 +67,7 @@ class BackgroundSink:
         if self._process.is_alive():
             print("taxitest: the telemetry process did not finish; stopping it", file=sys.stderr)
             self._process.terminate()
+            self._process.join(1.0)
 
 
 def _serve(sink, info: RunInfo, reader, writer) -> None:

@@ -138,8 +138,13 @@ def main(argv: list[str] | None = None) -> int:
     channels = ChannelMap(parts.aircraft.model, dt=1.0 / parts.scenario.plant.rate_hz)
     client = HilClient(controller, conn, frame=parts.info.frame, channels=channels,
                        start_theta=parts.start.theta, signing=signing, idle_timeout=args.idle_timeout)
-    records = client.run()
-    conn.close()
+    try:
+        records = client.run()
+    except KeyboardInterrupt:
+        print("hil_client: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        conn.close()
     print(f"hil_client: {len(records)} steps answered", file=sys.stderr)
     return 0
 

@@ -165,7 +165,10 @@ class TelemetrySink:
                 packet = self._queue(index, conn, msg)
         if self.tlog is not None:
             # the bytes just packed for a link (packing costs more than anything else here)
-            self.tlog.write(t, packet if packet is not None else msg.pack(self._encoder))
+            if packet is None:  # no link: pack with the tlog's own encoder, which numbers its packets
+                packet = msg.pack(self._encoder)
+                self._encoder.seq = (self._encoder.seq + 1) % 256
+            self.tlog.write(t, packet)
         self.sent += 1
 
     def _queue(self, index: int, conn, msg) -> bytes:

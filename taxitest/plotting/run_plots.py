@@ -14,6 +14,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 
 COLORS = ("tab:blue", "black", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:pink", "tab:olive")
 
@@ -66,9 +67,8 @@ def _corridor(reference, w):
 
 def _draw_map(ax, runs, reference, obstacles, w, airport):
     if airport is not None:
-        for edge in airport.edges:
-            a, b = airport.xy(edge.a), airport.xy(edge.b)
-            ax.plot([a[0], b[0]], [a[1], b[1]], color="0.82", lw=1.0, zorder=0)
+        segments = [(airport.xy(edge.a), airport.xy(edge.b)) for edge in airport.edges]
+        ax.add_collection(LineCollection(segments, colors="0.82", linewidths=1.0, zorder=0))
     centre, left, right = _corridor(reference, w)
     ax.fill(np.r_[left[:, 0], right[::-1, 0]], np.r_[left[:, 1], right[::-1, 1]], color="tab:red", alpha=0.12,
             lw=0, label=f"corridor ±{w:g} m")

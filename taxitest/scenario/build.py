@@ -57,7 +57,10 @@ def build_parts(scenario: Scenario) -> RunParts:
     if scenario.model:
         model = dataclasses.replace(aircraft.model, **scenario.model)
         if model.force_min >= model.force_max or model.torque_min >= model.torque_max:
-            raise InputError(f"{scenario.source}: key model: force_min/torque_min must be below force_max/torque_max")
+            raise InputError(
+                f"{scenario.source}: key model: force_min/torque_min must be below force_max/torque_max "
+                f"(with the values of {aircraft.name} for the keys not given)"
+            )
         aircraft = dataclasses.replace(aircraft, model=model)
     scenario.resolved["model"] = dataclasses.asdict(aircraft.model)
 
@@ -114,7 +117,7 @@ def _plan(scenario: Scenario, airport, q: float, max_turn: float):
 
 
 def _explicit_route(scenario: Scenario, airport, q: float, max_turn: float):
-    from taxitest.routing import Route, directed_edges, route_violations
+    from taxitest.routing import Route, directed_edges, route_violations, turn_angles
 
     try:
         nodes = [airport.find_node(name) for name in scenario.route.nodes]
@@ -128,17 +131,11 @@ def _explicit_route(scenario: Scenario, airport, q: float, max_turn: float):
             f"{max_turn:g}° max turn: {'; '.join(problems)}"
         )
     xy = np.array([airport.xy(i) for i in ids])
-    turns = [float(np.degrees(a)) for a in _turns(xy)]
+    turns = [float(np.degrees(a)) for a in turn_angles(xy)]
     length = float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
     return Route(start=ids[0], goal=ids[-1], nodes=ids, names=[n.name for n in nodes], xy=xy, length_m=length,
                  turn_angles_deg=turns, turn_radius_m=q, max_turn_deg=max_turn, undirected_nodes=None,
                  undirected_length_m=None, why="", taxi_span=(0, len(ids)))
-
-
-def _turns(xy: np.ndarray) -> np.ndarray:
-    from taxitest.routing import turn_angles
-
-    return turn_angles(xy) if len(xy) > 2 else np.zeros(0)
 
 
 def _check_on_airport(scenario: Scenario, airport, point: np.ndarray):

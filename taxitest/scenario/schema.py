@@ -9,12 +9,11 @@ holds the whole scenario with every default filled in; it is written beside the 
 from __future__ import annotations
 
 import copy
-import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from taxitest.aircraft import ModelParams
+from taxitest.aircraft import MODEL_LOWS
 from taxitest.errors import InputError
 from taxitest.toml_input import Table, read_toml
 
@@ -236,9 +235,10 @@ def _controller(t: Table) -> ControllerSpec:
     horizon = t.take("horizon", int, 20, low=1, high=200)
     q_diag = t.take("q_diag", list, list(PAPER_Q))
     r_diag = t.take("r_diag", list, list(PAPER_R))
-    for key, vec, n in (("q_diag", q_diag, 6), ("r_diag", r_diag, 2)):
-        if len(vec) != n or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0 for v in vec):
-            t.fail(key, f"expected {n} non-negative numbers, got {vec!r}")
+    for key, vec, n, positive in (("q_diag", q_diag, 6, False), ("r_diag", r_diag, 2, True)):
+        ok = len(vec) == n and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vec)
+        if not ok or any(v < 0 or (positive and v == 0) for v in vec):
+            t.fail(key, f"expected {n} {'positive' if positive else 'non-negative'} numbers, got {vec!r}")
     discrete_cbf = t.take("discrete_cbf", bool, False)
     gamma = t.take("gamma", float, 0.2, low=1e-6, high=1.0)
     slack_weight = t.take("slack_weight", float, 1e6, low=0.0)
@@ -280,12 +280,10 @@ def _disturbance(t: Table) -> DisturbanceSpec:
     return spec
 
 
-MODEL_KEYS = tuple(f.name for f in dataclasses.fields(ModelParams))  # the aircraft descriptor's [model] keys
-
-
 def _model(t: Table) -> dict[str, float]:
-    """Optional overrides of the aircraft descriptor's [model] values (same names and units)."""
-    values = {k: t.take(k, float, None) for k in MODEL_KEYS}
+    """Optional overrides of the aircraft descriptor's [model] values (same names, units and lower bounds;
+    the bounds' order is checked once they are applied to the descriptor's values)."""
+    values = {k: t.take(k, float, None, low=low) for k, low in MODEL_LOWS.items()}
     t.finish()
     return {k: v for k, v in values.items() if v is not None}
 

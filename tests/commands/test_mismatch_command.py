@@ -24,3 +24,12 @@ def test_mismatch_runs_both_plants_and_writes_table_and_figure(tmp_path, capsys)
         assert (tmp_path / "out" / "mismatch_line" / plant / "log.csv").exists()
         assert f"mismatch_line on {plant}: reached_goal" in text
     assert code == 0
+
+
+def test_batch_refuses_two_scenarios_with_one_name(tmp_path, capsys):
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "same.toml").write_text('[route]\nline = [[-1122.8, 174.5], [-1100.0, 170.5]]\n[output]\nplots = false\n')
+    code = main(["batch", str(tmp_path / "a" / "same.toml"), str(tmp_path / "b" / "same.toml"), "--out", str(tmp_path / "out")])
+    assert code == 2
+    assert "key name: 'same' is also the name of" in capsys.readouterr().err

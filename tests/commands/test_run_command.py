@@ -31,6 +31,9 @@ def _run(tmp_path, text: str, *args):
         ('aircraft = "cessna"\n' + HANGAR_ROUTE, ["aircraft", "cessna", "known aircraft"]),
         ('airport = "KXYZ"\n' + HANGAR_ROUTE, ["airport", "KXYZ"]),
         ('[route]\nline = [[90000.0, 0.0], [90100.0, 0.0]]\n', ["route.line", "off", "nearest taxiway"]),
+        (HANGAR_ROUTE + "[model]\nmass = 0.0\n", ["model.mass", "out of range"]),
+        (HANGAR_ROUTE + "[model]\nforce_min = 9.0\n", ["model", "force_min", "below"]),
+        (HANGAR_ROUTE + "[controller]\nr_diag = [0.0, 1000.0]\n", ["controller.r_diag", "positive"]),
     ],
 )
 def test_bad_scenarios_give_one_line_and_exit_2(tmp_path, text, words):
@@ -65,3 +68,13 @@ def test_jsbsim_model_that_fails_to_load_is_bad_input(tmp_path):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
     assert "no_such_model" in lines[0]
+
+
+def test_results_folder_that_cannot_be_made_is_one_line(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(HANGAR_ROUTE)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert main(["run", str(path), "--out", str(blocker / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(blocker) in err[0]

@@ -61,3 +61,13 @@ def test_a_failing_sink_never_blocks_or_breaks_the_run(capfd):
     _feed(sink, straight_records(5000))  # far more than a pipe buffer holds
     assert time.monotonic() - started < 20.0
     assert "telemetry stopped: OSError: network is down" in capfd.readouterr().err
+
+
+def test_a_tlog_without_links_numbers_its_packets(tmp_path):
+    from pymavlink import mavutil
+
+    _feed(make_sinks([], tmp_path / "only.tlog")[0], straight_records(20))
+    conn, seqs = mavutil.mavlink_connection(str(tmp_path / "only.tlog")), []
+    while (m := conn.recv_match()) is not None:
+        seqs.append(m.get_seq())
+    assert len(seqs) > 20 and seqs == [i % 256 for i in range(len(seqs))]
