@@ -3,6 +3,9 @@
 from pathlib import Path
 
 import pytest
+
+from prerequisites import shared_path
+
 GROUNDNET = """<?xml version="1.0"?>
 <groundnet>
   <version>1</version>
@@ -82,9 +85,6 @@ class Sources:
         return path
 
 
-SHARED = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "airports"
-
-
 @pytest.fixture
 def sources(tmp_path) -> Sources:
     return Sources(tmp_path)
@@ -92,7 +92,5 @@ def sources(tmp_path) -> Sources:
 
 @pytest.fixture
 def shared() -> Path:
-    """The shared airport data folder (../shared/data/airports beside the repository); skip without it."""
-    if not SHARED.is_dir():
-        pytest.skip("no ../shared/data/airports beside the repository")
-    return SHARED.resolve()
+    """The shared airport data folder (../shared/data/airports); skips without it, fails under CI."""
+    return shared_path("data", "airports")

@@ -2,14 +2,10 @@
 
 import time
 
-import pytest
-
 from taxitest.mavlink import make_sinks
 from taxitest.mavlink.background import BackgroundSink
 
 from mavlink_helpers import klaf_run, straight_records
-
-pytest.importorskip("pymavlink")
 
 
 def _read(path):

@@ -10,10 +10,9 @@ from pathlib import Path
 
 import pytest
 
+from prerequisites import program
 from mavlink_helpers import KLAF, free_port, klaf_run, straight_records
 from taxitest.mavlink import link, make_sinks
-
-MAVPROXY = Path(__file__).resolve().parents[2] / ".venv" / "bin" / "mavproxy.py"
 
 
 def gpi_from_tlog(path: Path, system_id: int) -> list:
@@ -28,14 +27,14 @@ def gpi_from_tlog(path: Path, system_id: int) -> list:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not MAVPROXY.exists(), reason="mavproxy.py is not installed in the venv")
 def test_mavproxy_receives_the_stream_at_klaf(tmp_path):
+    mavproxy = program("mavproxy.py")  # the test extra installs it; skips without it, fails under CI
     port = free_port()
     state = tmp_path / "state"
     state.mkdir()
     env = dict(os.environ, HOME=str(tmp_path))
     proc = subprocess.Popen(
-        [str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", "--daemon", f"--state-basedir={state}",
+        [str(mavproxy), f"--master=udpin:127.0.0.1:{port}", "--daemon", f"--state-basedir={state}",
          "--non-interactive"],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, cwd=tmp_path,
     )

@@ -205,7 +205,6 @@ def test_signing_through_the_cli_rejects_unsigned_and_accepts_signed(tmp_path):
 
 
 def test_jsbsim_plant_in_actuators_mode_takes_throttle_brakes_and_steering(tmp_path):
-    pytest.importorskip("jsbsim")
     from taxitest.airport import load_airport
     from taxitest.mavlink import link
     from taxitest.mavlink.channels import FLAG_LOCKSTEP, MODE_FLAG_ARMED

@@ -1,13 +1,10 @@
 """`taxitest run ... --tlog FILE`: the recorded stream reads back with pymavlink and matches log.csv."""
 
 import numpy as np
-import pytest
 
 from taxitest.cli import main
 from taxitest.frames import LocalFrame
 from taxitest.recorder import read_log
-
-pytest.importorskip("pymavlink")
 
 SCENARIO = (
     'name = "runway_tlog"\nairport = "KLAF"\n[route]\nline = [[-1122.8, 174.5], [-1024.3, 157.2]]\nspeed = 3.0\n'

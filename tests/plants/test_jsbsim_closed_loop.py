@@ -8,14 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("jsbsim")
-
-from taxitest.experiment import run_scenario  # noqa: E402
-from taxitest.interfaces import ControlInfo  # noqa: E402
-from taxitest.recorder import CsvRecorder, read_log  # noqa: E402
-from taxitest.runner import Loop  # noqa: E402
-from taxitest.scenario.build import build_parts, build_plant  # noqa: E402
-from taxitest.scenario.schema import load_scenario  # noqa: E402
+from taxitest.experiment import run_scenario
+from taxitest.interfaces import ControlInfo
+from taxitest.recorder import CsvRecorder, read_log
+from taxitest.runner import Loop
+from taxitest.scenario.build import build_parts, build_plant
+from taxitest.scenario.schema import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios" / "jsbsim"
 

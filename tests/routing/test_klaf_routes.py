@@ -1,16 +1,13 @@
 """Acceptance on KLAF: from every hangar and parking to each runway end and back, a route with no
 U-turn and no turn beyond the aircraft's limit, whose reference trajectory can be built."""
 
-from pathlib import Path
-
 import pytest
 
 from taxitest.aircraft import load_aircraft
 from taxitest.errors import InputError
 from taxitest.routing import RoutePlanner, route_violations
 
-KLAF = Path(__file__).resolve().parents[2] / "airports" / "KLAF.geojson"
-pytestmark = [pytest.mark.slow, pytest.mark.skipif(not KLAF.is_file(), reason="airports/KLAF.geojson not built yet")]
+pytestmark = pytest.mark.slow
 
 # Stands whose spur joins the network where no turn sequence within 120° at q = 12 m continues
 # (measured; see the routing report). A change here means the data or the rules changed.

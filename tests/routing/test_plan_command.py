@@ -1,17 +1,12 @@
 """`taxitest plan`: JSON output and one-line errors with exit code 2."""
 
 import json
-from pathlib import Path
 
 import pytest
 
 from taxitest.cli import main
 
-KLAF = Path(__file__).resolve().parents[2] / "airports" / "KLAF.geojson"
-needs_klaf = pytest.mark.skipif(not KLAF.is_file(), reason="airports/KLAF.geojson not built yet")
 
-
-@needs_klaf
 def test_plan_json(capsys):
     assert main(["plan", "KLAF", "--from", "Purdue University Hangar 1", "--to", "10", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -20,7 +15,6 @@ def test_plan_json(capsys):
     assert "undirected_length_m" in out and "why" in out
 
 
-@needs_klaf
 @pytest.mark.parametrize("argv,needle", [
     (["--from", "Hangar 99", "--to", "10"], "no node named 'Hangar 99'"),
     (["--from", "Hangar 01", "--to", "10", "--aircraft", "a380"], "unknown aircraft 'a380'"),
