@@ -58,7 +58,8 @@ def heading_to_theta(psi_deg):
 
 def theta_to_heading(theta):
     """Math angle θ [rad] -> true heading ψ [deg] in [0, 360)."""
-    return np.mod(90.0 - np.degrees(theta), 360.0)
+    psi = np.mod(90.0 - np.degrees(theta), 360.0)
+    return psi - 360.0 * (psi >= 360.0)  # np.mod rounds a tiny negative up to 360.0
 
 
 def wrap_angle(a):
