@@ -16,6 +16,7 @@ demo: $(STAMP)
 	$(VENV)/bin/taxitest run scenarios/klaf_mpc_crosswind_obstacles.toml --out results/demo
 
 test: $(STAMP)
+	$(VENV)/bin/ruff check .
 	$(VENV)/bin/python -m pytest -q
 
 paper: $(STAMP)

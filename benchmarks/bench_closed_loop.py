@@ -41,10 +41,9 @@ def machine() -> str:
 
 def main(paths: list[str]) -> int:
     sys.path.insert(0, str(ROOT))
+    import taxitest.control.mpc_cbf  # noqa: F401  (import cvxpy before timing)
     from taxitest.experiment import run_scenario
     from taxitest.scenario import load_scenario
-
-    import taxitest.control.mpc_cbf  # noqa: F401  (import cvxpy before timing)
 
     print(f"machine: {machine()}")
     print(f"{'scenario':45s} {'status':13s} {'sim [s]':>8s} {'wall [s]':>8s} {'RTF':>6s} {'step med':>9s} {'p95':>7s}")

@@ -151,7 +151,8 @@ def main() -> int:
     print(f"  wall [s] with UDP + tlog:   {' '.join(f'{w:.3f}' for w, _ in streamed)}")
     print(f"  median wall without {a:.3f} s, with {b:.3f} s: overhead {wall_overhead:+.2f} %")
     print(f"  median CPU  without {ac:.3f} s, with {bc:.3f} s: overhead {cpu_overhead:+.2f} %")
-    print(f"  in the loop's calls to the sink: median {s * 1e3:.1f} ms wall = {s / a * 100.0:.2f} % of the plain run's wall time, "
+    print(f"  in the loop's calls to the sink: median {s * 1e3:.1f} ms wall = {s / a * 100.0:.2f} % "
+          "of the plain run's wall time, "
           f"{sc * 1e3:.1f} ms CPU = {sc / ac * 100.0:.2f} % of its CPU time; "
           f"{s / max(updates, 1) * 1e6:.0f} µs wall per control step, {s / max(sent, 1) * 1e6:.0f} µs per message")
     print(f"  messages per run {sent} over {updates} control steps; the ground station received {received} datagrams "

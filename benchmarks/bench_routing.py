@@ -16,7 +16,8 @@ from taxitest.airport.loading import import_airport
 from taxitest.errors import InputError
 from taxitest.routing import RoutePlanner
 
-KORD = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "airports" / "large" / "KORD.groundnet.terrasync-main.xml"
+SHARED_AIRPORTS = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "airports"
+KORD = SHARED_AIRPORTS / "large" / "KORD.groundnet.terrasync-main.xml"
 
 
 def cpu_model() -> str:

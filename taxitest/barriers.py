@@ -118,7 +118,8 @@ class DiscBarrier:
         rows[..., 3, 0] = np.cos(theta)
         rows[..., 3, 1] = np.sin(theta)
         rows[..., 4, :] = rows[..., 3, ::-1] * _NORMAL_SIGN
-        rows[..., 1, :] = -k * x[..., 2:4] + force[..., None] * rows[..., 3, :] + np.asarray(d, dtype=float) / m - c_ddot
+        rows[..., 1, :] = (-k * x[..., 2:4] + force[..., None] * rows[..., 3, :] + np.asarray(d, dtype=float) / m
+                           - c_ddot)
         rows[..., 2, :] = r
         r_dot = (rows @ r[..., :, None])[..., 0]  # r·q, r·(v̇ − c̈), r·r, r·e, r·e⊥
         q_q = q[..., 0] * q[..., 0] + q[..., 1] * q[..., 1]

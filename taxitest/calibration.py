@@ -176,7 +176,7 @@ def measure_steering(aircraft, cal: Calibration) -> None:
             _run(plant, 0.5, 0.0, 0.0)
             _drive_to(plant, speed)
             r_hist, u_hist = [], []
-            for k in range(int(8.0 / plant.dt)):
+            for _ in range(int(8.0 / plant.dt)):
                 v = plant._last_speed
                 err = speed - v
                 thr = min(max(0.25 + 0.5 * err, 0.0), 1.0)
@@ -291,7 +291,7 @@ speed_integral = {gains['speed_integral']}
 yaw_gain = {gains['yaw_gain']}
 yaw_integral = {gains['yaw_integral']}
 hold_brake = {gains['hold_brake']}
-"""
+"""  # noqa: E501 (the generated descriptor's comment lines, as the committed aircraft files have them)
 
 
 def _strict(values: np.ndarray) -> np.ndarray:

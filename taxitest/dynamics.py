@@ -93,7 +93,8 @@ def _rk4_step_single(x: np.ndarray, u, dt: float, params: ModelParams, d) -> np.
     dx, dy = float(d[0]) / m, float(d[1]) / m
 
     def f(s):
-        return (s[2], s[3], -k * s[2] + force * math.cos(s[4]) + dx, -k * s[3] + force * math.sin(s[4]) + dy, s[5], torque)
+        return (s[2], s[3], -k * s[2] + force * math.cos(s[4]) + dx, -k * s[3] + force * math.sin(s[4]) + dy,
+                s[5], torque)
 
     x0 = x.tolist()
     half = 0.5 * dt

@@ -42,7 +42,8 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "scenario.toml").write_text(dumps(scenario.resolved))
     recorder = CsvRecorder(out_dir / "log.csv")
-    bar = ProgressBar(parts.duration, scenario.name) if (ProgressBar.wanted() if progress is None else progress) else None
+    show_bar = ProgressBar.wanted() if progress is None else progress
+    bar = ProgressBar(parts.duration, scenario.name) if show_bar else None
     loop = Loop(
         plant=plant, controller=controller, monitor=parts.monitor, start=parts.start, duration=parts.duration,
         goal=parts.goal, goal_tolerance=scenario.goal_tolerance, info=parts.info, sinks=sinks, on_step=recorder,

@@ -274,15 +274,23 @@ def _build_segments(wp: np.ndarray, q: float) -> _Segments:
         begin = wp[i] + u * (tangent_len[i - 1] if i > 0 else 0.0)
         line_len = leg_len[i] - need[i]
         line_len = max(line_len, 0.0)
-        s0.append(s); lengths.append(line_len); starts.append(begin)
-        th0.append(theta[i]); kap.append(0.0); centers.append(np.zeros(2))
+        s0.append(s)
+        lengths.append(line_len)
+        starts.append(begin)
+        th0.append(theta[i])
+        kap.append(0.0)
+        centers.append(np.zeros(2))
         s += line_len
         if i < len(turn) and has_arc[i]:
             sign = 1.0 if turn[i] > 0 else -1.0
             p1 = wp[i + 1] - u * tangent_len[i]
             left = np.array([-u[1], u[0]])
-            s0.append(s); lengths.append(q * abs(turn[i])); starts.append(p1)
-            th0.append(theta[i]); kap.append(sign / q); centers.append(p1 + sign * q * left)
+            s0.append(s)
+            lengths.append(q * abs(turn[i]))
+            starts.append(p1)
+            th0.append(theta[i])
+            kap.append(sign / q)
+            centers.append(p1 + sign * q * left)
             s += q * abs(turn[i])
     keep = [j for j in range(len(lengths)) if lengths[j] > 0.0] or [0]
     columns = (np.array([xs[j] for j in keep], dtype=float) for xs in (s0, lengths, starts, th0, kap, centers))
@@ -304,19 +312,24 @@ def _speed_profile(bounds, caps, accel, decel, v2_start, v2_end) -> _Profile:
             continue
         f0, f1 = _eval_pieces(fwd, x0, x1)
         b0, b1 = _eval_pieces(bwd, x0, x1)
-        xs.append(x0); ys.append(min(f0, b0))
+        xs.append(x0)
+        ys.append(min(f0, b0))
         g0, g1 = f0 - b0, f1 - b1
         if g0 * g1 < 0:
             xc = x0 + (x1 - x0) * g0 / (g0 - g1)
-            xs.append(xc); ys.append(f0 + (f1 - f0) * (xc - x0) / (x1 - x0))
-    xs.append(knots[-1]); ys.append(min(v2_end, caps[-1]) if n else 0.0)
+            xs.append(xc)
+            ys.append(f0 + (f1 - f0) * (xc - x0) / (x1 - x0))
+    xs.append(knots[-1])
+    ys.append(min(v2_end, caps[-1]) if n else 0.0)
     xs, v2 = np.array(xs), np.maximum(np.array(ys), 0.0)
     ds = np.diff(xs)
     keep = ds > 1e-12
     x0, ds, v2a, v2b = xs[:-1][keep], ds[keep], v2[:-1][keep], v2[1:][keep]
     va, vb = np.sqrt(v2a), np.sqrt(v2b)
     if np.any(va + vb <= 0.0):
-        raise InputError("reference speed profile stalls (zero speed inside the path); expected start_speed > 0 or accel > 0")
+        raise InputError(
+            "reference speed profile stalls (zero speed inside the path); expected start_speed > 0 or accel > 0"
+        )
     alpha = (v2b - v2a) / (2 * ds)
     dt = 2 * ds / (va + vb)  # exact for constant acceleration
     t0 = np.concatenate([[0.0], np.cumsum(dt)[:-1]])

@@ -77,10 +77,12 @@ class Table:
 
 
 def _kind_name(kind) -> str:
-    return {float: "a number", int: "an integer", str: "a string", bool: "true or false", list: "a list", dict: "a table"}[kind]
+    names = {float: "a number", int: "an integer", str: "a string", bool: "true or false", list: "a list",
+             dict: "a table"}
+    return names[kind]
 
 
 def _kind(value) -> str:
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list", dict: "a table"}.get(
-        type(value), type(value).__name__
-    )
+    names = {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
+             dict: "a table"}
+    return names.get(type(value), type(value).__name__)

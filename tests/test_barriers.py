@@ -100,12 +100,14 @@ def test_gradients_match_finite_differences(index):
         for i in range(6):
             dx = np.zeros(6)
             dx[i] = eps
-            fd = (barrier.condition_value(x + dx, u, t, PARAMS, WIND) - barrier.condition_value(x - dx, u, t, PARAMS, WIND)) / (2 * eps)
+            fd = (barrier.condition_value(x + dx, u, t, PARAMS, WIND)
+                  - barrier.condition_value(x - dx, u, t, PARAMS, WIND)) / (2 * eps)
             np.testing.assert_allclose(grad_x[i], fd, atol=1e-5 * (1 + abs(fd)))
         for i in range(2):
             du = np.zeros(2)
             du[i] = eps
-            fd = (barrier.condition_value(x, u + du, t, PARAMS, WIND) - barrier.condition_value(x, u - du, t, PARAMS, WIND)) / (2 * eps)
+            fd = (barrier.condition_value(x, u + du, t, PARAMS, WIND)
+                  - barrier.condition_value(x, u - du, t, PARAMS, WIND)) / (2 * eps)
             np.testing.assert_allclose(grad_u[i], fd, atol=1e-5 * (1 + abs(fd)))
         h, grad_h = barrier.h_gradient(x, t)
         np.testing.assert_allclose(h, barrier.h(x, t))

@@ -70,8 +70,8 @@ def test_rk4_jacobians_match_finite_differences(dt):
         u = rng.normal(size=2) * [2, 3]
         x_next, a, b = rk4_step_jacobians(x, u, dt, PARAMS, d)
         np.testing.assert_allclose(x_next, rk4_step(x, u, dt, PARAMS, d), atol=1e-12)
-        np.testing.assert_allclose(a, _fd_jacobian(lambda z: rk4_step(z, u, dt, PARAMS, d), x), atol=1e-7)
-        np.testing.assert_allclose(b, _fd_jacobian(lambda z: rk4_step(x, z, dt, PARAMS, d), u), atol=1e-7)
+        np.testing.assert_allclose(a, _fd_jacobian(lambda z, u=u: rk4_step(z, u, dt, PARAMS, d), x), atol=1e-7)
+        np.testing.assert_allclose(b, _fd_jacobian(lambda z, x=x: rk4_step(x, z, dt, PARAMS, d), u), atol=1e-7)
 
 
 def test_rk4_jacobians_vectorise_over_a_horizon():

@@ -5,8 +5,7 @@ geodesic's), heading/θ conversions and the range of wrap_angle."""
 import math
 
 import numpy as np
-from hypothesis import example, given
-from hypothesis import strategies as st
+from hypothesis import example, given, strategies as st
 from pyproj import Geod
 
 from taxitest.frames import LocalFrame, geodesic_distance, heading_to_theta, theta_to_heading, wrap_angle

@@ -164,7 +164,9 @@ def read_geojson(path: str | Path) -> Airport:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise InputError(f"{label}: line {exc.lineno}: not valid JSON ({exc.msg}); expected a GeoJSON airport file") from None
+        raise InputError(
+            f"{label}: line {exc.lineno}: not valid JSON ({exc.msg}); expected a GeoJSON airport file"
+        ) from None
     return airport_from_geojson(doc, label)
 
 

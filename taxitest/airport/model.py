@@ -159,7 +159,8 @@ class Airport:
             raise InputError(f"{self.icao}: node name {name!r} is ambiguous (ids {ids}); use an id")
         names = sorted({n.name for n in self.nodes.values() if n.name})
         hint = nearest_choice(name, names)
-        more = f"; did you mean {hint!r}?" if hint else f"; named nodes: {', '.join(names[:12])}{' …' if len(names) > 12 else ''}"
+        listed = f"{', '.join(names[:12])}{' …' if len(names) > 12 else ''}"
+        more = f"; did you mean {hint!r}?" if hint else f"; named nodes: {listed}"
         raise InputError(f"{self.icao}: no node named {name!r}{more}")
 
 

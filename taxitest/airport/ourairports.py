@@ -31,7 +31,10 @@ def read_ourairports_runways(path: str | Path, icao: str | None = None) -> Airpo
     for row in reader:
         line = reader.line_num
         if None in row or any(row[c] is None for c in REQUIRED):
-            raise InputError(f"{label}: line {line}: row has {len(row) - 1 if None in row else 'too few'} fields; expected {len(reader.fieldnames)} (truncated?)")
+            found = len(row) - 1 if None in row else "too few"
+            raise InputError(
+                f"{label}: line {line}: row has {found} fields; expected {len(reader.fieldnames)} (truncated?)"
+            )
         rows.append((line, row))
     idents = sorted({r["airport_ident"].upper() for _, r in rows})
     if icao is None:

@@ -30,7 +30,8 @@ class AirportParts:
     edges: list[Edge] = field(default_factory=list)
     runway_node_ids: set[str] = field(default_factory=set)  # nodes the source puts on a runway
     hold_short_ids: set[str] = field(default_factory=set)  # hold points the source marks itself
-    active_zone_edges: set[frozenset[str]] = field(default_factory=set)  # apt.dat 1204: edges inside a runway's active zone
+    # apt.dat 1204: edges inside a runway's active zone
+    active_zone_edges: set[frozenset[str]] = field(default_factory=set)
     ramp_starts: list[Node] = field(default_factory=list)  # stands not on the network, to be joined
     runways: list[Runway] = field(default_factory=list)
 

@@ -21,7 +21,8 @@ def add_parser(subparsers) -> None:
 
     show = sub.add_parser("show", help="list the nodes of an airport: kind, name, id")
     show.add_argument("airport", metavar="AIRPORT", help="a name under airports/ or a .geojson/.apt.dat/.xml path")
-    show.add_argument("--all", action="store_true", help="list every node, not only stands, runway and hold-short nodes")
+    show.add_argument("--all", action="store_true",
+                      help="list every node, not only stands, runway and hold-short nodes")
     show.set_defaults(func=run_show)
 
 

@@ -13,7 +13,8 @@ from pathlib import Path
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("calibrate", help="run JSBSim experiments and fit an aircraft's model and adapter maps")
     p.add_argument("aircraft", help="aircraft name (aircraft/NAME.toml) or descriptor path")
-    p.add_argument("--out", default=None, help="folder for the plot and proposed descriptor (default results/calibration/NAME)")
+    p.add_argument("--out", default=None,
+                   help="folder for the plot and proposed descriptor (default results/calibration/NAME)")
     p.add_argument("--write", action="store_true", help="rewrite the descriptor's [model] and [jsbsim] sections")
     p.set_defaults(func=run)
 

@@ -13,15 +13,18 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser("plan", help="plan a turn-feasible taxi route between two named places")
     p.add_argument("airport", metavar="AIRPORT", help="a name under airports/ or a .geojson/.apt.dat/.xml path")
     p.add_argument("--from", dest="start", required=True, metavar="NAME", help="start node (id or name) or runway end")
-    p.add_argument("--to", dest="goal", required=True, metavar="NAME", help="goal node (id or name) or runway end ('10', 'RWY 10')")
+    p.add_argument("--to", dest="goal", required=True, metavar="NAME",
+                   help="goal node (id or name) or runway end ('10', 'RWY 10')")
     p.add_argument("--aircraft", metavar="NAME", help="aircraft descriptor under aircraft/ (default c172p)")
-    p.add_argument("--turn-radius", type=float, metavar="M", help="fillet radius q [m] (with --max-turn, instead of --aircraft)")
+    p.add_argument("--turn-radius", type=float, metavar="M",
+                   help="fillet radius q [m] (with --max-turn, instead of --aircraft)")
     p.add_argument("--max-turn", type=float, metavar="DEG", help="largest heading change at a node [deg]")
     p.add_argument("--allow-runway", action="append", default=[], metavar="NAME",
                    help="a runway the route may run along besides those of its ends (repeatable, e.g. 10/28)")
     p.add_argument("--json", action="store_true", help="print the route as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="draw the route and its reference trajectory")
-    p.add_argument("--plot-graphs", metavar="DIR", help="draw the undirected graph and the turn-feasible graph into DIR")
+    p.add_argument("--plot-graphs", metavar="DIR",
+                   help="draw the undirected graph and the turn-feasible graph into DIR")
     p.set_defaults(func=run)
 
 
@@ -34,10 +37,13 @@ def limits(args) -> tuple[float, float, str]:
         raise InputError("--aircraft and --turn-radius/--max-turn exclude each other; give one or the other")
     if manual:
         if args.turn_radius is None or args.max_turn is None:
-            raise InputError("--turn-radius and --max-turn go together; give both (e.g. --turn-radius 12 --max-turn 120)")
+            raise InputError(
+                "--turn-radius and --max-turn go together; give both (e.g. --turn-radius 12 --max-turn 120)"
+            )
         if not args.turn_radius > 0 or not 0 <= args.max_turn < 180:
             raise InputError(
-                f"--turn-radius {args.turn_radius:g} --max-turn {args.max_turn:g}: expected a radius > 0 m and 0 ≤ turn < 180°"
+                f"--turn-radius {args.turn_radius:g} --max-turn {args.max_turn:g}: "
+                "expected a radius > 0 m and 0 ≤ turn < 180°"
             )
         return args.turn_radius, args.max_turn, f"q = {args.turn_radius:g} m, max turn {args.max_turn:g}°"
     aircraft = load_aircraft(args.aircraft or "c172p")
@@ -69,7 +75,8 @@ def run(args) -> int:
     planner = RoutePlanner(airport, q, max_turn)
     route = planner.plan(args.start, args.goal, allow_runways=set(args.allow_runway))
     if args.json:
-        print(json.dumps({"airport": airport.icao, "vehicle": vehicle, **route.to_dict()}, indent=2, ensure_ascii=False))
+        doc = {"airport": airport.icao, "vehicle": vehicle, **route.to_dict()}
+        print(json.dumps(doc, indent=2, ensure_ascii=False))
     else:
         print(summary(route, vehicle))
     if args.plot or args.plot_graphs:

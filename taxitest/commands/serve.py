@@ -111,6 +111,7 @@ def write_log(path: Path, records) -> None:
                 a = r.actuators
                 positions = [f"{getattr(a, n):.6g}" for n in ACTUATOR_COLUMNS] if a is not None else [""] * 4
                 w.writerow([f"{r.t:.6f}", *(f"{v:.6f}" for v in r.x[:6]), f"{r.u[0]:.6f}", f"{r.u[1]:.6f}",
-                            int(r.failsafe), *positions, *(f"{float(r.raw.get(n, float('nan'))):.9g}" for n in raw_names)])
+                            int(r.failsafe), *positions,
+                            *(f"{float(r.raw.get(n, float('nan'))):.9g}" for n in raw_names)])
     except OSError as exc:
         raise InputError(f"--log {path}: cannot write the file ({exc.strerror})") from None

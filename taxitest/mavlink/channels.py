@@ -88,7 +88,8 @@ class ChannelMap:
 
     def clip(self, u_f: float, u_t: float) -> np.ndarray:
         m = self.model
-        return np.array([float(np.clip(u_f, m.force_min, m.force_max)), float(np.clip(u_t, m.torque_min, m.torque_max))])
+        return np.array([float(np.clip(u_f, m.force_min, m.force_max)),
+                         float(np.clip(u_t, m.torque_min, m.torque_max))])
 
     # -- force/torque mode --------------------------------------------------------------------
     def encode(self, u: np.ndarray) -> list[float]:

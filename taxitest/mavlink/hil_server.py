@@ -170,7 +170,8 @@ class HilServer:
         if not self._failsafe:
             self._failsafe = True
             self.result.counters.failsafe_events += 1
-            text = f"link lost: no command for {self.timeout:g} s, idle thrust and full brakes (t = {self._state.t:.2f} s)"
+            text = (f"link lost: no command for {self.timeout:g} s, idle thrust and full brakes "
+                    f"(t = {self._state.t:.2f} s)")
             print(f"taxitest serve: {text}", file=self.say, flush=True)
             link.send(self.conn, messages.statustext(self.ml, "link lost: idle thrust, full brakes",
                                                      self.ml.MAV_SEVERITY_CRITICAL))

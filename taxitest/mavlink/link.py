@@ -58,7 +58,9 @@ def check_network_url(url: str) -> None:
     parts = url.split(":")
     port = parts[2] if len(parts) == 3 else ""
     if not (len(parts) == 3 and parts[1] and port.isdigit() and 1 <= int(port) <= 65535):
-        raise InputError(f"link {url!r}: expected {scheme}:HOST:PORT with a port 1..65535, e.g. {scheme}:127.0.0.1:4560")
+        raise InputError(
+            f"link {url!r}: expected {scheme}:HOST:PORT with a port 1..65535, e.g. {scheme}:127.0.0.1:4560"
+        )
 
 
 def check_loopback(url: str, allow_remote: bool) -> None:

@@ -11,9 +11,9 @@ plant time starts after that. During the hold the throttle sits at start_throttl
 a jet spooled up from idle gives almost no thrust for ~2 s (737: 0.08 m/s² after 2 s at full throttle),
 while the reference leaves at v_ref at once, so the 737 fell 8 m behind and out of the corridor before it
 moved. Holding break-away thrust against the brakes (as crews do) removes that dead time; the brakes
-hold it easily (737 at 0.5: 1.0 m/s² of thrust against 6.5 m/s² of brake). Aircraft are loaded from the project's copies (aircraft/jsbsim: the 737
-without its network <input> ports, both with an external "wind" force) or, for other models, from
-JSBSim's own aircraft folder.
+hold it easily (737 at 0.5: 1.0 m/s² of thrust against 6.5 m/s² of brake). Aircraft are loaded from the
+project's copies (aircraft/jsbsim: the 737 without its network <input> ports, both with an external "wind"
+force) or, for other models, from JSBSim's own aircraft folder.
 """
 
 from __future__ import annotations
@@ -234,7 +234,8 @@ class JsbsimPlant:
         fdm["ic/h-agl-ft"] = 3.0
         fdm["ic/psi-true-deg"] = psi
         fdm["ic/u-fps"] = pose.speed / FT
-        for key in ("ic/v-fps", "ic/w-fps", "ic/p-rad_sec", "ic/q-rad_sec", "ic/r-rad_sec", "ic/phi-deg", "ic/theta-deg"):
+        zeroed = ("ic/v-fps", "ic/w-fps", "ic/p-rad_sec", "ic/q-rad_sec", "ic/r-rad_sec", "ic/phi-deg", "ic/theta-deg")
+        for key in zeroed:
             fdm[key] = 0.0
         fdm["propulsion/set-running"] = -1
         self._place(pose)

@@ -66,7 +66,8 @@ def draw_network(ax, airport: Airport, *, color="0.55", lw=0.8, names=True, labe
         styles.append("dashed" if e.derived else "solid")
     cols = ["0.2" if e.runway else color for e in airport.edges]
     ax.add_collection(LineCollection(segs, colors=cols, linewidths=lw, linestyles=styles, zorder=1))
-    label_kinds = label_kinds or {NodeKind.PARKING, NodeKind.HANGAR, NodeKind.GATE, NodeKind.HOLD_SHORT, NodeKind.RUNWAY}
+    label_kinds = label_kinds or {NodeKind.PARKING, NodeKind.HANGAR, NodeKind.GATE, NodeKind.HOLD_SHORT,
+                                  NodeKind.RUNWAY}
     for kind, (c, m) in _KIND_STYLE.items():
         pts = [airport.xy(n.id) for n in airport.nodes.values() if n.kind == kind]
         if pts:
@@ -149,7 +150,8 @@ def save_route_plot(airport: Airport, route, path: Path, *, speed: float = 3.0, 
     ref = route.reference(speed)
     smp = ref.samples(0.2)
     ax.plot(smp.p[:, 0], smp.p[:, 1], color="tab:orange", lw=1.6, zorder=7,
-            label=f"reference, q = {route.turn_radius_m:g} m ({ref.length:.0f} m, {ref.duration:.0f} s at {speed:g} m/s)")
+            label=f"reference, q = {route.turn_radius_m:g} m "
+                  f"({ref.length:.0f} m, {ref.duration:.0f} s at {speed:g} m/s)")
     if route.manoeuvres:
         m = np.array([route.xy[: route.taxi_span[0] + 1], route.xy[route.taxi_span[1] - 1:]], dtype=object)
         for part in m:
@@ -175,7 +177,8 @@ def save_route_plot(airport: Airport, route, path: Path, *, speed: float = 3.0, 
         inset.plot(smp.p[:, 0], smp.p[:, 1], color="tab:orange", lw=1.4)
         inset.set_xlim(c[0] - r, c[0] + r)
         inset.set_ylim(c[1] - r, c[1] + r)
-        inset.set_title(f"{route.names[k]}: {route.turn_angles_deg[k - 1 - route.taxi_span[0]]:.0f}° fillet", fontsize=6)
+        turn = route.turn_angles_deg[k - 1 - route.taxi_span[0]]
+        inset.set_title(f"{route.names[k]}: {turn:.0f}° fillet", fontsize=6)
         inset.tick_params(labelsize=5)
         ax.indicate_inset_zoom(inset, edgecolor="0.4")
     return _save(fig, path)

@@ -147,7 +147,8 @@ def _check_on_airport(scenario: Scenario, airport, point: np.ndarray):
         best = min(best, float(np.linalg.norm(point - (a + f * ab))))
     if best > START_OFF_AIRPORT_M:
         raise InputError(
-            f"{scenario.source}: key route.line: the start ({point[0]:.0f}, {point[1]:.0f}) m is off the airport, {best:.0f} m from the "
+            f"{scenario.source}: key route.line: the start ({point[0]:.0f}, {point[1]:.0f}) m is off the airport, "
+            f"{best:.0f} m from the "
             f"nearest taxiway of {airport.icao}; expected a start on the airport (within {START_OFF_AIRPORT_M:g} m)"
         )
 

@@ -297,9 +297,11 @@ def _obstacles(items: list, source: str) -> tuple[ObstacleSpec, ...]:
         at_distance = t.take("at_distance", float, None, low=0.0)
         xy = _pair(t, "xy", None)
         latlon = _pair(t, "latlon", None)
-        placements = [k for k, v in (("at_sample", at_sample), ("at_distance", at_distance), ("xy", xy), ("latlon", latlon)) if v is not None]
+        given = (("at_sample", at_sample), ("at_distance", at_distance), ("xy", xy), ("latlon", latlon))
+        placements = [k for k, v in given if v is not None]
         if len(placements) != 1:
-            t.fail("at_sample", f"place the obstacle with exactly one of at_sample, at_distance, xy, latlon; got {', '.join(placements) or 'none'}")
+            t.fail("at_sample", "place the obstacle with exactly one of at_sample, at_distance, xy, latlon; "
+                   f"got {', '.join(placements) or 'none'}")
         offset = t.take("offset", float, 0.0)
         if offset and xy is not None or offset and latlon is not None:
             t.fail("offset", "offset applies to at_sample / at_distance placements only")

@@ -32,7 +32,7 @@ GROUNDNET = """<?xml version="1.0"?>
     <arc begin="5" end="4" isPushBackRoute="0" name="A"/>
   </TaxiWaySegments>
 </groundnet>
-"""
+"""  # noqa: E501 (one element per line: the bad-input tests check line numbers)
 
 # Runway 09/27 along latitude 40.0 from -92.010 to -92.000; a taxiway A from node 0 to the runway at node 2.
 APT_DAT = """I

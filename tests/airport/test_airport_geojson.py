@@ -39,7 +39,8 @@ def test_file_is_a_feature_collection_with_lon_lat_order(sources):
 
 def test_import_command_writes_the_file_and_prints_a_summary(sources, tmp_path, capsys):
     out = tmp_path / "airports" / "KTST.geojson"
-    code = main(["airport", "import", str(sources.apt_dat), str(sources.runways), str(sources.reference), "--out", str(out)])
+    files = [str(sources.apt_dat), str(sources.runways), str(sources.reference)]
+    code = main(["airport", "import", *files, "--out", str(out)])
     assert code == 0
     line = capsys.readouterr().out.strip()
     assert line == f"KTST: 5 nodes, 4 edges (1 derived), 1 runways, 1 stands -> {out}"

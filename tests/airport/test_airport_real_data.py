@@ -1,4 +1,5 @@
-"""The importers on the real files under ../shared/data/airports (skipped when that folder is absent, failed under CI)."""
+"""The importers on the real files under ../shared/data/airports (skipped when that folder is absent, failed
+under CI)."""
 
 import networkx as nx
 import numpy as np

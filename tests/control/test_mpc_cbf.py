@@ -29,7 +29,8 @@ def _run(controller, reference, *, start=Pose(0.0, 0.0, 0.0, 0.0), wind=(0.0, 0.
             p = state.x[:2]
             xs.append(state.x)
             h_ref.append(0.5 * (8.0**2 - np.sum((p - reference.sample(state.t).p) ** 2)))
-            h_obs.append(min([0.5 * (np.sum((p - o.position(state.t)) ** 2) - o.safe_distance**2) for o in obstacles] or [np.inf]))
+            h_obs.append(min([0.5 * (np.sum((p - o.position(state.t)) ** 2) - o.safe_distance**2)
+                              for o in obstacles] or [np.inf]))
     return np.array(xs), np.array(h_ref), np.array(h_obs), infos
 
 

@@ -11,7 +11,6 @@ import time
 import numpy as np
 import pytest
 
-from mavlink_helpers import KLAF_ELEVATION, PDController, free_port, klaf_run
 from taxitest.aircraft import ModelParams
 from taxitest.interfaces import Pose
 from taxitest.mavlink import link
@@ -20,6 +19,8 @@ from taxitest.mavlink.hil_client import HilClient
 from taxitest.mavlink.hil_server import HilServer
 from taxitest.mavlink.signing import SigningGuard
 from taxitest.plants.unicycle import UnicyclePlant
+
+from mavlink_helpers import KLAF_ELEVATION, PDController, free_port, klaf_run
 
 MODEL = ModelParams(force_min=-3.0, force_max=3.0, torque_min=-2.0, torque_max=2.0)
 START = Pose(0.0, 0.0, 0.3, 1.0)

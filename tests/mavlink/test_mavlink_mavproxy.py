@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from prerequisites import program
-from mavlink_helpers import KLAF, free_port, klaf_run, straight_records
 from taxitest.mavlink import link, make_sinks
+
+from mavlink_helpers import KLAF, free_port, klaf_run, straight_records
+from prerequisites import program
 
 
 def gpi_from_tlog(path: Path, system_id: int) -> list:

@@ -7,12 +7,13 @@ import time
 
 import pytest
 
-from mavlink_helpers import KLAF_ELEVATION, free_port, klaf_run, straight_records
 from taxitest.errors import InputError
 from taxitest.mavlink import link, make_sinks
 from taxitest.mavlink.messages import centidegrees, vehicle_state
 from taxitest.mavlink.telemetry import RateSchedule
 from taxitest.mavlink.tlog import TlogWriter
+
+from mavlink_helpers import KLAF_ELEVATION, free_port, klaf_run, straight_records
 
 
 def read_tlog(path):

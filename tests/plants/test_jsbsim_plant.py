@@ -78,7 +78,7 @@ def test_steady_steering_gives_the_bicycle_yaw_rate_at_3_mps():
     s, _ = drive(p, s, 10.0, 3.0)
     for cmd in (-0.5, -1.0):  # negative command = left turn = positive ω
         rates, speeds = [], []
-        for k in range(int(6.0 / p.dt)):
+        for _ in range(int(6.0 / p.dt)):
             err = 3.0 - s.raw["speed"]
             p.override = (min(max(0.05 + 0.5 * err, 0.0), 1.0), min(max(-0.5 * err, 0.0), 1.0), cmd)
             s = p.step(np.zeros(2))
@@ -128,7 +128,8 @@ def test_lifting_a_wheel_stops_with_a_status():
     p = plant()
     p.reset(Pose(0.0, 0.0, 0.0))
     p.fdm["external_reactions/wind/magnitude"] = 3000.0  # lbf, upward: more than the weight
-    p.fdm["external_reactions/wind/x"], p.fdm["external_reactions/wind/y"], p.fdm["external_reactions/wind/z"] = 0, 0, -1
+    for axis, value in (("x", 0), ("y", 0), ("z", -1)):
+        p.fdm[f"external_reactions/wind/{axis}"] = value
     p._winds.update = lambda *a: None  # keep the lifting force set above
     for _ in range(240):
         s = p.step(np.zeros(2))

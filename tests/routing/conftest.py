@@ -1,6 +1,5 @@
 """Tiny airports built from local coordinates [m], for routing tests."""
 
-import numpy as np
 import pytest
 
 from taxitest.airport.model import Airport, Edge, Node, NodeKind, Runway, RunwayEnd

@@ -30,7 +30,8 @@ def test_small_radius_and_large_limit_take_the_short_path(sharp_turn_airport):
 
 def test_too_large_radius_for_the_legs_is_unreachable_and_names_both_ends(sharp_turn_airport):
     # 90° turns at B and C need q·tan(45°) = q of the 72 m leg B–C each: q = 40 leaves no route.
-    with pytest.raises(InputError, match=r"no feasible route from 'S' to 'G': no sequence of turns within 120° at radius 40 m"):
+    expected = r"no feasible route from 'S' to 'G': no sequence of turns within 120° at radius 40 m"
+    with pytest.raises(InputError, match=expected):
         plan_route(sharp_turn_airport, "S", "G", (40.0, 120.0))
 
 
