@@ -15,7 +15,7 @@ from taxitest.metrics import compute_metrics, is_safe
 from taxitest.progress import ProgressBar
 from taxitest.recorder import CsvRecorder, read_log
 from taxitest.runner import Loop, Outcome
-from taxitest.scenario.build import RunParts, build_controller, build_parts, build_plant
+from taxitest.scenario.build import RunParts, build_controller, build_parts, build_plant, build_sensing
 from taxitest.scenario.schema import Scenario
 from taxitest.scenario.toml_writer import dumps
 
@@ -36,7 +36,7 @@ class RunResult:
 def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, progress: bool | None = None,
                  plots: bool | None = None) -> RunResult:
     parts = build_parts(scenario)
-    plant = build_plant(parts)
+    plant, measure = build_sensing(parts, build_plant(parts))
     controller = build_controller(parts)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -47,7 +47,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
     loop = Loop(
         plant=plant, controller=controller, monitor=parts.monitor, start=parts.start, duration=parts.duration,
         goal=parts.goal, goal_tolerance=scenario.goal_tolerance, info=parts.info, sinks=sinks, on_step=recorder,
-        pacer=pacer, progress=bar, earliest_goal_time=0.5 * parts.reference.duration,
+        pacer=pacer, progress=bar, earliest_goal_time=0.5 * parts.reference.duration, measure=measure,
     )
     try:
         outcome = loop.run()

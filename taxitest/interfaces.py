@@ -95,6 +95,7 @@ class StepRecord:
     cross_track: float
     info: ControlInfo
     raw: dict[str, float]
+    x_est: np.ndarray | None = None  # the state the controller was given (the truth when sensors are perfect)
 
 
 class Sink(Protocol):

@@ -11,7 +11,7 @@ from pathlib import Path
 from taxitest.interfaces import StepRecord
 
 BASE_COLUMNS = (
-    "t", "x", "y", "vx", "vy", "theta", "omega", "speed", "u_F", "u_tau",
+    "t", "x", "y", "vx", "vy", "theta", "omega", "speed", "x_est", "y_est", "theta_est", "speed_est", "u_F", "u_tau",
     "x_ref", "y_ref", "theta_ref", "h_ref", "h_obs_min", "h_ref_min_hold", "h_obs_min_hold", "violation_s",
     "cross_track", "tracking_error", "solve_ms", "status", "feasible", "slack", "correction", "active",
 )
@@ -35,8 +35,10 @@ class CsvRecorder:
             self._writer = csv.writer(self._fh)
             self._writer.writerow(list(BASE_COLUMNS) + [f"raw_{k}" for k in self._raw_keys])
         x, u, info = record.x, record.u, record.info
+        e = x if record.x_est is None else record.x_est  # what the controller saw
         row = [
-            record.t, x[0], x[1], x[2], x[3], x[4], x[5], math.hypot(x[2], x[3]), u[0], u[1],
+            record.t, x[0], x[1], x[2], x[3], x[4], x[5], math.hypot(x[2], x[3]),
+            e[0], e[1], e[4], math.hypot(e[2], e[3]), u[0], u[1],
             record.p_ref[0], record.p_ref[1], record.theta_ref, record.h_ref, _finite(record.h_obs_min),
             stats.h_ref_min, _finite(stats.h_obs_min), stats.violation_s,
             record.cross_track, math.hypot(x[0] - record.p_ref[0], x[1] - record.p_ref[1]),

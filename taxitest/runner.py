@@ -14,7 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from taxitest.interfaces import Controller, Plant, Pose, RunInfo, Sink, StepRecord
+from taxitest.interfaces import Controller, Plant, PlantState, Pose, RunInfo, Sink, StepRecord
 from taxitest.safety_monitor import SafetyMonitor
 
 
@@ -54,6 +54,7 @@ class Loop:
     pacer: object | None = None  # has wait_until(t_sim)
     progress: Callable[[float], None] | None = None
     earliest_goal_time: float = 0.0  # [s] the goal counts only after this (a route may pass near its end)
+    measure: Callable[[float, PlantState], np.ndarray] | None = None  # what the controller sees; None: the truth
     _t: float = field(default=0.0, init=False)
 
     def run(self) -> Outcome:
@@ -103,8 +104,9 @@ class Loop:
             if control:
                 if pending is not None:
                     self._emit(pending, held_t, held_p)
-                u, cinfo = controller.make_step(t, state.x.copy())
-                pending = (t, state, u, cinfo)
+                seen = state.x if self.measure is None else self.measure(t, state)
+                u, cinfo = controller.make_step(t, seen.copy())
+                pending = (t, state, u, cinfo, seen)
                 held_t, held_p = [t], [p]
                 if self.pacer is not None:
                     self.pacer.wait_until(t)
@@ -119,7 +121,7 @@ class Loop:
         raise AssertionError("unreachable: the loop returns at its last step")
 
     def _emit(self, pending, held_t: list[float], held_p: list[np.ndarray]):
-        t, state, u, cinfo = pending
+        t, state, u, cinfo, seen = pending
         h_ref, h_obs, ref = self.monitor.evaluate(np.asarray(held_t), np.asarray(held_p))
         unsafe = (h_ref < 0) | (h_obs < 0)
         stats = StepStats(float(h_ref.min()), float(h_obs.min()), float(np.count_nonzero(unsafe)) * self.plant.dt)
@@ -127,6 +129,7 @@ class Loop:
         record = StepRecord(
             t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=ref.p[0], theta_ref=float(ref.theta[0]),
             h_ref=float(h_ref[0]), h_obs_min=float(h_obs[0]), cross_track=float(cross), info=cinfo, raw=state.raw,
+            x_est=seen,
         )
         if self.on_step is not None:
             self.on_step(record, stats)

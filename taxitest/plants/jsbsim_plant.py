@@ -28,7 +28,10 @@ from taxitest.errors import InputError
 from taxitest.frames import LocalFrame, theta_to_heading
 from taxitest.interfaces import PlantState, Pose
 from taxitest.plants.adapter import Adapter, AdapterParams, MonotoneMap
+from taxitest.actuation import Actuation
 from taxitest.plants.crosswind import WindApplier, WindSpec
+from taxitest.plants.loading import apply_loading
+from taxitest.plants.surface import SurfaceApplier
 from taxitest.toml_input import Table
 
 PROJECT_AIRCRAFT_ROOT = Path(__file__).resolve().parents[2] / "aircraft" / "jsbsim"
@@ -191,6 +194,9 @@ class JsbsimPlant:
         wind: WindSpec = WindSpec(),
         dt: float = 1.0 / 120.0,
         aircraft_root: Path | None = None,
+        surface=None,
+        loading=None,
+        actuation=None,
     ):
         if not aircraft.jsbsim_model:
             raise InputError(f"aircraft {aircraft.name!r} has no jsbsim_model; it cannot drive the JSBSim plant")
@@ -216,6 +222,15 @@ class JsbsimPlant:
         self._theta = 0.0
         self._last_speed = 0.0
         self._winds: WindApplier | None = None
+        # runway surface, loading, actuator delay/rate limits (taxitest/plants/surface.py, loading.py,
+        # taxitest/actuation.py); None where the scenario leaves them at their defaults
+        self.loading = loading if loading is not None and not loading.is_default else None
+        self._surface = SurfaceApplier(surface) if surface is not None and not surface.is_dry_default else None
+        self._actuation = None
+        if actuation is not None:
+            limits = (actuation.throttle_rate, actuation.brake_rate,
+                      actuation.steer_rate_deg_s / math.degrees(self.config.max_steer))
+            self._actuation = Actuation.for_plant(actuation, dt, limits)
 
     # -- set-up -----------------------------------------------------------------------------------
     def reset(self, pose: Pose) -> PlantState:
@@ -240,13 +255,21 @@ class JsbsimPlant:
         fdm["propulsion/set-running"] = -1
         self._place(pose)
         fdm.run_ic()
+        if self.loading is not None:
+            apply_loading(fdm, self.loading)
+            fdm.run_ic()
         self._gear_offset = self._measure_gear_offset()
         self._place(pose)
         fdm.run_ic()
+        if self._surface is not None:
+            self._surface.attach(fdm, self._gear_count())
         fdm["simulation/do_simple_trim"] = 2
         mass_kg = fdm["inertia/weight-lbs"] * LB_KG
         self._winds = WindApplier(self.wind, self.config.side_area, self.config.front_area, mass_kg)
         self._winds.start(fdm)
+        if self._actuation is not None:
+            held = (self.config.start_throttle, 1.0, 0.0) if pose.speed == 0.0 else (0.0, 0.0, 0.0)
+            self._actuation.reset(held)
         if pose.speed == 0.0:
             self._actuate(self.config.start_throttle, 1.0, 0.0)
             for _ in range(int(round(self.config.start_hold_s / self.dt))):
@@ -291,12 +314,16 @@ class JsbsimPlant:
         else:
             info = self.adapter.step(u, speed, omega)
             throttle, brake, steer = info.throttle, info.brake, info.steer_cmd
+            if self._actuation is not None:
+                throttle, brake, steer = self._actuation.apply((throttle, brake, steer))
         self._actuate(throttle, brake, steer)
         theta = math.pi / 2 - math.radians(n.psi())
         self._winds.update(self.fdm, theta, (n.v_east() * FT, n.v_north() * FT))  # CG velocity [m/s]
         self.fdm.run()
         self._t += self.dt
         state = self._state(info)
+        if self._surface is not None:
+            self._surface.update(state.x[0], state.x[1], state.x[4])
         raw = state.raw
         self._accel = raw["accel"] = (raw["speed"] - speed) / self.dt
         self._last_speed = raw["speed"]

@@ -194,7 +194,8 @@ def build_plant(parts: RunParts):
                 f"{s.source}: key disturbance.wind_model: {d.wind_model!r} needs plant.type = \"jsbsim\"; "
                 f"the unicycle plant takes disturbance.force only"
             )
-        return UnicyclePlant(model, dt=1.0 / s.plant.rate_hz, disturbance=np.array(d.force))
+        _check_jsbsim_only(s)
+        return UnicyclePlant(model, dt=1.0 / s.plant.rate_hz, disturbance=np.array(d.force), actuation=s.actuation)
     from taxitest.plants.crosswind import WindSpec
     from taxitest.plants.jsbsim_plant import JsbsimPlant
 
@@ -210,9 +211,38 @@ def build_plant(parts: RunParts):
         else:
             wind = WindSpec(d.wind_model, speed=d.wind_speed, from_deg=d.wind_from_deg)
         return JsbsimPlant(parts.aircraft, parts.airport.frame, parts.airport.elevation_m, wind=wind,
-                           dt=1.0 / s.plant.rate_hz)
+                           dt=1.0 / s.plant.rate_hz, surface=s.surface.in_frame(parts.airport.frame),
+                           loading=s.loading, actuation=s.actuation)
     except InputError as exc:
         raise InputError(f"{s.source}: {exc}") from None
+
+
+def _check_jsbsim_only(s: Scenario) -> None:
+    """The unicycle has no tyres or mass distribution: a wet runway or a payload there is refused, not ignored."""
+    if not s.surface.is_dry_default:
+        raise InputError(f"{s.source}: key surface: a runway surface other than dry needs plant.type = \"jsbsim\"; "
+                         f"the unicycle plant has no tyres")
+    if not s.loading.is_default:
+        raise InputError(f"{s.source}: key loading: loading needs plant.type = \"jsbsim\"; the unicycle plant is "
+                         f"the controller's own model")
+
+
+def build_sensing(parts: RunParts, plant):
+    """(plant, measure) for the runner: the plant as is and None with perfect sensors; else the plant
+    wrapped so that its sensors see every state, and the estimator's measure(t, state)."""
+    s = parts.scenario
+    spec = s.sensors
+    if spec.perfect:
+        return plant, None
+    from taxitest.perception import ObservedPlant, Perception
+
+    for key, rate in (("gnss_rate_hz", spec.gnss_rate_hz), ("heading_rate_hz", spec.heading_rate_hz),
+                      ("yaw_rate_rate_hz", spec.yaw_rate_rate_hz), ("speed_rate_hz", spec.speed_rate_hz)):
+        if rate > s.plant.rate_hz * (1.0 + 1e-9):
+            raise InputError(f"{s.source}: key sensors.{key}: {rate:g} Hz is faster than the plant ({s.plant.rate_hz:g} Hz); "
+                             f"expected at most plant.rate_hz (sensors sample plant states)")
+    perception = Perception(spec, parts.aircraft.model, plant.dt, s.seed, command_delay_s=s.actuation.delay_s)
+    return ObservedPlant(plant, perception), perception.measure
 
 
 def build_controller(parts: RunParts):

@@ -13,7 +13,12 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from taxitest.actuation import ActuationSpec
 from taxitest.aircraft import MODEL_LOWS
+from taxitest.plants.loading import LoadingSpec
+from taxitest.plants.surface import SurfaceSpec
+from taxitest.scenario import sensing_tables
+from taxitest.sensors import SensorSpec
 from taxitest.errors import InputError
 from taxitest.toml_input import Table, read_toml
 
@@ -108,6 +113,10 @@ class Scenario:
     obstacles: tuple[ObstacleSpec, ...]
     model: dict[str, float]  # overrides of the aircraft's [model] (the controller's unicycle and the unicycle plant)
     plots: bool
+    sensors: SensorSpec = SensorSpec()  # what the controller sees (sensing_tables.py)
+    actuation: ActuationSpec = ActuationSpec()
+    surface: SurfaceSpec = SurfaceSpec()
+    loading: LoadingSpec = LoadingSpec()
     resolved: dict = field(repr=False, compare=False, default_factory=dict)
 
 
@@ -137,6 +146,12 @@ def parse_scenario(data: dict, source: str, base_dir: Path | None = None) -> Sce
     disturbance = _disturbance(top.table("disturbance"))
     obstacles = _obstacles(top.take("obstacles", list, []), source)
     model = _model(top.table("model"))
+    sensing = {
+        "sensors": sensing_tables.parse_sensors(top.table("sensors")),
+        "actuation": sensing_tables.parse_actuation(top.table("actuation")),
+        "surface": sensing_tables.parse_surface(top.table("surface")),
+        "loading": sensing_tables.parse_loading(top.table("loading")),
+    }
     out = top.table("output")
     plots = out.take("plots", bool, True)
     out.finish()
@@ -168,6 +183,7 @@ def parse_scenario(data: dict, source: str, base_dir: Path | None = None) -> Sce
         obstacles=obstacles,
         model=model,
         plots=plots,
+        **sensing,
     )
     object.__setattr__(scenario, "resolved", resolved_dict(scenario))
     return scenario
@@ -374,6 +390,10 @@ def _resolved(s: Scenario) -> dict:
         "obstacles": obstacles,
         "model": dict(s.model),
         "output": {"plots": s.plots},
+        "sensors": sensing_tables.sensors_resolved(s.sensors),
+        "actuation": sensing_tables.actuation_resolved(s.actuation),
+        "surface": sensing_tables.surface_resolved(s.surface),
+        "loading": sensing_tables.loading_resolved(s.loading),
     }
 
 

@@ -66,6 +66,15 @@
             <y>   0 </y>
             <z> -40 </z>
         </location>
+        <pointmass name="taxitest payload">
+            <!-- empty; taxitest/plants/loading.py writes its weight and location (scenario [loading]) -->
+            <weight unit="LBS"> 0 </weight>
+            <location unit="IN">
+                <x> 639 </x>
+                <y> 0 </y>
+                <z> -40 </z>
+            </location>
+        </pointmass>
     </mass_balance>
 
     <ground_reactions>

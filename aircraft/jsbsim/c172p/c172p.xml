@@ -102,6 +102,15 @@
                 <z> 24 </z>
             </location>
         </pointmass>
+        <pointmass name="taxitest payload">
+            <!-- empty; taxitest/plants/loading.py writes its weight and location (scenario [loading]) -->
+            <weight unit="LBS"> 0 </weight>
+            <location unit="IN">
+                <x> 41 </x>
+                <y> 0 </y>
+                <z> 36.5 </z>
+            </location>
+        </pointmass>
     </mass_balance>
 
     <ground_reactions>

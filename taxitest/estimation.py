@@ -1,0 +1,279 @@
+"""State estimation for the controller: an extended Kalman filter on the unicycle model, or raw hold.
+
+EKF state (10): z = [p_x, p_y, v_x, v_y, θ, ω, b_ω, b_s, b_gx, b_gy]: the unicycle state of
+taxitest.dynamics, the gyro and wheel-speed turn-on biases (random constants) and the GNSS bias
+(a random walk). Measurement models are the sensors' (taxitest.sensors); the heading innovation is
+wrapped to (−π, π].
+
+Prediction. The mean follows taxitest.dynamics.rk4_step in the plant's own step dt with the commands the
+controller sent (clipped to the model's bounds like the unicycle plant, shifted by the known transport
+delay), so with exact sensors on the unicycle plant the estimate is the true state to the last bit.
+The covariance uses one Jacobian per interval between measurement times: Φ = I + FΔ + (FΔ)²/2 with
+F = dynamics.derivative_jacobians at the interval's start, and the white-noise process model
+
+    Q_pv = q_a [[Δ³/3, Δ²/2], [Δ²/2, Δ]] per axis (p, v),  Q_θω = q_α [[Δ³/3, Δ²/2], [Δ²/2, Δ]],
+    Q_bg = σ_walk² Δ I,
+
+where q_a = accel_noise² [m²/s³] and q_α = yaw_accel_noise² [rad²/s⁵] stand for what the model leaves
+out (the crosswind, the plant's own response to the commands).
+
+Tuning (the defaults, sensors.accel_noise = 0.3 m/s²/√Hz and sensors.yaw_accel_noise = 0.1 rad/s²/√Hz):
+on the JSBSim c172p the adapter realises the model's acceleration to within ~0.2-0.3 m/s² (spool lag)
+and its yaw rate lags the command by 0.1·u s; both are covered by these intensities. Measurement noise
+covariances are the sensors' own sigmas; the initial covariance is theirs at the first fix.
+
+Latency (buffer and replay). Measurements are kept sorted by their stamp (the time they are valid
+for), with a checkpoint (mean, covariance) after each stamp. A measurement arriving late (GNSS,
+latency seconds) rolls the filter back to the last checkpoint before its stamp and re-processes
+everything after it in stamp order, so the result is that of a filter that had every measurement on
+time. Checkpoints older than the largest latency plus one second are dropped.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+
+import numpy as np
+
+from taxitest.aircraft import ModelParams
+from taxitest.dynamics import derivative_jacobians, rk4_step
+from taxitest.sensors import Measurement, SensorSpec
+
+N = 10  # EKF state size
+I_BW, I_BS, I_BG = 6, 7, 8  # indices of the gyro bias, wheel-speed bias, GNSS bias (x; y at +1)
+MIN_VARIANCE = 1e-12  # floor on measurement variances: exact sensors still give an invertible S
+KEEP_S = 1.0  # [s] history kept beyond the largest latency
+
+
+def _wrap(a: float) -> float:
+    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+
+
+class CommandLog:
+    """The commands sent to the plant, one per plant step, stored where they change (plant steps k)."""
+
+    def __init__(self, params: ModelParams, delay_steps: int = 0):
+        self.params = params
+        self.delay_steps = int(delay_steps)
+        self._k: list[int] = []
+        self._u: list[np.ndarray] = []
+
+    def record(self, k: int, u) -> None:
+        """The command u sent at plant step k (held from k dt to (k+1) dt), clipped like the unicycle plant."""
+        p = self.params
+        applied = np.array([min(max(float(u[0]), p.force_min), p.force_max),
+                            min(max(float(u[1]), p.torque_min), p.torque_max)])
+        k = k + self.delay_steps
+        if self._u and np.array_equal(self._u[-1], applied):
+            return
+        if self._k and self._k[-1] == k:
+            self._u[-1] = applied
+            return
+        self._k.append(k)
+        self._u.append(applied)
+
+    def at(self, k: int) -> np.ndarray:
+        """The command acting during plant step k (zero before the first)."""
+        i = bisect.bisect_right(self._k, k) - 1
+        return self._u[i] if i >= 0 else np.zeros(2)
+
+    def drop_before(self, k: int) -> None:
+        """Forget the segments wholly before step k (the one acting at k stays)."""
+        i = bisect.bisect_right(self._k, k) - 1
+        if i > 0:
+            del self._k[:i], self._u[:i]
+
+
+class Ekf:
+    """The EKF with buffer-and-replay for late measurements. estimate(t) gives the unicycle state at t."""
+
+    def __init__(self, spec: SensorSpec, params: ModelParams, dt: float, x0: np.ndarray, P0: np.ndarray,
+                 commands: CommandLog, t0: float = 0.0):
+        self.spec = spec
+        self.params = params
+        self.dt = float(dt)
+        self.commands = commands
+        self.q_a = spec.accel_noise ** 2
+        self.q_alpha = spec.yaw_accel_noise ** 2
+        self.q_walk = spec.gnss_bias_walk ** 2
+        self.keep = spec.max_latency + KEEP_S
+        self._r_gnss = max(spec.gnss_sigma ** 2, MIN_VARIANCE)
+        self._r_vel = max(spec.gnss_velocity_sigma ** 2, MIN_VARIANCE)
+        self._r_heading = max(spec.heading_sigma ** 2, MIN_VARIANCE)
+        self._r_gyro = max(spec.yaw_rate_sigma ** 2, MIN_VARIANCE)
+        self._r_wheel = max(spec.speed_sigma ** 2, MIN_VARIANCE)
+        z0 = np.zeros(N)
+        z0[:6] = x0
+        # checkpoints: (plant step, mean, covariance, how many of _meas are folded in)
+        self._checks: list[tuple[int, np.ndarray, np.ndarray, int]] = [(self._step(t0), z0, np.array(P0, float), 0)]
+        self._meas: list[Measurement] = []
+        self._stamps: list[float] = []
+        self._new = False
+
+    @staticmethod
+    def initial_covariance(spec: SensorSpec) -> np.ndarray:
+        """P0: the first fix's uncertainty (the sensors' sigmas; biases at their prior)."""
+        vel = spec.gnss_velocity_sigma if spec.gnss_velocity else max(spec.speed_sigma, 0.1)
+        sig = [spec.gnss_sigma, spec.gnss_sigma, vel, vel, spec.heading_sigma, spec.yaw_rate_sigma,
+               spec.yaw_rate_bias_sigma, spec.speed_bias_sigma, 0.0, 0.0]
+        return np.diag(np.square(sig))
+
+    def _step(self, t: float) -> int:
+        return int(round(t / self.dt))
+
+    # -- input -------------------------------------------------------------------------------------
+    def add(self, m: Measurement) -> None:
+        """A measurement that has arrived (its stamp may be older than earlier ones)."""
+        i = bisect.bisect_right(self._stamps, m.stamp)
+        self._stamps.insert(i, m.stamp)
+        self._meas.insert(i, m)
+        checks = self._checks
+        while len(checks) > 1 and checks[-1][3] > i:  # a checkpoint that folded in a later measurement
+            checks.pop()
+        self._new = True
+
+    # -- output ------------------------------------------------------------------------------------
+    def estimate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(mean (10,), covariance (10, 10)) at time t [s], every arrived measurement folded in."""
+        if self._new:
+            self._replay()
+            self._prune(t)
+        k, z, P, _ = self._checks[-1]
+        return self._predict(z, P, k, self._step(t))
+
+    def _replay(self) -> None:
+        k, z, P, n = self._checks[-1]
+        meas, total = self._meas, len(self._meas)
+        while n < total:
+            stamp = meas[n].stamp
+            group_end = bisect.bisect_right(self._stamps, stamp, lo=n)
+            k_m = max(self._step(stamp), k)
+            z, P = self._predict(z, P, k, k_m)
+            for m in meas[n:group_end]:
+                z, P = self._update(z, P, m)
+            k, n = k_m, group_end
+            self._checks.append((k, z, P, n))
+        self._new = False
+
+    def _prune(self, t: float) -> None:
+        """Drop checkpoints (and measurements) older than the replay window, keeping one before it."""
+        horizon = self._step(t - self.keep)
+        checks = self._checks
+        cut = 0
+        while cut + 1 < len(checks) and checks[cut + 1][0] <= horizon:
+            cut += 1
+        if cut == 0:
+            return
+        drop = checks[cut][3]
+        del self._meas[:drop], self._stamps[:drop]
+        self._checks = [(k, z, P, n - drop) for k, z, P, n in checks[cut:]]
+        self.commands.drop_before(self._checks[0][0])
+
+    # -- the filter --------------------------------------------------------------------------------
+    def _predict(self, z: np.ndarray, P: np.ndarray, k_from: int, k_to: int) -> tuple[np.ndarray, np.ndarray]:
+        if k_to <= k_from:
+            return z, P
+        dt, params = self.dt, self.params
+        x = z[:6]
+        u0 = self.commands.at(k_from)
+        fx, _ = derivative_jacobians(x, u0, params)
+        for k in range(k_from, k_to):
+            x = rk4_step(x, self.commands.at(k), dt, params, (0.0, 0.0))
+        delta = (k_to - k_from) * dt
+        fd = fx * delta
+        phi6 = np.eye(6) + fd + 0.5 * (fd @ fd)
+        z_next = z.copy()
+        z_next[:6] = x
+        P_next = P.copy()
+        P_next[:6, :] = phi6 @ P[:6, :]
+        P_next[:, :6] = P_next[:, :6] @ phi6.T
+        d2, d3 = delta * delta / 2.0, delta ** 3 / 3.0
+        for q, (i, j) in ((self.q_a, (0, 2)), (self.q_a, (1, 3)), (self.q_alpha, (4, 5))):
+            P_next[i, i] += q * d3
+            P_next[i, j] += q * d2
+            P_next[j, i] += q * d2
+            P_next[j, j] += q * delta
+        if self.q_walk:
+            P_next[I_BG, I_BG] += self.q_walk * delta
+            P_next[I_BG + 1, I_BG + 1] += self.q_walk * delta
+        return z_next, P_next
+
+    def _update(self, z: np.ndarray, P: np.ndarray, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
+        kind = m.sensor
+        if kind == "gnss":
+            rows = 4 if len(m.z) == 4 else 2
+            H = np.zeros((rows, N))
+            H[0, 0] = H[1, 1] = 1.0
+            H[0, I_BG] = H[1, I_BG + 1] = 1.0
+            predicted = [z[0] + z[I_BG], z[1] + z[I_BG + 1]]
+            r = [self._r_gnss, self._r_gnss]
+            if rows == 4:
+                H[2, 2] = H[3, 3] = 1.0
+                predicted += [z[2], z[3]]
+                r += [self._r_vel, self._r_vel]
+            innovation = np.array(m.z) - np.array(predicted)
+            R = np.diag(r)
+        elif kind == "heading":
+            H = np.zeros((1, N))
+            H[0, 4] = 1.0
+            innovation = np.array([_wrap(m.z[0] - z[4])])
+            R = np.array([[self._r_heading]])
+        elif kind == "gyro":
+            H = np.zeros((1, N))
+            H[0, 5] = H[0, I_BW] = 1.0
+            innovation = np.array([m.z[0] - (z[5] + z[I_BW])])
+            R = np.array([[self._r_gyro]])
+        elif kind == "wheel":
+            c, s = math.cos(z[4]), math.sin(z[4])
+            H = np.zeros((1, N))
+            H[0, 2], H[0, 3], H[0, 4], H[0, I_BS] = c, s, -z[2] * s + z[3] * c, 1.0
+            innovation = np.array([m.z[0] - (z[2] * c + z[3] * s + z[I_BS])])
+            R = np.array([[self._r_wheel]])
+        else:
+            raise ValueError(f"unknown sensor {kind!r}")
+        PHt = P @ H.T
+        S = H @ PHt + R
+        K = np.linalg.solve(S, PHt.T).T
+        z_next = z + K @ innovation
+        ikh = np.eye(N) - K @ H
+        P_next = ikh @ P @ ikh.T + K @ R @ K.T  # Joseph form: stays symmetric positive semi-definite
+        return z_next, P_next
+
+
+class RawHold:
+    """No estimator: the latest raw measurement of each quantity, held until the next one arrives.
+
+    Position from GNSS (with its bias and latency), velocity from the GNSS Doppler velocity or, without
+    it, the wheel speed along the measured heading; heading and yaw rate as measured. Until a sensor
+    reports, its part of the state stays at the start state.
+    """
+
+    def __init__(self, x0: np.ndarray):
+        self._x = np.array(x0, dtype=float)
+        self._wheel_speed: float | None = None
+        self._gnss_velocity = False
+        self._latest: dict[str, float] = {}
+
+    def add(self, m: Measurement) -> None:
+        if m.stamp < self._latest.get(m.sensor, -math.inf):
+            return  # older than what is held
+        self._latest[m.sensor] = m.stamp
+        x = self._x
+        if m.sensor == "gnss":
+            x[0], x[1] = m.z[0], m.z[1]
+            if len(m.z) == 4:
+                x[2], x[3] = m.z[2], m.z[3]
+                self._gnss_velocity = True
+        elif m.sensor == "heading":
+            x[4] = m.z[0]
+        elif m.sensor == "gyro":
+            x[5] = m.z[0]
+        elif m.sensor == "wheel":
+            self._wheel_speed = m.z[0]
+        if not self._gnss_velocity and self._wheel_speed is not None:
+            x[2] = self._wheel_speed * math.cos(x[4])
+            x[3] = self._wheel_speed * math.sin(x[4])
+
+    def estimate(self, t: float) -> tuple[np.ndarray, None]:
+        return self._x.copy(), None

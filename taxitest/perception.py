@@ -1,0 +1,104 @@
+"""What the controller sees: sensors sampling the true state, an estimator, and the hook the runner asks.
+
+    plant (truth) ─► SensorSuite (every plant step) ─► arrivals ─► Ekf | RawHold ─► controller
+                                                       commands ─┘
+
+ObservedPlant wraps the plant: after every step it hands the true state (and the command that produced
+it) to the Perception, which samples the sensors. The runner calls Perception.measure(t, state) at
+control steps for the state the controller sees; the safety monitor keeps judging state.x, the truth.
+With [sensors] type = "perfect" none of this is built and the runner passes the true state on.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from taxitest.aircraft import ModelParams
+from taxitest.estimation import CommandLog, Ekf, RawHold
+from taxitest.interfaces import PlantState, Pose
+from taxitest.sensors import SensorSpec, SensorSuite
+
+
+class Perception:
+    """Sensors + estimator for one run. measure(t, state) -> the 6-state the controller is given."""
+
+    def __init__(self, spec: SensorSpec, params: ModelParams, dt: float, seed: int, command_delay_s: float = 0.0):
+        self.spec = spec
+        self.params = params
+        self.dt = float(dt)
+        self.seed = int(seed)
+        self.command_delay_steps = int(round(command_delay_s / dt))
+        self.sensors: SensorSuite | None = None
+        self.estimator: Ekf | RawHold | None = None
+        self.commands: CommandLog | None = None
+        self._in_flight: deque = deque()  # measurements taken, not yet arrived (arrival order = stamp order per sensor)
+        self._steps = 0
+        self.covariance: np.ndarray | None = None  # the EKF's covariance at the last measure()
+
+    def reset(self, state: PlantState) -> None:
+        spec = self.spec
+        self.sensors = SensorSuite(spec, self.seed, self.dt)
+        self.commands = CommandLog(self.params, self.command_delay_steps)
+        self._in_flight.clear()
+        self._steps = 0
+        x0 = np.array(state.x, dtype=float)
+        if spec.estimator == "ekf":
+            P0 = Ekf.initial_covariance(spec)
+            # the filter starts from a first fix: the truth plus a draw of its own initial uncertainty
+            rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([self.seed, 1])))
+            start = x0 + rng.standard_normal(6) * np.sqrt(np.diag(P0)[:6])
+            self.estimator = Ekf(spec, self.params, self.dt, start, P0, self.commands, t0=state.t)
+        else:
+            self.estimator = RawHold(x0)
+        self._take(state)
+
+    def observe(self, u, state: PlantState) -> None:
+        """The plant stepped from the previous state with command u and reached state."""
+        self.commands.record(self._steps, u)
+        self._steps += 1
+        self._take(state)
+
+    def _take(self, state: PlantState) -> None:
+        for m in self.sensors.sample(state.t, state.x):
+            self._in_flight.append(m)
+
+    def measure(self, t: float, state: PlantState) -> np.ndarray:
+        """The state the controller sees at time t [s] (state: the truth, used only by the sensors)."""
+        pending = self._in_flight
+        if pending:
+            keep = deque()
+            horizon = t + 1e-6 * self.dt
+            while pending:
+                m = pending.popleft()
+                if m.arrival <= horizon:
+                    self.estimator.add(m)
+                else:
+                    keep.append(m)
+            self._in_flight = keep
+        mean, cov = self.estimator.estimate(t)
+        self.covariance = cov
+        return np.array(mean[:6], dtype=float)
+
+
+class ObservedPlant:
+    """A plant whose every state is also shown to a Perception; otherwise the plant itself."""
+
+    def __init__(self, plant, perception: Perception):
+        self.plant = plant
+        self.perception = perception
+        self.dt = plant.dt
+
+    def reset(self, pose: Pose) -> PlantState:
+        state = self.plant.reset(pose)
+        self.perception.reset(state)
+        return state
+
+    def step(self, u) -> PlantState:
+        state = self.plant.step(u)
+        self.perception.observe(u, state)
+        return state
+
+    def __getattr__(self, name):
+        return getattr(self.plant, name)

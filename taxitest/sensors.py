@@ -1,0 +1,134 @@
+"""What the aircraft's sensors report about the true state: GNSS, heading, yaw rate, wheel speed.
+
+Each sensor samples the plant's true state x = [p_x, p_y, v_x, v_y, θ, ω] at its own rate (at the first
+plant step on or after each of its sample instants) and delivers the measurement latency seconds later:
+
+    GNSS       z = p + b_g + n_p           n_p ~ N(0, σ_p² I) per axis, b_g a random walk (σ_b [m/√s])
+               z_v = v + n_v               Doppler velocity (optional), same rate and latency
+    heading    z = θ + n_θ                 (dual-antenna GNSS or AHRS; no latency)
+    gyro       z = ω + b_ω + n_ω           b_ω a turn-on bias drawn once per run, N(0, σ_bω²)
+    wheel      z = v·e(θ) + b_s + n_s      speed along the heading; b_s a turn-on bias, N(0, σ_bs²)
+
+All draws come from one numpy Generator per sensor, spawned from the scenario's seed
+(np.random.SeedSequence(seed).spawn), so a run repeats exactly and adding a sensor does not change the
+noise of the others. No global random state is used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+SENSOR_NAMES = ("gnss", "heading", "gyro", "wheel", "bias")  # the order of the spawned generators
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """The scenario's [sensors] table (SI inside; the file gives degrees where it says so)."""
+
+    kind: str = "perfect"  # "perfect": the controller reads the true state (today's behaviour) | "noisy"
+    estimator: str = "ekf"  # "ekf" | "none" (the raw measurements, held between updates)
+    gnss_sigma: float = 0.5  # [m] white noise per axis
+    gnss_bias_walk: float = 0.0  # [m/√s] random-walk intensity of the GNSS bias
+    gnss_rate_hz: float = 5.0
+    gnss_latency: float = 0.1  # [s]
+    gnss_velocity: bool = True  # the receiver reports velocity too
+    gnss_velocity_sigma: float = 0.05  # [m/s] per axis
+    heading_sigma: float = math.radians(0.5)  # [rad]
+    heading_rate_hz: float = 10.0
+    yaw_rate_sigma: float = math.radians(0.2)  # [rad/s]
+    yaw_rate_bias_sigma: float = math.radians(0.05)  # [rad/s] 1σ turn-on bias
+    yaw_rate_rate_hz: float = 20.0
+    speed_sigma: float = 0.05  # [m/s]
+    speed_bias_sigma: float = 0.02  # [m/s] 1σ turn-on bias
+    speed_rate_hz: float = 10.0
+    accel_noise: float = 0.3  # EKF process noise: white acceleration [m/s² per √Hz]
+    yaw_accel_noise: float = 0.1  # EKF process noise: white yaw acceleration [rad/s² per √Hz]
+
+    @property
+    def perfect(self) -> bool:
+        return self.kind == "perfect"
+
+    @property
+    def max_latency(self) -> float:
+        return self.gnss_latency
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One sensor report: valid at stamp [s], known to the estimator from arrival [s]."""
+
+    sensor: str  # gnss | heading | gyro | wheel
+    stamp: float
+    arrival: float
+    z: tuple[float, ...]
+
+
+class _Schedule:
+    """Sample instants n/rate [s], each taken at the first plant step on or after it."""
+
+    def __init__(self, rate_hz: float, dt: float):
+        self.period = 1.0 / rate_hz
+        self.slack = 1e-6 * dt  # plant times are k·dt in floats
+        self.count = 0
+        self.next = 0.0
+
+    def due(self, t: float) -> bool:
+        if t + self.slack < self.next:
+            return False
+        while self.next <= t + self.slack:
+            self.count += 1
+            self.next = self.count * self.period
+        return True
+
+
+class SensorSuite:
+    """Samples the true state every plant step and returns what was measured at that step."""
+
+    def __init__(self, spec: SensorSpec, seed: int, dt: float):
+        self.spec = spec
+        self.dt = dt
+        gens = [np.random.Generator(np.random.PCG64(s)) for s in np.random.SeedSequence(seed).spawn(len(SENSOR_NAMES))]
+        self._rng = dict(zip(SENSOR_NAMES, gens))
+        bias = self._rng["bias"]
+        self.yaw_rate_bias = float(bias.normal(0.0, 1.0)) * spec.yaw_rate_bias_sigma  # [rad/s]
+        self.speed_bias = float(bias.normal(0.0, 1.0)) * spec.speed_bias_sigma  # [m/s]
+        self.gnss_bias = [0.0, 0.0]  # [m], the random walk's state at _walk_t
+        self._walk_t = 0.0
+        self._schedules = {
+            "gnss": _Schedule(spec.gnss_rate_hz, dt),
+            "heading": _Schedule(spec.heading_rate_hz, dt),
+            "gyro": _Schedule(spec.yaw_rate_rate_hz, dt),
+            "wheel": _Schedule(spec.speed_rate_hz, dt),
+        }
+
+    def sample(self, t: float, x: np.ndarray) -> list[Measurement]:
+        """The measurements taken at plant time t [s] of the true state x."""
+        s = self.spec
+        out: list[Measurement] = []
+        sched = self._schedules
+        if sched["gnss"].due(t):
+            if s.gnss_bias_walk:  # the walk advanced over the time since the last fix
+                step = self._rng["bias"].normal(0.0, s.gnss_bias_walk * math.sqrt(max(t - self._walk_t, 0.0)), 2)
+                self.gnss_bias[0] += float(step[0])
+                self.gnss_bias[1] += float(step[1])
+                self._walk_t = t
+            n = self._rng["gnss"].standard_normal(4)
+            z = (float(x[0]) + self.gnss_bias[0] + s.gnss_sigma * float(n[0]),
+                 float(x[1]) + self.gnss_bias[1] + s.gnss_sigma * float(n[1]))
+            if s.gnss_velocity:
+                z += (float(x[2]) + s.gnss_velocity_sigma * float(n[2]), float(x[3]) + s.gnss_velocity_sigma * float(n[3]))
+            out.append(Measurement("gnss", t, t + s.gnss_latency, z))
+        if sched["heading"].due(t):
+            n = float(self._rng["heading"].standard_normal())
+            out.append(Measurement("heading", t, t, (float(x[4]) + s.heading_sigma * n,)))
+        if sched["gyro"].due(t):
+            n = float(self._rng["gyro"].standard_normal())
+            out.append(Measurement("gyro", t, t, (float(x[5]) + self.yaw_rate_bias + s.yaw_rate_sigma * n,)))
+        if sched["wheel"].due(t):
+            n = float(self._rng["wheel"].standard_normal())
+            along = float(x[2]) * math.cos(x[4]) + float(x[3]) * math.sin(x[4])
+            out.append(Measurement("wheel", t, t, (along + self.speed_bias + s.speed_sigma * n,)))
+        return out
