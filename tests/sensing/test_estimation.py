@@ -1,0 +1,116 @@
+"""The EKF: exact with exact sensors, consistent (NEES) with noisy ones, and late measurements replayed."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from nees_harness import NOISY, PARAMS, anees, run
+from taxitest.estimation import CommandLog, Ekf, RawHold
+from taxitest.sensors import Measurement, SensorSpec
+
+EXACT = SensorSpec(kind="noisy", gnss_sigma=0.0, gnss_velocity_sigma=0.0, heading_sigma=0.0, yaw_rate_sigma=0.0,
+                   yaw_rate_bias_sigma=0.0, speed_sigma=0.0, speed_bias_sigma=0.0)
+
+
+def test_zero_noise_gives_the_exact_state():
+    out = run(spec=EXACT, seconds=30.0, truth_noise=0.0)
+    worst = max(float(np.max(np.abs(truth - est))) for _, truth, est, _ in out)
+    assert worst == 0.0  # the filter predicts with the plant's own RK4 step and sees no innovation
+
+
+def test_zero_noise_with_latency_still_gives_the_exact_state():
+    out = run(spec=dataclasses.replace(EXACT, gnss_latency=0.3), seconds=30.0, truth_noise=0.0)
+    assert max(float(np.max(np.abs(truth - est))) for _, truth, est, _ in out) == 0.0
+
+
+@pytest.mark.slow
+def test_nees_stays_inside_its_95_percent_bounds_over_200_s():
+    """Five independent 200 s runs (every sensor noisy, GNSS 100 ms late): the average NEES over the runs at
+    each control step (Bar-Shalom's ANEES, 5·ANEES ~ χ²(30)) lies in its two-sided 95 % interval at ≥ 90 %
+    of the 2000 steps, and its mean is near the state size 6."""
+    runs = 5
+    values = anees([run(spec=NOISY_NO_WALK, seed=s) for s in range(runs)])
+    lo, hi = stats.chi2.ppf([0.025, 0.975], 6 * runs) / runs
+    inside = np.mean((values >= lo) & (values <= hi))
+    assert values.size == 2000
+    assert inside >= 0.90, (inside, values.mean())
+    assert 5.0 <= values.mean() <= 7.0
+
+
+NOISY_NO_WALK = dataclasses.replace(NOISY, gnss_bias_walk=0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("truth_noise", [3.0, 0.2])
+def test_the_nees_check_catches_a_filter_whose_process_model_is_wrong(truth_noise):
+    """The same check fails when the truth's process noise is 3x or 0.2x what the filter assumes."""
+    runs = 5
+    values = anees([run(spec=NOISY_NO_WALK, seed=s, seconds=100.0, truth_noise=truth_noise) for s in range(runs)])
+    lo, hi = stats.chi2.ppf([0.025, 0.975], 6 * runs) / runs
+    assert np.mean((values >= lo) & (values <= hi)) < 0.8
+
+
+def test_the_estimate_is_better_than_the_raw_measurement():
+    out = run(spec=NOISY_NO_WALK, seconds=60.0)
+    err = np.array([math.hypot(*(truth[:2] - est[:2])) for _, truth, est, _ in out[50:]])
+    assert np.sqrt(np.mean(err ** 2)) < 0.6 * NOISY.gnss_sigma * math.sqrt(2)
+
+
+def _filter(spec=NOISY_NO_WALK):
+    x0 = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
+    commands = CommandLog(PARAMS)
+    commands.record(0, [0.6, 0.1])
+    return Ekf(spec, PARAMS, 0.01, x0, Ekf.initial_covariance(spec), commands)
+
+
+def test_a_late_measurement_is_replayed_into_the_same_result_as_one_on_time():
+    """GNSS stamped 0.2 s arriving after heading and wheel reports of 0.25-0.4 s: the filter rolls back and
+    re-processes, ending where a filter fed in stamp order ends."""
+    meas = [Measurement("heading", 0.25, 0.25, (0.01,)), Measurement("wheel", 0.3, 0.3, (2.1,)),
+            Measurement("gyro", 0.35, 0.35, (0.04,)), Measurement("gnss", 0.2, 0.45, (0.45, 0.02, 2.05, 0.1)),
+            Measurement("heading", 0.4, 0.4, (0.02,))]
+    late, ordered = _filter(), _filter()
+    for m in meas[:3]:
+        late.add(m)
+    late.estimate(0.4)  # processed up to here before the GNSS fix arrives
+    for m in meas[3:]:
+        late.add(m)
+    for m in sorted(meas, key=lambda m: m.stamp):
+        ordered.add(m)
+    z_late, p_late = late.estimate(0.5)
+    z_ord, p_ord = ordered.estimate(0.5)
+    assert np.array_equal(z_late, z_ord) and np.array_equal(p_late, p_ord)
+    fresh = _filter()
+    for m in meas[:3] + meas[4:]:
+        fresh.add(m)
+    assert not np.allclose(fresh.estimate(0.5)[0], z_late)  # the late fix did change the estimate
+
+
+def test_the_command_log_applies_the_known_transport_delay():
+    log = CommandLog(PARAMS, delay_steps=5)
+    log.record(0, [1.0, 0.0])
+    log.record(10, [2.0, 0.5])
+    assert np.array_equal(log.at(3), [0.0, 0.0])  # nothing has reached the plant yet
+    assert np.array_equal(log.at(5), [1.0, 0.0])
+    assert np.array_equal(log.at(14), [1.0, 0.0])
+    assert np.array_equal(log.at(15), [2.0, 0.5])
+    log.record(11, [99.0, -99.0])
+    assert np.array_equal(log.at(16), [PARAMS.force_max, PARAMS.torque_min])  # clipped like the plant
+
+
+def test_raw_hold_keeps_the_latest_of_each_sensor_and_ignores_older_ones():
+    hold = RawHold(np.zeros(6))
+    hold.add(Measurement("gnss", 1.0, 1.1, (5.0, 6.0, 1.0, 2.0)))
+    hold.add(Measurement("gnss", 0.8, 1.2, (0.0, 0.0, 0.0, 0.0)))  # older stamp, arrived later
+    hold.add(Measurement("heading", 1.0, 1.0, (0.3,)))
+    hold.add(Measurement("gyro", 1.0, 1.0, (0.02,)))
+    x, _ = hold.estimate(1.2)
+    assert np.array_equal(x, [5.0, 6.0, 1.0, 2.0, 0.3, 0.02])
+    no_velocity = RawHold(np.zeros(6))
+    no_velocity.add(Measurement("heading", 1.0, 1.0, (math.pi / 2,)))
+    no_velocity.add(Measurement("wheel", 1.0, 1.0, (3.0,)))
+    x, _ = no_velocity.estimate(1.0)
+    assert x[2] == pytest.approx(0.0, abs=1e-12) and x[3] == pytest.approx(3.0)
