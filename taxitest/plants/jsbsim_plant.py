@@ -262,7 +262,7 @@ class JsbsimPlant:
         self._place(pose)
         fdm.run_ic()
         if self._surface is not None:
-            self._surface.attach(fdm, self._gear_count())
+            self._surface.attach(fdm, self._gear_count(), pose.x, pose.y, pose.theta)
         fdm["simulation/do_simple_trim"] = 2
         mass_kg = fdm["inertia/weight-lbs"] * LB_KG
         self._winds = WindApplier(self.wind, self.config.side_area, self.config.front_area, mass_kg)

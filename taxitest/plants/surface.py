@@ -100,8 +100,9 @@ class SurfaceApplier:
         self._offsets: list[tuple[float, float]] = []  # (forward, left) of each wheel from the main-gear midpoint [m]
         self._factors: list[float | None] = []
 
-    def attach(self, fdm, gear_count: int) -> None:
-        """Read the dry coefficients and wheel positions of the loaded aircraft; apply the base surface."""
+    def attach(self, fdm, gear_count: int, x: float, y: float, theta: float) -> None:
+        """Read the dry coefficients and wheel positions of the loaded aircraft; apply the surface under the
+        wheels with the main-gear midpoint at (x, y) [m] heading θ [rad] (the start pose)."""
         pm = fdm.get_property_manager()
         xs = [fdm[f"gear/unit[{i}]/x-position"] for i in range(gear_count)]
         ys = [fdm[f"gear/unit[{i}]/y-position"] for i in range(gear_count)]
@@ -119,6 +120,7 @@ class SurfaceApplier:
         fdm["ground/rolling_friction-factor"] = self.spec.rolling_factor
         for i in range(gear_count):
             self._set(i, self.spec.factor)
+        self.update(x, y, theta)
 
     def _set(self, i: int, factor: float) -> None:
         if self._factors[i] == factor:
