@@ -69,10 +69,10 @@ class Calibration:
     model: dict = field(default_factory=dict)
 
 
-def _plant(aircraft):
+def _plant(aircraft, surface=None):
     from taxitest.plants.jsbsim_plant import JsbsimPlant
 
-    plant = JsbsimPlant(aircraft, LocalFrame(0.0, 0.0), 0.0)
+    plant = JsbsimPlant(aircraft, LocalFrame(0.0, 0.0), 0.0, surface=surface)
     plant.config = dataclasses.replace(plant.config, start_throttle=0.0)  # experiments start from idle
     plant.reset(Pose(0.0, 0.0, math.pi / 2))
     return plant
@@ -98,13 +98,13 @@ def _drive_to(plant, speed: float, steer: float = 0.0, max_s: float = 60.0):
     return state
 
 
-def measure_thrust(aircraft, cal: Calibration) -> None:
-    plant = _plant(aircraft)
+def measure_thrust(aircraft, cal: Calibration, surface=None) -> None:
+    plant = _plant(aircraft, surface)
     accel = []
     for thr in THROTTLES:
         states = _run(plant, 8.0, thr, 1.0)
         accel.append(np.mean([s.raw["thrust_n"] for s in states[-120:]]) / cal.mass_kg)
-    plant = _plant(aircraft)
+    plant = _plant(aircraft, surface)
     thrust = np.array([s.raw["thrust_n"] for s in _run(plant, 8.0, 0.3, 1.0)])
     start, end = thrust[0], thrust[-1]
     reached = np.nonzero(thrust - start >= 0.632 * (end - start))[0]
@@ -113,9 +113,9 @@ def measure_thrust(aircraft, cal: Calibration) -> None:
     cal.thrust_accel = np.maximum.accumulate(np.array(accel))
 
 
-def measure_coast(aircraft, cal: Calibration, top: float) -> None:
+def measure_coast(aircraft, cal: Calibration, top: float, surface=None) -> None:
     """Resistance T/m − a from speed holds at 1..top m/s and an idle coast-down from top."""
-    plant = _plant(aircraft)
+    plant = _plant(aircraft, surface)
     _run(plant, 0.5, 0.0, 0.0)
     samples = []
     for target in (1.0, 2.0, 4.0, 6.0, top):
@@ -150,10 +150,10 @@ def _resistance(cal: Calibration, u):
     return cal.resistance[0] + cal.resistance[1] * np.asarray(u) ** 2
 
 
-def measure_brakes(aircraft, cal: Calibration, start: float) -> None:
+def measure_brakes(aircraft, cal: Calibration, start: float, surface=None) -> None:
     decel = []
     for b in BRAKES:
-        plant = _plant(aircraft)
+        plant = _plant(aircraft, surface)
         _run(plant, 0.5, 0.0, 0.0)
         _drive_to(plant, start)
         states = _run(plant, 1.0, 0.0, b)[30:]  # skip the first 0.25 s (brake onset)
@@ -168,11 +168,11 @@ def measure_brakes(aircraft, cal: Calibration, start: float) -> None:
     cal.brake_decel = np.maximum.accumulate(np.maximum(np.array([0.0] + decel), 0.0))
 
 
-def measure_steering(aircraft, cal: Calibration) -> None:
+def measure_steering(aircraft, cal: Calibration, surface=None) -> None:
     turns, steps = [], []
     for speed in STEER_SPEEDS:
         for cmd in STEER_CMDS:
-            plant = _plant(aircraft)
+            plant = _plant(aircraft, surface)
             _run(plant, 0.5, 0.0, 0.0)
             _drive_to(plant, speed)
             r_hist, u_hist = [], []
@@ -221,12 +221,13 @@ def fit_model(cal: Calibration) -> dict:
     return cal.model
 
 
-def calibrate(aircraft) -> Calibration:
-    """Run all experiments on aircraft (its [jsbsim] wheelbase, steering limit, engines are used) and fit."""
+def calibrate(aircraft, surface=None) -> Calibration:
+    """Run all experiments on aircraft (its [jsbsim] wheelbase, steering limit, engines are used) and fit.
+    surface: a taxitest.plants.surface.SurfaceSpec for every experiment (None: JSBSim's dry runway)."""
     from taxitest.plants.jsbsim_plant import JsbsimConfig
 
     cfg = JsbsimConfig.from_dict(aircraft.jsbsim, str(aircraft.path))
-    plant = _plant(aircraft)
+    plant = _plant(aircraft, surface)
     cal = Calibration(
         name=aircraft.name,
         mass_kg=plant.fdm["inertia/weight-lbs"] * KG_PER_LB,
@@ -234,10 +235,10 @@ def calibrate(aircraft) -> Calibration:
         wheelbase=cfg.wheelbase,
         max_steer_deg=math.degrees(cfg.max_steer),
     )
-    measure_thrust(aircraft, cal)
-    measure_coast(aircraft, cal, top=8.0)
-    measure_brakes(aircraft, cal, start=9.0)
-    measure_steering(aircraft, cal)
+    measure_thrust(aircraft, cal, surface)
+    measure_coast(aircraft, cal, top=8.0, surface=surface)
+    measure_brakes(aircraft, cal, start=9.0, surface=surface)
+    measure_steering(aircraft, cal, surface)
     fit_model(cal)
     return cal
 

@@ -16,6 +16,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", default=None,
                    help="folder for the plot and proposed descriptor (default results/calibration/NAME)")
     p.add_argument("--write", action="store_true", help="rewrite the descriptor's [model] and [jsbsim] sections")
+    p.add_argument("--surface", choices=("dry", "wet", "icy"), default="dry",
+                   help="runway surface for every experiment (taxitest/plants/surface.py); default dry")
+    p.add_argument("--friction-factor", type=float, default=None, metavar="F",
+                   help="a free tyre friction factor (0.01-2) instead of --surface")
     p.set_defaults(func=run)
 
 
@@ -28,10 +32,15 @@ def run(args) -> int:
     aircraft = load_aircraft(args.aircraft)
     if not aircraft.jsbsim_model:
         raise InputError(f"aircraft {aircraft.name!r} has no jsbsim_model; nothing to calibrate")
+    surface, label = _surface(args)
+    if args.write and not surface.is_dry_default:
+        raise InputError(f"--write with surface {label}: the descriptor holds the dry calibration; "
+                         f"expected the proposed file from --out instead")
     cfg = JsbsimConfig.from_dict(aircraft.jsbsim, str(aircraft.path))
-    out = Path(args.out) if args.out else Path("results") / "calibration" / aircraft.name
+    suffix = "" if surface.is_dry_default else f"-{label}"
+    out = Path(args.out) if args.out else Path("results") / "calibration" / f"{aircraft.name}{suffix}"
     out.mkdir(parents=True, exist_ok=True)
-    cal = calibrate(aircraft)
+    cal = calibrate(aircraft, None if surface.is_dry_default else surface)
     text = descriptor_text(aircraft.path.read_text(), cal, cfg)
     (out / f"{aircraft.name}.toml").write_text(text)
     plot(cal, out / f"{aircraft.name}_calibration.png")
@@ -41,3 +50,20 @@ def run(args) -> int:
         aircraft.path.write_text(text)
         print(f"wrote {aircraft.path}")
     return 0
+
+
+def _surface(args):
+    """(SurfaceSpec, label) from --surface / --friction-factor."""
+    import math
+
+    from taxitest.errors import InputError
+    from taxitest.plants.surface import SurfaceSpec
+
+    if args.friction_factor is None:
+        return SurfaceSpec(condition=args.surface), args.surface
+    f = args.friction_factor
+    if not (math.isfinite(f) and 0.01 <= f <= 2.0):
+        raise InputError(f"--friction-factor {f!r} is out of range; expected 0.01 to 2")
+    if args.surface != "dry":
+        raise InputError("give either --surface or --friction-factor, not both")
+    return SurfaceSpec(friction_factor=f), f"friction{f:g}"
