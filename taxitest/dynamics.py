@@ -191,3 +191,33 @@ def rk4_step_jacobians(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
 def state_from_pose(x: float, y: float, theta: float, speed: float = 0.0) -> np.ndarray:
     """The state of a vehicle at (x, y) [m] heading θ [rad] moving at speed [m/s] along it, not turning."""
     return np.array([x, y, speed * np.cos(theta), speed * np.sin(theta), theta, 0.0])
+
+
+def rk4_steps(x, u, dt: float, n: int, params: ModelParams, d=(0.0, 0.0)) -> np.ndarray:
+    """n classical RK4 steps of length dt [s] of one state (6,) holding u and d: the same floats as n calls
+    of rk4_step (the same operations in the same order), written out per component without a numpy round
+    trip per step (the EKF predicts in the plant's own step)."""
+    m = params.mass
+    k = params.friction / m
+    force, torque = float(u[0]) / m, float(u[1]) / params.yaw_inertia
+    dx, dy = float(d[0]) / m, float(d[1]) / m
+    cos, sin = math.cos, math.sin
+    px, py, vx, vy, th, om = (float(v) for v in x)
+    half = 0.5 * dt
+    w = dt / 6.0
+    for _ in range(n):
+        # stage derivatives (ṗ, v̇, θ̇, ω̇) = (v, −k v + a e(θ) + d/m, ω, τ/I); ω̇ is constant
+        a1x, a1y = -k * vx + force * cos(th) + dx, -k * vy + force * sin(th) + dy
+        v2x, v2y, th2, om2 = vx + half * a1x, vy + half * a1y, th + half * om, om + half * torque
+        a2x, a2y = -k * v2x + force * cos(th2) + dx, -k * v2y + force * sin(th2) + dy
+        v3x, v3y, th3, om3 = vx + half * a2x, vy + half * a2y, th + half * om2, om + half * torque
+        a3x, a3y = -k * v3x + force * cos(th3) + dx, -k * v3y + force * sin(th3) + dy
+        v4x, v4y, th4, om4 = vx + dt * a3x, vy + dt * a3y, th + dt * om3, om + dt * torque
+        a4x, a4y = -k * v4x + force * cos(th4) + dx, -k * v4y + force * sin(th4) + dy
+        px = px + w * (vx + 2.0 * v2x + 2.0 * v3x + v4x)
+        py = py + w * (vy + 2.0 * v2y + 2.0 * v3y + v4y)
+        vx = vx + w * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
+        vy = vy + w * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
+        th = th + w * (om + 2.0 * om2 + 2.0 * om3 + om4)
+        om = om + w * (torque + 2.0 * torque + 2.0 * torque + torque)
+    return np.array((px, py, vx, vy, th, om))

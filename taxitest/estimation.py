@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from taxitest.aircraft import ModelParams
-from taxitest.dynamics import derivative_jacobians, rk4_step
+from taxitest.dynamics import derivative_jacobians, rk4_steps
 from taxitest.sensors import Measurement, SensorSpec
 
 N = 10  # EKF state size
@@ -57,15 +57,19 @@ class CommandLog:
         self.params = params
         self.delay_steps = int(delay_steps)
         self._k: list[int] = []
-        self._u: list[np.ndarray] = []
+        self._u: list[tuple[float, float]] = []
+        self._last = None
 
     def record(self, k: int, u) -> None:
         """The command u sent at plant step k (held from k dt to (k+1) dt), clipped like the unicycle plant."""
+        sent = (float(u[0]), float(u[1]))
+        if sent == self._last:
+            return
+        self._last = sent
         p = self.params
-        applied = np.array([min(max(float(u[0]), p.force_min), p.force_max),
-                            min(max(float(u[1]), p.torque_min), p.torque_max)])
+        applied = (min(max(sent[0], p.force_min), p.force_max), min(max(sent[1], p.torque_min), p.torque_max))
         k = k + self.delay_steps
-        if self._u and np.array_equal(self._u[-1], applied):
+        if self._u and self._u[-1] == applied:
             return
         if self._k and self._k[-1] == k:
             self._u[-1] = applied
@@ -76,7 +80,19 @@ class CommandLog:
     def at(self, k: int) -> np.ndarray:
         """The command acting during plant step k (zero before the first)."""
         i = bisect.bisect_right(self._k, k) - 1
-        return self._u[i] if i >= 0 else np.zeros(2)
+        return np.array(self._u[i] if i >= 0 else (0.0, 0.0))
+
+    def segments(self, k_from: int, k_to: int):
+        """(u, number of steps) pieces of constant command covering plant steps k_from .. k_to − 1."""
+        ks, us = self._k, self._u
+        i = bisect.bisect_right(ks, k_from) - 1
+        k = k_from
+        while k < k_to:
+            end = ks[i + 1] if i + 1 < len(ks) else k_to
+            end = min(end, k_to)
+            yield (us[i] if i >= 0 else (0.0, 0.0)), end - k
+            k = end
+            i += 1
 
     def drop_before(self, k: int) -> None:
         """Forget the segments wholly before step k (the one acting at k stays)."""
@@ -103,6 +119,16 @@ class Ekf:
         self._r_heading = max(spec.heading_sigma ** 2, MIN_VARIANCE)
         self._r_gyro = max(spec.yaw_rate_sigma ** 2, MIN_VARIANCE)
         self._r_wheel = max(spec.speed_sigma ** 2, MIN_VARIANCE)
+        # Q's non-zero entries (flat indices) and their coefficients of (Δ³/3, Δ²/2, Δ)
+        index, coef = [], []
+        for q, (i, j) in ((self.q_a, (0, 2)), (self.q_a, (1, 3)), (self.q_alpha, (4, 5))):
+            index += [i * N + i, i * N + j, j * N + i, j * N + j]
+            coef += [(q, 0.0, 0.0), (0.0, q, 0.0), (0.0, q, 0.0), (0.0, 0.0, q)]
+        index += [I_BG * N + I_BG, (I_BG + 1) * N + I_BG + 1]
+        coef += [(0.0, 0.0, self.q_walk)] * 2
+        self._q_index = np.array(index)
+        self._q_coef = np.array(coef)
+        self._eye = np.eye(N)
         z0 = np.zeros(N)
         z0[:6] = x0
         # checkpoints: (plant step, mean, covariance, how many of _meas are folded in)
@@ -178,29 +204,29 @@ class Ekf:
         x = z[:6]
         u0 = self.commands.at(k_from)
         fx, _ = derivative_jacobians(x, u0, params)
-        for k in range(k_from, k_to):
-            x = rk4_step(x, self.commands.at(k), dt, params, (0.0, 0.0))
+        for u, n in self.commands.segments(k_from, k_to):
+            x = rk4_steps(x, u, dt, n, params)
         delta = (k_to - k_from) * dt
         fd = fx * delta
         phi6 = np.eye(6) + fd + 0.5 * (fd @ fd)
         z_next = z.copy()
         z_next[:6] = x
-        P_next = P.copy()
-        P_next[:6, :] = phi6 @ P[:6, :]
-        P_next[:, :6] = P_next[:, :6] @ phi6.T
-        d2, d3 = delta * delta / 2.0, delta ** 3 / 3.0
-        for q, (i, j) in ((self.q_a, (0, 2)), (self.q_a, (1, 3)), (self.q_alpha, (4, 5))):
-            P_next[i, i] += q * d3
-            P_next[i, j] += q * d2
-            P_next[j, i] += q * d2
-            P_next[j, j] += q * delta
-        if self.q_walk:
-            P_next[I_BG, I_BG] += self.q_walk * delta
-            P_next[I_BG + 1, I_BG + 1] += self.q_walk * delta
+        phi = self._eye.copy()
+        phi[:6, :6] = phi6
+        P_next = phi @ P @ phi.T
+        P_next.flat[self._q_index] += self._q_coef @ np.array((delta ** 3 / 3.0, delta * delta / 2.0, delta))
         return z_next, P_next
 
     def _update(self, z: np.ndarray, P: np.ndarray, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
         kind = m.sensor
+        if kind == "heading":
+            return self._scalar_update(z, P, {4: 1.0}, _wrap(m.z[0] - z[4]), self._r_heading)
+        if kind == "gyro":
+            return self._scalar_update(z, P, {5: 1.0, I_BW: 1.0}, m.z[0] - (z[5] + z[I_BW]), self._r_gyro)
+        if kind == "wheel":
+            c, s = math.cos(z[4]), math.sin(z[4])
+            h = {2: c, 3: s, 4: -z[2] * s + z[3] * c, I_BS: 1.0}
+            return self._scalar_update(z, P, h, m.z[0] - (z[2] * c + z[3] * s + z[I_BS]), self._r_wheel)
         if kind == "gnss":
             rows = 4 if len(m.z) == 4 else 2
             H = np.zeros((rows, N))
@@ -214,22 +240,6 @@ class Ekf:
                 r += [self._r_vel, self._r_vel]
             innovation = np.array(m.z) - np.array(predicted)
             R = np.diag(r)
-        elif kind == "heading":
-            H = np.zeros((1, N))
-            H[0, 4] = 1.0
-            innovation = np.array([_wrap(m.z[0] - z[4])])
-            R = np.array([[self._r_heading]])
-        elif kind == "gyro":
-            H = np.zeros((1, N))
-            H[0, 5] = H[0, I_BW] = 1.0
-            innovation = np.array([m.z[0] - (z[5] + z[I_BW])])
-            R = np.array([[self._r_gyro]])
-        elif kind == "wheel":
-            c, s = math.cos(z[4]), math.sin(z[4])
-            H = np.zeros((1, N))
-            H[0, 2], H[0, 3], H[0, 4], H[0, I_BS] = c, s, -z[2] * s + z[3] * c, 1.0
-            innovation = np.array([m.z[0] - (z[2] * c + z[3] * s + z[I_BS])])
-            R = np.array([[self._r_wheel]])
         else:
             raise ValueError(f"unknown sensor {kind!r}")
         PHt = P @ H.T
@@ -239,6 +249,21 @@ class Ekf:
         ikh = np.eye(N) - K @ H
         P_next = ikh @ P @ ikh.T + K @ R @ K.T  # Joseph form: stays symmetric positive semi-definite
         return z_next, P_next
+
+    @staticmethod
+    def _scalar_update(z, P, h: dict[int, float], innovation: float, r: float):
+        """One scalar measurement with a sparse H row {index: value}: s = h P hᵀ + r, P ← P − (P hᵀ)(P hᵀ)ᵀ / s
+        (symmetric by construction), z ← z + P hᵀ innovation / s."""
+        items = list(h.items())
+        i0, v0 = items[0]
+        ph = P[:, i0] * v0 if v0 != 1.0 else P[:, i0].copy()
+        for i, v in items[1:]:
+            ph += v * P[:, i]
+        s = r
+        for i, v in items:
+            s += v * float(ph[i])
+        scaled = ph / s
+        return z + scaled * innovation, P - np.multiply.outer(scaled, ph)
 
 
 class RawHold:

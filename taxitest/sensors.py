@@ -40,7 +40,7 @@ class SensorSpec:
     heading_rate_hz: float = 10.0
     yaw_rate_sigma: float = math.radians(0.2)  # [rad/s]
     yaw_rate_bias_sigma: float = math.radians(0.05)  # [rad/s] 1σ turn-on bias
-    yaw_rate_rate_hz: float = 20.0
+    yaw_rate_rate_hz: float = 10.0  # the gyro averaged to the estimator's rate
     speed_sigma: float = 0.05  # [m/s]
     speed_bias_sigma: float = 0.02  # [m/s] 1σ turn-on bias
     speed_rate_hz: float = 10.0

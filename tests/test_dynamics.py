@@ -85,3 +85,16 @@ def test_rk4_jacobians_vectorise_over_a_horizon():
         np.testing.assert_allclose(x_next[k], xk)
         np.testing.assert_allclose(a[k], ak)
         np.testing.assert_allclose(b[k], bk)
+
+
+def test_rk4_steps_is_bitwise_n_calls_of_rk4_step():
+    from taxitest.dynamics import rk4_steps
+
+    p = ModelParams(mass=2.0, yaw_inertia=0.5, friction=0.4)
+    x = np.array([1.0, -2.0, 0.5, 0.3, 0.7, -0.2])
+    u, d = np.array([1.3, -0.4]), (0.2, -0.1)
+    ref = x
+    for _ in range(13):
+        ref = rk4_step(ref, u, 0.01, p, d)
+    assert np.array_equal(rk4_steps(x, u, 0.01, 13, p, d), ref)
+    assert np.array_equal(rk4_steps(x, u, 0.01, 0, p, d), x)
