@@ -31,7 +31,10 @@ from taxitest.scenario import load_scenario  # noqa: E402
 
 NOISY = ['sensors.type="noisy"', 'sensors.estimator="ekf"', "sensors.gnss_sigma_m=0.5", "sensors.gnss_rate_hz=5.0",
          "sensors.gnss_latency_s=0.1"]
-SCENARIOS = (("unicycle", "scenarios/klaf_mpc_none.toml"), ("jsbsim c172p", "scenarios/jsbsim/klaf_c172p_mpc_none.toml"))
+SCENARIOS = (
+    ("unicycle", "scenarios/klaf_mpc_none.toml"),
+    ("jsbsim c172p", "scenarios/jsbsim/klaf_c172p_mpc_none.toml"),
+)
 
 
 class Timed:
@@ -95,7 +98,9 @@ def main() -> int:
             print(f"  {label}: perfect {p:.2f} s, noisy + EKF {n:.2f} s (median of {args.repeats}, {args.duration:g} s "
                   f"simulated): +{100 * added:.1f} % wall; time inside sensing + EKF {100 * share:.1f} % of the run")
     ok = worst < 0.10
-    print(f"target: sensing + EKF < 10 % of a run's wall time: {'met' if ok else 'NOT met'} (worst {100 * worst:.1f} %)")
+    print(
+        f"target: sensing + EKF < 10 % of a run's wall time: {'met' if ok else 'NOT met'} (worst {100 * worst:.1f} %)"
+    )
     return 0 if ok else 1
 
 

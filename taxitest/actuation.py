@@ -29,7 +29,8 @@ class ActuationSpec:
     @property
     def is_identity(self) -> bool:
         return self.delay_s == 0.0 and all(
-            math.isinf(r) for r in (self.throttle_rate, self.brake_rate, self.steer_rate_deg_s, self.force_rate, self.torque_rate)
+            math.isinf(r)
+            for r in (self.throttle_rate, self.brake_rate, self.steer_rate_deg_s, self.force_rate, self.torque_rate)
         )
 
 

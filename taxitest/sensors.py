@@ -119,7 +119,10 @@ class SensorSuite:
             z = (float(x[0]) + self.gnss_bias[0] + s.gnss_sigma * float(n[0]),
                  float(x[1]) + self.gnss_bias[1] + s.gnss_sigma * float(n[1]))
             if s.gnss_velocity:
-                z += (float(x[2]) + s.gnss_velocity_sigma * float(n[2]), float(x[3]) + s.gnss_velocity_sigma * float(n[3]))
+                z += (
+                    float(x[2]) + s.gnss_velocity_sigma * float(n[2]),
+                    float(x[3]) + s.gnss_velocity_sigma * float(n[3]),
+                )
             out.append(Measurement("gnss", t, t + s.gnss_latency, z))
         if sched["heading"].due(t):
             n = float(self._rng["heading"].standard_normal())

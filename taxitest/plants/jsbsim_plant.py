@@ -24,11 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
+from taxitest.actuation import Actuation
 from taxitest.errors import InputError
 from taxitest.frames import LocalFrame, theta_to_heading
 from taxitest.interfaces import PlantState, Pose
 from taxitest.plants.adapter import Adapter, AdapterParams, MonotoneMap
-from taxitest.actuation import Actuation
 from taxitest.plants.crosswind import WindApplier, WindSpec
 from taxitest.plants.loading import apply_loading
 from taxitest.plants.surface import SurfaceApplier

@@ -40,7 +40,9 @@ def payload_index(fdm) -> int:
     while pm.hasNode(f"inertia/pointmass-weight-lbs[{count}]"):
         count += 1
     if count == 0:
-        raise InputError("this JSBSim model has no point mass for a payload; use the project's copy in aircraft/jsbsim/")
+        raise InputError(
+            "this JSBSim model has no point mass for a payload; use the project's copy in aircraft/jsbsim/"
+        )
     return count - 1
 
 

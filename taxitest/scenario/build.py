@@ -239,8 +239,10 @@ def build_sensing(parts: RunParts, plant):
     for key, rate in (("gnss_rate_hz", spec.gnss_rate_hz), ("heading_rate_hz", spec.heading_rate_hz),
                       ("yaw_rate_rate_hz", spec.yaw_rate_rate_hz), ("speed_rate_hz", spec.speed_rate_hz)):
         if rate > s.plant.rate_hz * (1.0 + 1e-9):
-            raise InputError(f"{s.source}: key sensors.{key}: {rate:g} Hz is faster than the plant ({s.plant.rate_hz:g} Hz); "
-                             f"expected at most plant.rate_hz (sensors sample plant states)")
+            raise InputError(
+                f"{s.source}: key sensors.{key}: {rate:g} Hz is faster than the plant ({s.plant.rate_hz:g} Hz); "
+                f"expected at most plant.rate_hz (sensors sample plant states)"
+            )
     perception = Perception(spec, parts.aircraft.model, plant.dt, s.seed, command_delay_s=s.actuation.delay_s)
     return ObservedPlant(plant, perception), perception.measure
 

@@ -15,11 +15,11 @@ from pathlib import Path
 
 from taxitest.actuation import ActuationSpec
 from taxitest.aircraft import MODEL_LOWS
+from taxitest.errors import InputError
 from taxitest.plants.loading import LoadingSpec
 from taxitest.plants.surface import SurfaceSpec
 from taxitest.scenario import sensing_tables
 from taxitest.sensors import SensorSpec
-from taxitest.errors import InputError
 from taxitest.toml_input import Table, read_toml
 
 CONTROLLERS = ("mpc_cbf", "pid_cbf")

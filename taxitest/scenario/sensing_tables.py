@@ -50,7 +50,9 @@ def parse_sensors(t: Table) -> SensorSpec:
         heading_sigma=math.radians(_num(t, "heading_sigma_deg", math.degrees(d.heading_sigma), 0.0, 90.0)),
         heading_rate_hz=_rate(t, "heading_rate_hz", d.heading_rate_hz),
         yaw_rate_sigma=math.radians(_num(t, "yaw_rate_sigma_deg_s", math.degrees(d.yaw_rate_sigma), 0.0, 90.0)),
-        yaw_rate_bias_sigma=math.radians(_num(t, "yaw_rate_bias_deg_s", math.degrees(d.yaw_rate_bias_sigma), 0.0, 90.0)),
+        yaw_rate_bias_sigma=math.radians(
+            _num(t, "yaw_rate_bias_deg_s", math.degrees(d.yaw_rate_bias_sigma), 0.0, 90.0)
+        ),
         yaw_rate_rate_hz=_rate(t, "yaw_rate_rate_hz", d.yaw_rate_rate_hz),
         speed_sigma=_num(t, "speed_sigma_m_s", d.speed_sigma, 0.0, 50.0),
         speed_bias_sigma=_num(t, "speed_bias_m_s", d.speed_bias_sigma, 0.0, 50.0),
@@ -70,15 +72,24 @@ def sensors_resolved(s: SensorSpec) -> dict:
     if s.perfect:
         return {"type": "perfect"}
     return {
-        "type": s.kind, "estimator": s.estimator,
-        "gnss_sigma_m": s.gnss_sigma, "gnss_bias_walk_m_per_sqrt_s": s.gnss_bias_walk,
-        "gnss_rate_hz": s.gnss_rate_hz, "gnss_latency_s": s.gnss_latency,
-        "gnss_velocity": s.gnss_velocity, "gnss_velocity_sigma_m_s": s.gnss_velocity_sigma,
-        "heading_sigma_deg": math.degrees(s.heading_sigma), "heading_rate_hz": s.heading_rate_hz,
-        "yaw_rate_sigma_deg_s": math.degrees(s.yaw_rate_sigma), "yaw_rate_bias_deg_s": math.degrees(s.yaw_rate_bias_sigma),
+        "type": s.kind,
+        "estimator": s.estimator,
+        "gnss_sigma_m": s.gnss_sigma,
+        "gnss_bias_walk_m_per_sqrt_s": s.gnss_bias_walk,
+        "gnss_rate_hz": s.gnss_rate_hz,
+        "gnss_latency_s": s.gnss_latency,
+        "gnss_velocity": s.gnss_velocity,
+        "gnss_velocity_sigma_m_s": s.gnss_velocity_sigma,
+        "heading_sigma_deg": math.degrees(s.heading_sigma),
+        "heading_rate_hz": s.heading_rate_hz,
+        "yaw_rate_sigma_deg_s": math.degrees(s.yaw_rate_sigma),
+        "yaw_rate_bias_deg_s": math.degrees(s.yaw_rate_bias_sigma),
         "yaw_rate_rate_hz": s.yaw_rate_rate_hz,
-        "speed_sigma_m_s": s.speed_sigma, "speed_bias_m_s": s.speed_bias_sigma, "speed_rate_hz": s.speed_rate_hz,
-        "ekf_accel_noise": s.accel_noise, "ekf_yaw_accel_noise": s.yaw_accel_noise,
+        "speed_sigma_m_s": s.speed_sigma,
+        "speed_bias_m_s": s.speed_bias_sigma,
+        "speed_rate_hz": s.speed_rate_hz,
+        "ekf_accel_noise": s.accel_noise,
+        "ekf_yaw_accel_noise": s.yaw_accel_noise,
     }
 
 
@@ -119,8 +130,11 @@ def _points(t: Table, name: str, low: float, high: float):
     if value is None:
         return None
     ok = len(value) >= 1 and all(
-        isinstance(p, list) and len(p) == 2 and all(
-            isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) and low <= c <= high for c in p)
+        isinstance(p, list)
+        and len(p) == 2
+        and all(
+            isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) and low <= c <= high for c in p
+        )
         for p in value
     )
     if not ok:
@@ -156,8 +170,11 @@ def parse_surface(t: Table) -> SurfaceSpec:
         shapes = [k for k, v in (("center", center), ("center_latlon", center_ll), ("polygon", polygon),
                                  ("polygon_latlon", polygon_ll)) if v is not None]
         if len(shapes) != 1:
-            r.fail("center", f"give exactly one of center, center_latlon (a disc, with radius_m), polygon, polygon_latlon; "
-                             f"got {', '.join(shapes) or 'none'}")
+            r.fail(
+                "center",
+                f"give exactly one of center, center_latlon (a disc, with radius_m), polygon, polygon_latlon; "
+                f"got {', '.join(shapes) or 'none'}",
+            )
         radius = _num(r, "radius_m", None, 0.01, 1e4)
         disc = center or center_ll
         if disc is not None:
@@ -177,7 +194,9 @@ def parse_surface(t: Table) -> SurfaceSpec:
             regions.append(SurfaceRegion(name, region_factor, polygon=pts, geodetic=polygon is None))
         r.finish()
     t.finish()
-    return SurfaceSpec(condition=condition or "dry", friction_factor=factor, rolling_factor=rolling, regions=tuple(regions))
+    return SurfaceSpec(
+        condition=condition or "dry", friction_factor=factor, rolling_factor=rolling, regions=tuple(regions)
+    )
 
 
 def surface_resolved(s: SurfaceSpec) -> dict:

@@ -5,9 +5,9 @@ import math
 
 import numpy as np
 import pytest
+from nees_harness import NOISY, PARAMS, anees, run
 from scipy import stats
 
-from nees_harness import NOISY, PARAMS, anees, run
 from taxitest.estimation import CommandLog, Ekf, RawHold
 from taxitest.sensors import Measurement, SensorSpec
 

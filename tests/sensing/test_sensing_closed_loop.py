@@ -38,8 +38,12 @@ def _assert_same(a, b):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("estimator, scenario", [("none", "klaf_mpc_crosswind_obstacles"), ("ekf", "klaf_mpc_obstacles")])
-def test_exact_sensors_no_delay_and_a_dry_runway_reproduce_the_perfect_run_on_the_unicycle(tmp_path, estimator, scenario):
+@pytest.mark.parametrize(
+    "estimator, scenario", [("none", "klaf_mpc_crosswind_obstacles"), ("ekf", "klaf_mpc_obstacles")]
+)
+def test_exact_sensors_no_delay_and_a_dry_runway_reproduce_the_perfect_run_on_the_unicycle(
+    tmp_path, estimator, scenario
+):
     """The EKF is exact only where its model is (no crosswind: it does not know the disturbance force)."""
     path = SCENARIOS / f"{scenario}.toml"
     base = ["duration=25.0"]
@@ -60,9 +64,13 @@ def test_exact_sensors_no_delay_and_a_dry_runway_reproduce_the_perfect_run_on_js
     base = ["duration=20.0"]
     exact = base + EXACT_SENSORS + ['sensors.estimator="none"'] + [e.format(rate=120.0) for e in EVERY_STEP]
     # rate limits that never bind and a dry patch under the start (the surface code runs, writing dry values)
-    exact += ["actuation.throttle_rate=1000.0", "actuation.brake_rate=1000.0", "actuation.steer_rate_deg_s=10000.0",
-              "surface.regions=[{name = \"dry patch\", friction_factor = 1.0, center = [[628.0, 430.0]], radius_m = 50.0}]",
-              "loading.payload_kg=0.0"]
+    exact += [
+        "actuation.throttle_rate=1000.0",
+        "actuation.brake_rate=1000.0",
+        "actuation.steer_rate_deg_s=10000.0",
+        'surface.regions=[{name = "dry patch", friction_factor = 1.0, center = [[628.0, 430.0]], radius_m = 50.0}]',
+        "loading.payload_kg=0.0",
+    ]
     _, perfect = _run(tmp_path, path, base, "perfect")
     _, sensed = _run(tmp_path, path, exact, "exact")
     _assert_same(perfect, sensed)
