@@ -1,4 +1,4 @@
-"""Aircraft descriptors (aircraft/NAME.toml): what routing, the controller's model and the plant need.
+"""Aircraft descriptors (NAME.toml, found as taxitest.resources says): what routing, the controller's model and the plant need.
 
 Sections:
   [aircraft]  name, description, wingspan_m, jsbsim_model ("" for the pure unicycle)
@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from taxitest.errors import InputError, nearest_choice
+from taxitest.resources import find_named, known_names, search_folders, searched
 from taxitest.toml_input import Table, read_toml
-
-AIRCRAFT_DIR = Path(__file__).resolve().parent.parent / "aircraft"
 
 
 @dataclass(frozen=True)
@@ -68,26 +67,43 @@ def read_model(table: Table, base: ModelParams, source: str) -> ModelParams:
     return model
 
 
-def available(directory: Path = AIRCRAFT_DIR) -> list[str]:
-    return sorted(p.stem for p in directory.glob("*.toml"))
+def available() -> list[str]:
+    """Names of the aircraft descriptors on the search path (see taxitest.resources)."""
+    return known_names("aircraft", ".toml", marker=b"[aircraft]")
 
 
-def resolve_path(name_or_path: str, directory: Path = AIRCRAFT_DIR) -> Path:
-    """A descriptor by name (aircraft/NAME.toml) or by path; unknown names are an InputError."""
+def resolve_path(name_or_path: str) -> Path:
+    """A descriptor by path (ending .toml), or by name: NAME.toml in the working folder, in TAXITEST_PATH,
+    then the bundled aircraft; unknown names are an InputError."""
     path = Path(name_or_path)
-    if path.suffix == ".toml" and path.exists():
+    if path.suffix == ".toml" and (path.exists() or "/" in name_or_path or "\\" in name_or_path):
         return path
-    candidate = directory / f"{name_or_path}.toml"
-    if candidate.exists():
-        return candidate
-    names = available(directory)
+    found = find_named(name_or_path, "aircraft", ".toml")
+    if found is not None:
+        return found
+    names = available()
     hint = nearest_choice(name_or_path, names)
     extra = f"did you mean {hint!r}? " if hint else ""
-    raise InputError(f"unknown aircraft {name_or_path!r}; {extra}known aircraft: {', '.join(names)}")
+    raise InputError(
+        f"unknown aircraft {name_or_path!r}: no {name_or_path}.toml in {searched('aircraft')}; "
+        f"{extra}known aircraft: {', '.join(names)}"
+    )
 
 
-def load_aircraft(name_or_path: str, directory: Path = AIRCRAFT_DIR) -> Aircraft:
-    path = resolve_path(name_or_path, directory)
+def jsbsim_model_root(model: str, descriptor: Path | None = None) -> Path | None:
+    """The folder holding MODEL/MODEL.xml for a JSBSim model: jsbsim/ beside the descriptor, then jsbsim/
+    in the search path's aircraft folders (the bundled copies last); None: use JSBSim's own aircraft."""
+    folders = [descriptor.parent / "jsbsim"] if descriptor is not None else []
+    folders += [folder / "jsbsim" for folder in search_folders("aircraft")]
+    for root in folders:
+        if (root / model / f"{model}.xml").is_file():
+            return root
+    return None
+
+
+def load_aircraft(name_or_path: str) -> Aircraft:
+    """An aircraft descriptor by name or path (see resolve_path), checked."""
+    path = resolve_path(name_or_path)
     top = Table(read_toml(path), str(path))
     head = top.table("aircraft", required=True)
     name = head.take("name", str)

@@ -9,8 +9,9 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 
-from taxitest.errors import EXIT_BAD_INPUT, InputError
+from taxitest.errors import EXIT_BAD_INPUT, InputError, InputWarning
 
 # Sub-command modules under taxitest.commands, each with add_parser(subparsers) that sets func.
 COMMANDS = ("airport", "plan", "run", "batch", "compare", "mismatch", "calibrate", "serve")
@@ -38,10 +39,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _print_warning(message, category, filename, lineno, file=None, line=None):
+    if issubclass(category, InputWarning):
+        print(f"taxitest: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def _with_warnings(func, args):
+    """Run a command with every InputWarning printed as one line (scoped: restored afterwards)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", InputWarning)
+        warnings.showwarning = _print_warning
+        return func(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        return int(_with_warnings(args.func, args) or 0)
     except InputError as exc:
         print(f"taxitest: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -16,6 +16,18 @@ class InputError(Exception):
         super().__init__(" ".join(str(message).split()))
 
 
+class InputWarning(UserWarning):
+    """Input accepted after a repair or a choice the user should know about (a merged node, a bare word
+    that named two things). The CLI prints it as one line `taxitest: warning: ...`."""
+
+
+def warn_input(message: str) -> None:
+    """Issue an InputWarning (one line) from library code; callers may turn it into an error."""
+    import warnings
+
+    warnings.warn(" ".join(str(message).split()), InputWarning, stacklevel=2)
+
+
 def nearest_choice(word: str, choices) -> str | None:
     """The choice closest to a mistyped word, or None when nothing is close."""
     import difflib

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from taxitest.airport.checks import reference_problem
 from taxitest.airport.parts import AirportParts, file_digest, open_csv_table
 from taxitest.errors import InputError
 
@@ -32,8 +33,9 @@ def read_airportsdata(path: str | Path, icao: str | None = None) -> AirportParts
             values[column] = float((row[column] or "").strip())
         except ValueError:
             raise InputError(f"{label}: line {line}: column {column} = {row[column]!r}; expected a number") from None
-    if not (-90 <= values["lat"] <= 90 and -180 <= values["lon"] <= 180):
-        raise InputError(f"{label}: line {line}: ({values['lat']}, {values['lon']}) is not a latitude/longitude")
+    problem = reference_problem(values["lat"], values["lon"], values["elevation"] * FEET)
+    if problem:
+        raise InputError(f"{label}: line {line}: {problem} (columns lat, lon, elevation [ft])")
     return AirportParts(
         kind="reference",
         source=f"{label} (airportsdata, sha256 {file_digest(data)}): reference point and elevation of {row['icao']}",

@@ -1,8 +1,8 @@
 """X-Plane apt.dat reader: runways (100), taxi network (1201, 1202, 1204) and ramp starts (1300).
 
 Only the first airport of the file is read. Rows the testbed does not use are skipped. The taxi
-network's node names (1201) are WorldEditor leftovers ("A_stop") and are not kept; the combiner
-names nodes after their taxiways. 1204 rows mark the preceding 1202 edge as inside a runway's
+network's node names (1201, the row's last field) are kept as the source gives them; the combiner
+keeps those that are unique and names the other nodes after their taxiways. 1204 rows mark the preceding 1202 edge as inside a runway's
 active zone; the nodes where the network enters an active zone become hold-short points.
 """
 
@@ -12,7 +12,8 @@ import math
 from pathlib import Path
 
 from taxitest.airport.model import Edge, Node, NodeKind, Runway, RunwayEnd
-from taxitest.airport.parts import AirportParts, file_digest
+from taxitest.airport.checks import runway_length_problem
+from taxitest.airport.parts import AirportParts, file_digest, read_source_bytes
 from taxitest.errors import InputError
 
 FEET = 0.3048  # [m/ft]
@@ -64,10 +65,7 @@ class _Rows:
 def read_apt_dat(path: str | Path) -> AirportParts:
     """Parse an X-Plane apt.dat file (first airport only). Malformed or truncated -> InputError naming the line."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read the apt.dat file ({exc.strerror})") from None
+    data = read_source_bytes(path, "an X-Plane apt.dat file")
     rows = _Rows(path.name, data.decode("utf-8", errors="replace"))
     parts = AirportParts(source="", kind="apt.dat")
     if not rows.lines or rows.lines[0].strip() not in ("I", "A"):
@@ -104,7 +102,7 @@ def read_apt_dat(path: str | Path) -> AirportParts:
             node_id = fields[4]
             if node_id in nodes:
                 rows.fail(number, f"row 1201: node id {node_id} was already given on line {node_lines[node_id]}")
-            nodes[node_id] = Node(node_id, "", lat, lon)
+            nodes[node_id] = Node(node_id, " ".join(fields[5:]), lat, lon)
             node_lines[node_id] = number
         elif code == "1202":
             if len(fields) < 5 or fields[3] not in ("oneway", "twoway"):
@@ -163,24 +161,31 @@ def _runway(rows: _Rows, number: int, fields: list[str]) -> Runway:
     if len(fields) < 26:
         rows.fail(number, f"row 100 has {len(fields)} fields; expected 26 (width, surface ..., two runway ends)")
     width = rows.number(number, fields, 1, "runway width [m]")
+    if width <= 0:
+        rows.fail(number, f"row 100: runway width {fields[1]!r} m; expected a width > 0")
     ends = []
     for start in (8, 17):
         lat, lon = rows.position(number, fields, start + 1)
         displaced = rows.number(number, fields, start + 3, "displaced threshold [m]")
         ends.append(RunwayEnd(runway_ident(fields[start]), lat, lon, displaced_threshold_m=displaced))
-    ends = [
-        RunwayEnd(e.ident, e.lat, e.lon, None, h, e.displaced_threshold_m)
-        for e, h in zip(ends, _headings(ends[0], ends[1]))
-    ]
+    (forward, back), length = _headings(ends[0], ends[1])
+    problem = runway_length_problem(length)
+    if problem:
+        rows.fail(number, f"row 100: runway {ends[0].ident}/{ends[1].ident} {problem}")
+    for e in ends:
+        if not 0 <= e.displaced_threshold_m < length:
+            rows.fail(number, f"row 100: runway end {e.ident}: displaced threshold {e.displaced_threshold_m:g} m; "
+                              f"expected 0 ≤ d < the runway's {length:.0f} m")
+    ends = [RunwayEnd(e.ident, e.lat, e.lon, None, h, e.displaced_threshold_m) for e, h in zip(ends, (forward, back))]
     return Runway(f"{ends[0].ident}/{ends[1].ident}", width, (ends[0], ends[1]))
 
 
-def _headings(a: RunwayEnd, b: RunwayEnd) -> tuple[float, float]:
-    """True headings [deg] of the runway from end a (towards b) and from end b (towards a)."""
+def _headings(a: RunwayEnd, b: RunwayEnd) -> tuple[tuple[float, float], float]:
+    """True headings [deg] of the runway from end a (towards b) and from end b (towards a), and its length [m]."""
     from pyproj import Geod
 
-    forward, back, _ = Geod(ellps="WGS84").inv(a.lon, a.lat, b.lon, b.lat)
-    return forward % 360.0, back % 360.0
+    forward, back, length = Geod(ellps="WGS84").inv(a.lon, a.lat, b.lon, b.lat)
+    return (forward % 360.0, back % 360.0), float(length)
 
 
 def _ramp_start(rows: _Rows, number: int, fields: list[str], k: int) -> Node:

@@ -19,9 +19,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from taxitest.airport.checks import MIN_SEPARATION_M, check_airport, colocated_pairs, reference_problem
 from taxitest.airport.model import Airport, Edge, Node, NodeKind, Runway, fold_name as _fold
 from taxitest.airport.parts import AirportParts
-from taxitest.errors import InputError
+from taxitest.errors import InputError, warn_input
 from taxitest.frames import LocalFrame
 
 RUNWAY_OVERRUN_M = 30.0  # a runway node may lie this far beyond a runway end [m]
@@ -38,11 +39,17 @@ def combine(parts: list[AirportParts], icao: str | None = None, name: str | None
             f"expected exactly one taxi network (a groundnet.xml or an apt.dat with 1201/1202 rows); found {given}"
         )
     net = networks[0]
+    label = net.source.split(" ")[0]
     reference = [p for p in parts if p.ref_lat is not None]
     ordered = reference + [p for p in parts if p not in reference]
     icao = (icao or next((p.icao for p in ordered if p.icao), "") or "ZZZZ").upper()
     name = name or next((p.name for p in ordered if p.name), icao)
     runways = _pick_runways(parts)
+    if not runways:
+        warn_input(
+            f"{label}: no runway data, so runway ends cannot be goals ('RWY 28'); import it with --runways FILE "
+            "(an OurAirports runways.csv or an apt.dat with runway rows)"
+        )
     nodes = dict(net.nodes)
     for stand in (s for p in parts for s in p.ramp_starts):
         free = _free_id(stand.id, nodes)
@@ -57,10 +64,15 @@ def combine(parts: list[AirportParts], icao: str | None = None, name: str | None
         heights = [e.elevation_m for r in runways for e in r.ends if e.elevation_m is not None]
         elevation = float(np.mean(heights)) if heights else 0.0
 
+    problem = reference_problem(ref_lat, ref_lon, elevation)
+    if problem:
+        raise InputError(f"{label}: {problem}")
     frame = LocalFrame(ref_lat, ref_lon, elevation)
     ids = list(nodes)
     x, y = frame.to_local(np.array([nodes[i].lat for i in ids]), np.array([nodes[i].lon for i in ids]))
     xy = {i: np.array([a, b]) for i, a, b in zip(ids, np.atleast_1d(x), np.atleast_1d(y))}
+    net = _merge_colocated(net, nodes, xy, label)
+    ids = list(nodes)
     lines = [_Centreline(r, frame) for r in runways]
 
     members = _runway_members(net.runway_node_ids, xy, lines)
@@ -78,8 +90,13 @@ def combine(parts: list[AirportParts], icao: str | None = None, name: str | None
     ramp_ids = [i for i in ids if i not in net.nodes]
     links = _join_ramp_starts(ramp_ids, nodes, xy)
     edges += links
-    names = name_nodes(nodes, edges, members, lines, xy)
+    end_nodes = _runway_end_nodes(members, lines, xy)
+    names = name_nodes(nodes, edges, members, lines, xy, end_nodes)
     nodes = {i: replace(n, name=names[i]) for i, n in nodes.items()}
+    node_of_end = {ident: i for i, ident in end_nodes.items()}
+    runways = [
+        replace(rw, ends=tuple(replace(e, node=node_of_end.get(e.ident)) for e in rw.ends)) for rw in runways
+    ]
 
     longest = max((float(np.linalg.norm(xy[e.a] - xy[e.b])) for e in links), default=0.0)
     derived_note = (
@@ -87,7 +104,7 @@ def combine(parts: list[AirportParts], icao: str | None = None, name: str | None
         f"{sum(1 for e in edges if e.derived and e.runway)} runway edges along the runway centrelines, "
         f"{len(links)} ramp-start links (longest {longest:.0f} m), names of network nodes"
     )
-    return Airport(
+    airport = Airport(
         icao=icao,
         name=name,
         ref_lat=float(ref_lat),
@@ -97,6 +114,70 @@ def combine(parts: list[AirportParts], icao: str | None = None, name: str | None
         edges=edges,
         runways=runways,
         sources=[p.source for p in parts] + [derived_note],
+    )
+    check_airport(airport, label)
+    return airport
+
+
+def _merge_colocated(net: AirportParts, nodes: dict[str, Node], xy, label: str) -> AirportParts:
+    """Nodes closer than MIN_SEPARATION_M are one place: each group becomes its first node (its stand,
+    when it has one), with a warning; an edge between them disappears. Two stands at one place are refused."""
+    pairs = colocated_pairs(list(nodes), xy)
+    if not pairs:
+        return net
+    keeper: dict[str, str] = {}
+
+    def root(i: str) -> str:
+        while keeper.get(i, i) != i:
+            i = keeper[i]
+        return i
+
+    for a, b, _ in pairs:
+        ra, rb = root(a), root(b)
+        if ra == rb:
+            continue
+        if nodes[ra].kind.is_stand and nodes[rb].kind.is_stand:
+            raise InputError(
+                f"{label}: stands {nodes[ra].name!r} (id {ra}) and {nodes[rb].name!r} (id {rb}) are at one place "
+                f"(less than {MIN_SEPARATION_M * 100:g} cm apart); expected distinct stand positions"
+            )
+        if nodes[rb].kind.is_stand:
+            ra, rb = rb, ra
+        keeper[rb] = ra
+    merged = {i: root(i) for i in keeper}
+    warn_input(
+        f"{label}: {len(merged)} node(s) at the same place as another (less than {MIN_SEPARATION_M * 100:g} cm "
+        "apart) merged into it: " + ", ".join(f"{i} into {k}" for i, k in sorted(merged.items()))
+    )
+    for i in merged:
+        del nodes[i]
+        del xy[i]
+    edges: dict[frozenset, Edge] = {}
+    for e in net.edges:
+        a, b = merged.get(e.a, e.a), merged.get(e.b, e.b)
+        if a == b:
+            continue
+        key = frozenset((a, b))
+        old = edges.get(key)
+        if old is None:
+            edges[key] = replace(e, a=a, b=b)
+        elif old.one_way and (not e.one_way or (a, b) != (old.a, old.b)):
+            edges[key] = replace(old, one_way=False)  # both directions now join the same two places
+
+    def remap(ids):
+        return {merged.get(i, i) for i in ids}
+
+    net_nodes = {i: n for i, n in net.nodes.items() if i not in merged}
+    for i, k in merged.items():
+        if i in net.nodes and k not in net_nodes:  # a ramp start on a network node: now on the network
+            net_nodes[k] = nodes[k]
+    return replace(
+        net,
+        nodes=net_nodes,
+        edges=list(edges.values()),
+        runway_node_ids=remap(net.runway_node_ids),
+        hold_short_ids=remap(net.hold_short_ids),
+        active_zone_edges={frozenset(remap(z)) for z in net.active_zone_edges if len(remap(z)) == 2},
     )
 
 
@@ -209,16 +290,46 @@ def _join_ramp_starts(ramp_ids: list[str], nodes: dict[str, Node], xy) -> list[E
     return links
 
 
-def name_nodes(nodes: dict[str, Node], edges: list[Edge], members, lines, xy) -> dict[str, str]:
+def name_nodes(nodes: dict[str, Node], edges: list[Edge], members, lines, xy, end_nodes=None) -> dict[str, str]:
     """A unique, typeable name for every node.
 
-    - stands keep their source names;
-    - the runway node nearest each runway end is "RWY 28" (the goal for a departure from 28);
+    - a name the source gives (stands; apt.dat 1201 nodes) is kept unchanged when no other node's
+      source name is the same; stands that share a name get "#id" appended, network nodes that share
+      one (apt.dat leftovers such as "_stop") are named as below instead;
+    - a runway node nearest a runway end is "RWY 28" (the goal for a departure from 28);
     - other runway nodes are "RWY 10/28 B2" (the runway and the taxiways that meet it there);
     - hold-short nodes are "HS 10/28 B2" (the runway held short of and the taxiway);
     - intersections are their taxiways joined by "/" ("A/B", or "B" along a taxiway).
-    A name that several nodes would share (or that equals another node's id) gets "#id" appended.
+    A made name that another node's name already has gets "#id" appended. Names may equal node ids:
+    a place lookup takes the name first and reads "id:NNN" as an id (taxitest.airport.lookup).
     """
+    end_nodes = _runway_end_nodes(members, lines, xy) if end_nodes is None else end_nodes
+    source_count: dict[str, int] = defaultdict(int)
+    for n in nodes.values():
+        if n.name:
+            source_count[_fold(n.name)] += 1
+    kept: dict[str, str] = {}
+    for i, n in nodes.items():
+        if n.name and (source_count[_fold(n.name)] == 1 or n.kind.is_stand):
+            kept[i] = n.name if source_count[_fold(n.name)] == 1 else f"{n.name}#{i}"
+
+    made = {i: b for i, b in _made_names(nodes, edges, members, lines, xy, end_nodes).items() if i not in kept}
+    taken = {_fold(k) for k in kept.values()}
+    count: dict[str, int] = defaultdict(int)
+    for b in made.values():
+        count[_fold(b)] += 1
+    names = {}
+    for i in nodes:
+        if i in kept:
+            names[i] = kept[i]
+        else:
+            b = made[i]
+            names[i] = f"{b}#{i}" if count[_fold(b)] > 1 or _fold(b) in taken else b
+    return names
+
+
+def _made_names(nodes: dict[str, Node], edges: list[Edge], members, lines, xy, end_nodes) -> dict[str, str]:
+    """The names name_nodes makes for nodes without a usable source name (before "#id" is added)."""
     taxiways: dict[str, set[str]] = defaultdict(set)
     pushbacks: dict[str, set[str]] = defaultdict(set)
     toward_runway: dict[str, set[str]] = defaultdict(set)
@@ -242,7 +353,7 @@ def name_nodes(nodes: dict[str, Node], edges: list[Edge], members, lines, xy) ->
         if not ways and pushbacks[i]:
             ways = "/".join(sorted(pushbacks[i])) + " pushback"
         if n.kind.is_stand:
-            base[i] = n.name or f"Stand {i}"
+            base[i] = f"Stand {i}"
         elif n.kind == NodeKind.RUNWAY:
             base[i] = " ".join(filter(None, ["RWY", " ".join(sorted(runway_of[i])), ways]))
         elif n.kind == NodeKind.HOLD_SHORT:
@@ -250,18 +361,9 @@ def name_nodes(nodes: dict[str, Node], edges: list[Edge], members, lines, xy) ->
             base[i] = " ".join(filter(None, ["HS", near, "/".join(sorted(toward_runway[i])) or ways]))
         else:
             base[i] = ways or "TWY"
-    for i, ident in _runway_end_nodes(members, lines, xy).items():
+    for i, ident in end_nodes.items():
         base[i] = f"RWY {ident}"
-
-    folded_ids = {_fold(i): i for i in nodes}
-    count: dict[str, int] = defaultdict(int)
-    for b in base.values():
-        count[_fold(b)] += 1
-    names = {}
-    for i, b in base.items():
-        clash = count[_fold(b)] > 1 or folded_ids.get(_fold(b), i) != i
-        names[i] = f"{b}#{i}" if clash else b
-    return names
+    return base
 
 
 def _runway_end_nodes(members, lines, xy) -> dict[str, str]:

@@ -12,7 +12,9 @@ import json
 import math
 from pathlib import Path
 
+from taxitest.airport.checks import check_airport
 from taxitest.airport.model import Airport, Edge, Node, NodeKind, Runway, RunwayEnd
+from taxitest.airport.parts import read_source_bytes
 from taxitest.errors import InputError
 
 FORMAT = "taxitest-airport 1"
@@ -41,16 +43,20 @@ def airport_to_geojson(airport: Airport) -> dict:
 def geojson_text(airport: Airport) -> str:
     """The file's text: the metadata block, then one feature per line."""
     doc = airport_to_geojson(airport)
-    head = json.dumps({"type": doc["type"], "airport": doc["airport"]}, indent=1, ensure_ascii=False)
-    lines = ",\n".join(json.dumps(f, ensure_ascii=False, separators=(",", ":")) for f in doc["features"])
+    head = json.dumps({"type": doc["type"], "airport": doc["airport"]}, indent=1, ensure_ascii=False, allow_nan=False)
+    lines = ",\n".join(json.dumps(f, ensure_ascii=False, allow_nan=False, separators=(",", ":")) for f in doc["features"])
     return head[:-2] + ',\n "features": [\n' + lines + "\n ]\n}\n"
 
 
 def write_geojson(airport: Airport, path: str | Path) -> None:
+    """Write the airport file, after reading the text back the way load_airport will: a file that
+    the loader would reject is never written."""
     path = Path(path)
+    text = geojson_text(airport)
+    airport_from_geojson(json.loads(text), path.name)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(geojson_text(airport), encoding="utf-8")
+        path.write_text(text, encoding="utf-8")
     except OSError as exc:
         raise InputError(f"{path}: cannot write the airport file ({exc.strerror})") from None
 
@@ -103,6 +109,7 @@ def _runway_feature(r: Runway) -> dict:
                     "elevation_m": e.elevation_m,
                     "heading_deg": e.heading_deg,
                     "displaced_threshold_m": e.displaced_threshold_m,
+                    "node": e.node,
                 }
                 for e in r.ends
             ],
@@ -133,6 +140,8 @@ class _Checker:
             self.fail(where, f"{key!r} is {value!r}; expected {'/'.join(t.__name__ for t in types)}")
         if isinstance(value, float) and not math.isfinite(value):
             self.fail(where, f"{key!r} is not finite")
+        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 1e15:
+            self.fail(where, f"{key!r} is {value:.3g}; out of range")
         return value
 
     def number(self, obj, key, where, optional=False) -> float | None:
@@ -146,7 +155,9 @@ class _Checker:
             or len(coordinates) < 2
             or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in coordinates[:2])
         ):
-            self.fail(where, f"coordinates {coordinates!r}; expected [lon, lat] in degrees")
+            self.fail(where, f"coordinates {_short(coordinates)}; expected [lon, lat] in degrees")
+        if not all(isinstance(c, float) or abs(c) <= 180 for c in coordinates[:2]):
+            self.fail(where, f"coordinates {_short(coordinates)} are not [lon, lat] in degrees")
         lon, lat = float(coordinates[0]), float(coordinates[1])
         if not (-90 <= lat <= 90 and -180 <= lon <= 180):
             self.fail(where, f"coordinates {coordinates!r} are not [lon, lat] in degrees")
@@ -157,17 +168,41 @@ def read_geojson(path: str | Path) -> Airport:
     """Read an airport file written by write_geojson. Malformed -> InputError naming the line or feature."""
     path = Path(path)
     label = path.name
+    data = read_source_bytes(path, "a taxitest airport file (.geojson)")
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read the airport file ({getattr(exc, 'strerror', None) or exc})") from None
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{label}: byte {exc.start}: not UTF-8 text; expected a GeoJSON airport file") from None
+    depth = _nesting_depth(text)
+    if depth > MAX_NESTING:
+        raise InputError(f"{label}: JSON nested {depth} levels deep; expected a GeoJSON airport file (at most {MAX_NESTING})")
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise InputError(
-            f"{label}: line {exc.lineno}: not valid JSON ({exc.msg}); expected a GeoJSON airport file"
-        ) from None
+        raise InputError(f"{label}: line {exc.lineno}: not valid JSON ({exc.msg}); expected a GeoJSON airport file") from None
+    except RecursionError:  # cannot happen below MAX_NESTING, kept as the last guard
+        raise InputError(f"{label}: JSON nested too deeply; expected a GeoJSON airport file") from None
     return airport_from_geojson(doc, label)
+
+
+MAX_NESTING = 32  # an airport file nests 6 levels deep (runway ends in a feature's properties)
+
+
+def _nesting_depth(text: str) -> int:
+    """The deepest nesting of [ and { in a JSON text, outside strings (a cheap scan, no recursion)."""
+    import re
+
+    outside = re.sub(r'"(?:[^"\\]|\\.)*"', '""', text)
+    depth = deepest = 0
+    for ch in re.findall(r"[\[\]{}]", outside):
+        depth += 1 if ch in "[{" else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def airport_from_geojson(doc, label: str) -> Airport:
@@ -213,6 +248,7 @@ def airport_from_geojson(doc, label: str) -> Airport:
             if end not in airport.nodes:
                 check.fail(where, f"edge end {end!r} is not the id of a node feature")
         airport.edges.append(edge)
+    check_airport(airport, label)
     return airport
 
 
@@ -267,6 +303,7 @@ def _read_runway(check: _Checker, props: dict, geometry: dict, where: str) -> Ru
                 elevation_m=check.number(e, "elevation_m", where, optional=True),
                 heading_deg=check.number(e, "heading_deg", where, optional=True),
                 displaced_threshold_m=check.number(e, "displaced_threshold_m", where, optional=True) or 0.0,
+                node=check.get(e, "node", (str,), where, optional=True),
             )
         )
     return Runway(

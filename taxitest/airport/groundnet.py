@@ -8,11 +8,12 @@ Parkings with no arc at all are returned as ramp starts, to be joined to the net
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from xml.parsers import expat
 
 from taxitest.airport.model import Edge, Node, NodeKind
-from taxitest.airport.parts import AirportParts, file_digest
+from taxitest.airport.parts import AirportParts, file_digest, read_source_bytes
 from taxitest.errors import InputError
 
 _HOLD_POINTS = {"normal", "CAT II/III"}
@@ -103,9 +104,13 @@ class _Reader:
             name += number
         heading = attrs.get("heading", "").strip()
         try:
-            heading_deg = float(heading) % 360.0 if heading else None
+            heading_deg = float(heading) if heading else None
         except ValueError:
-            self.fail("Parking", f"heading={heading!r} is not a number of degrees")
+            heading_deg = math.nan
+        if heading_deg is not None:
+            if not math.isfinite(heading_deg):
+                self.fail("Parking", f"heading={heading!r} is not a finite number of degrees")
+            heading_deg %= 360.0
         kind = NodeKind.GATE if attrs.get("type", "").strip() == "gate" else NodeKind.PARKING
         self.nodes[index] = Node(index, name or f"Parking {index}", lat, lon, kind, heading_deg)
         self.parkings.append(index)
@@ -146,10 +151,7 @@ def read_groundnet(path: str | Path) -> AirportParts:
     """Parse a FlightGear groundnet.xml file. Malformed or truncated XML -> InputError naming the line."""
     path = Path(path)
     label = path.name
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read the groundnet file ({exc.strerror})") from None
+    data = read_source_bytes(path, "a FlightGear groundnet file")
     parser = expat.ParserCreate()
     reader = _Reader(label, parser)
     parser.StartElementHandler = reader.start

@@ -1,4 +1,4 @@
-"""Load an airport from what a user types: a name under airports/, or a path to a source file.
+"""Load an airport from what a user types: a name (see taxitest.resources), or a path to a source file.
 
 Formats are told apart by suffix and, failing that, by the first bytes of the file:
 .geojson/.json (the project's file), .xml (FlightGear groundnet), .dat (X-Plane apt.dat),
@@ -16,15 +16,17 @@ from taxitest.airport.geojson_file import read_geojson
 from taxitest.airport.groundnet import read_groundnet
 from taxitest.airport.model import Airport
 from taxitest.airport.ourairports import is_runways_csv, read_ourairports_runways
-from taxitest.airport.parts import AirportParts
+from taxitest.airport.parts import AirportParts, check_source_file
 from taxitest.errors import InputError, nearest_choice
+from taxitest.resources import find_named, known_names, searched
 
-AIRPORTS_DIR = Path(__file__).resolve().parents[2] / "airports"  # the repository's airports/ folder
+SUFFIXES = (".geojson", ".json", ".xml", ".dat", ".csv")
 
 
 def source_format(path: Path) -> str:
     """'geojson', 'groundnet', 'apt.dat', 'runways' or 'reference' for a file, from suffix and content."""
     name = path.name.lower()
+    check_source_file(path, "an airport file")
     try:
         with open(path, "rb") as f:
             head = f.read(4096).decode("utf-8", errors="replace")
@@ -49,8 +51,9 @@ def source_format(path: Path) -> str:
     )
 
 
-def read_sources(paths: list[str | Path], icao: str | None = None) -> list[AirportParts]:
-    """Read every source file; the CSV tables are filtered to the airport the other files name."""
+def read_sources(paths: list[str | Path], icao: str | None = None, runways: str | Path | None = None) -> list[AirportParts]:
+    """Read every source file; the CSV tables are filtered to the airport the other files name.
+    runways: a file whose runway data alone is taken, before every other file's (see runway_parts)."""
     paths = [Path(p) for p in paths]
     formats = [source_format(p) for p in paths]
     for p, f in zip(paths, formats):
@@ -64,25 +67,50 @@ def read_sources(paths: list[str | Path], icao: str | None = None) -> list[Airpo
             parts[p] = read_ourairports_runways(p, icao)
         elif f == "reference":
             parts[p] = read_airportsdata(p, icao)
-    return [parts[p] for p in paths]
+    found = [parts[p] for p in paths]
+    if runways is not None:
+        found.insert(0, runway_parts(Path(runways), icao))
+    return found
 
 
-def import_airport(paths: list[str | Path], icao: str | None = None, name: str | None = None) -> Airport:
-    """Run the importers on source files and combine them into one Airport."""
-    return combine(read_sources(paths, icao), icao=icao, name=name)
+def runway_parts(path: Path, icao: str | None) -> AirportParts:
+    """The runways of one file (an OurAirports runways.csv, or an apt.dat's rows 100), and nothing else
+    of it: --runways adds runway data to a groundnet, which has none."""
+    kind = source_format(path)
+    if kind == "runways":
+        parts = read_ourairports_runways(path, icao)
+    elif kind == "apt.dat":
+        parts = read_apt_dat(path)
+    else:
+        raise InputError(f"{path}: --runways takes an OurAirports runways.csv or an X-Plane apt.dat; this is a {kind} file")
+    if not parts.runways:
+        raise InputError(f"{path}: --runways: no runway (apt.dat row 100) in the file")
+    return AirportParts(source=f"{parts.source} (runways only)", kind="runways", runways=parts.runways)
+
+
+def import_airport(paths: list[str | Path], icao: str | None = None, name: str | None = None,
+                   runways: str | Path | None = None) -> Airport:
+    """Run the importers on source files and combine them into one Airport (runways: see read_sources)."""
+    return combine(read_sources(paths, icao, runways), icao=icao, name=name)
+
+
+def looks_like_path(spec: str) -> bool:
+    """Whether an airport argument is a path rather than a name: a folder separator or a known suffix."""
+    return "/" in spec or "\\" in spec or spec.lower().endswith(SUFFIXES) or ".dat" in spec.lower()
 
 
 def load_airport(spec: str) -> Airport:
-    """An airport by name under airports/ ("KLAF") or by path to a .geojson, .apt.dat or groundnet .xml."""
+    """An airport by path (.geojson, .apt.dat, groundnet .xml) or by name (see taxitest.resources):
+    NAME.geojson in the working folder, in TAXITEST_PATH, then the bundled airports ("KLAF")."""
     path = Path(spec)
-    if path.is_file():
+    if path.exists() or looks_like_path(spec):
         if source_format(path) == "geojson":
             return read_geojson(path)
         return import_airport([path])
-    named = AIRPORTS_DIR / f"{spec.upper()}.geojson"
-    if "/" not in spec and "\\" not in spec and named.is_file():
+    named = find_named(spec, "airports", ".geojson")
+    if named is not None:
         return read_geojson(named)
-    known = sorted(p.stem for p in AIRPORTS_DIR.glob("*.geojson"))
+    known = known_names("airports", ".geojson")
     hint = nearest_choice(spec.upper(), known)
     more = f"did you mean {hint!r}?" if hint else f"the airports are {', '.join(known) or '(none)'}"
-    raise InputError(f"airport {spec!r}: no such file and no airports/{spec.upper()}.geojson; {more}")
+    raise InputError(f"airport {spec!r}: no such file and no {spec.upper()}.geojson in {searched('airports')}; {more}")

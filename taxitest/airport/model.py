@@ -12,7 +12,7 @@ from functools import cached_property
 
 import numpy as np
 
-from taxitest.errors import InputError, nearest_choice
+from taxitest.errors import InputError
 from taxitest.frames import LocalFrame
 
 
@@ -65,6 +65,7 @@ class RunwayEnd:
     elevation_m: float | None = None
     heading_deg: float | None = None  # true [deg]
     displaced_threshold_m: float = 0.0
+    node: str | None = None  # id of the network node where a departure from this end enters the runway
 
 
 @dataclass(frozen=True)
@@ -147,21 +148,11 @@ class Airport:
         raise InputError(f"{self.icao}: no runway end {ident!r}; the runway ends are {', '.join(choices)}")
 
     def find_node(self, name: str) -> Node:
-        """A node by id or name (case-insensitive, spaces/underscores alike). Unknown -> InputError."""
-        if name in self.nodes:
-            return self.nodes[name]
-        key = fold_name(name)
-        matches = [n for n in self.nodes.values() if fold_name(n.name) == key or fold_name(n.id) == key]
-        if len(matches) == 1:
-            return matches[0]
-        if len(matches) > 1:
-            ids = ", ".join(n.id for n in matches)
-            raise InputError(f"{self.icao}: node name {name!r} is ambiguous (ids {ids}); use an id")
-        names = sorted({n.name for n in self.nodes.values() if n.name})
-        hint = nearest_choice(name, names)
-        listed = f"{', '.join(names[:12])}{' …' if len(names) > 12 else ''}"
-        more = f"; did you mean {hint!r}?" if hint else f"; named nodes: {listed}"
-        raise InputError(f"{self.icao}: no node named {name!r}{more}")
+        """A node by what a user types: its name, a runway end ("RWY 28", "28"), or its id ("id:103").
+        See taxitest.airport.lookup for the order; unknown or ambiguous -> InputError."""
+        from taxitest.airport.lookup import find_place
+
+        return find_place(self, name).node
 
 
 def fold_name(s: str) -> str:

@@ -6,11 +6,13 @@ here. Closed runways and runways without end coordinates are left out.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+from taxitest.airport.checks import runway_length_problem
 from taxitest.airport.model import Runway, RunwayEnd
 from taxitest.airport.parts import AirportParts, file_digest, open_csv_table
-from taxitest.errors import InputError
+from taxitest.errors import InputError, warn_input
 
 FEET = 0.3048  # [m/ft]
 _END_COLUMNS = ("ident", "latitude_deg", "longitude_deg", "elevation_ft", "heading_degT", "displaced_threshold_ft")
@@ -50,8 +52,15 @@ def read_ourairports_runways(path: str | Path, icao: str | None = None) -> Airpo
             skipped += 1
             continue
         ends = tuple(_end(label, line, row, p) for p in ("le", "he"))
+        name = f"{ends[0].ident}/{ends[1].ident}"
         width_ft = _number(label, line, row, "width_ft", optional=True)
-        runways.append(Runway(f"{ends[0].ident}/{ends[1].ident}", None if width_ft is None else width_ft * FEET, ends))
+        if width_ft is not None and width_ft < 0:
+            raise InputError(f"{label}: line {line}: runway {name}: width_ft = {width_ft:g}; expected a width ≥ 0 ft")
+        if width_ft == 0:  # OurAirports writes 0 for a width nobody entered
+            warn_input(f"{label}: line {line}: runway {name}: width_ft = 0 read as unknown")
+            width_ft = None
+        _check_length(label, line, name, ends)
+        runways.append(Runway(name, None if width_ft is None else width_ft * FEET, ends))
     if not runways:
         raise InputError(f"{label}: no open runway with coordinates for airport {icao}")
     note = f"; {skipped} closed or unplaced left out" if skipped else ""
@@ -68,9 +77,29 @@ def _number(label: str, line: int, row: dict, column: str, optional: bool = Fals
     if not text and optional:
         return None
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
-        raise InputError(f"{label}: line {line}: column {column} = {text!r}; expected a number") from None
+        value = math.nan
+    if not math.isfinite(value):
+        raise InputError(f"{label}: line {line}: column {column} = {text!r}; expected a finite number")
+    return value
+
+
+def _check_length(label: str, line: int, name: str, ends) -> None:
+    """A runway whose ends coincide (or lie farther apart than any runway) is refused."""
+    from pyproj import Geod
+
+    _, _, length = Geod(ellps="WGS84").inv(ends[0].lon, ends[0].lat, ends[1].lon, ends[1].lat)
+    problem = runway_length_problem(float(length))
+    if problem:
+        raise InputError(f"{label}: line {line}: runway {name} {problem}")
+    for end in ends:
+        if not 0 <= end.displaced_threshold_m < length:
+            raise InputError(f"{label}: line {line}: runway end {end.ident}: displaced threshold "
+                             f"{end.displaced_threshold_m:g} m; expected 0 ≤ d < the runway's {length:.0f} m")
+        if end.heading_deg is not None and not 0 <= end.heading_deg <= 360:
+            raise InputError(f"{label}: line {line}: runway end {end.ident}: heading_degT = {end.heading_deg:g}; "
+                             "expected 0 to 360 degrees")
 
 
 def _end(label: str, line: int, row: dict, prefix: str) -> RunwayEnd:

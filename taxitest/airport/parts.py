@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import csv
 import io
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,6 +42,39 @@ class AirportParts:
         return bool(self.edges)
 
 
+MAX_FILE_BYTES = 64 * 1024 * 1024  # an airport file larger than this is refused before it is read [bytes]
+
+
+def check_source_file(path: Path, what: str) -> int:
+    """The size [bytes] of an airport file, after checking that it is a regular file of at most
+    MAX_FILE_BYTES (a FIFO or /dev/zero would block or never end). Otherwise an InputError."""
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+        raise InputError(f"{path}: is {kind}; expected {what} (a regular file)")
+    if info.st_size > MAX_FILE_BYTES:
+        raise InputError(
+            f"{path}: {info.st_size / 2**20:.0f} MiB; expected {what} of at most {MAX_FILE_BYTES // 2**20} MiB"
+        )
+    return info.st_size
+
+
+def read_source_bytes(path: Path, what: str) -> bytes:
+    """The bytes of an airport file, checked by check_source_file first."""
+    check_source_file(path, what)
+    try:
+        with open(path, "rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    if len(data) > MAX_FILE_BYTES:  # it grew while we read it
+        raise InputError(f"{path}: more than {MAX_FILE_BYTES // 2**20} MiB; expected {what} of at most that")
+    return data
+
+
 def file_digest(data: bytes) -> str:
     """Short SHA-256 of a file's bytes, for provenance lines."""
     import hashlib
@@ -50,10 +85,7 @@ def file_digest(data: bytes) -> str:
 def open_csv_table(path: Path, required: tuple[str, ...], what: str) -> tuple[bytes, csv.DictReader]:
     """A CSV file's bytes (for its digest) and a DictReader over it; a missing file or column is an
     InputError naming the file and what was expected (what: e.g. "an OurAirports runways.csv")."""
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    data = read_source_bytes(path, what)
     reader = csv.DictReader(io.StringIO(data.decode("utf-8", errors="replace")))
     missing = [c for c in required if c not in (reader.fieldnames or [])]
     if missing:

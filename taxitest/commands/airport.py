@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from collections import Counter
+from pathlib import Path
+
+from taxitest.errors import InputError
 
 
 def add_parser(subparsers) -> None:
@@ -17,12 +20,16 @@ def add_parser(subparsers) -> None:
     imp.add_argument("--out", required=True, metavar="FILE.geojson", help="the airport file to write")
     imp.add_argument("--icao", help="airport code (default: from the files)")
     imp.add_argument("--name", help="airport name (default: from the files)")
+    imp.add_argument("--runways", metavar="FILE",
+                     help="take the runways from FILE (an OurAirports runways.csv or an X-Plane apt.dat with runway "
+                          "rows 100), before any other file's; a groundnet has none")
     imp.set_defaults(func=run_import)
 
     show = sub.add_parser("show", help="list the nodes of an airport: kind, name, id")
-    show.add_argument("airport", metavar="AIRPORT", help="a name under airports/ or a .geojson/.apt.dat/.xml path")
-    show.add_argument("--all", action="store_true",
-                      help="list every node, not only stands, runway and hold-short nodes")
+    show.add_argument("airport", metavar="AIRPORT",
+                      help="a name (NAME.geojson in the working folder, $TAXITEST_PATH or the bundled airports) "
+                           "or a .geojson/.apt.dat/.xml path")
+    show.add_argument("--all", action="store_true", help="list every node, not only stands, runway and hold-short nodes")
     show.set_defaults(func=run_show)
 
 
@@ -39,8 +46,11 @@ def run_import(args) -> int:
     from taxitest.airport.geojson_file import write_geojson
     from taxitest.airport.loading import import_airport
 
-    airport = import_airport(args.files, icao=args.icao, name=args.name)
-    write_geojson(airport, args.out)
+    out = Path(args.out)
+    if out.suffix.lower() not in (".geojson", ".json"):
+        raise InputError(f"--out {args.out}: expected a .geojson file name")
+    airport = import_airport(args.files, icao=args.icao, name=args.name, runways=args.runways)
+    write_geojson(airport, out)
     print(f"{summary(airport)} -> {args.out}")
     return 0
 

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from taxitest.actuation import Actuation
+from taxitest.aircraft import jsbsim_model_root
 from taxitest.errors import InputError
 from taxitest.frames import LocalFrame, theta_to_heading
 from taxitest.interfaces import PlantState, Pose
@@ -34,7 +35,6 @@ from taxitest.plants.loading import apply_loading
 from taxitest.plants.surface import SurfaceApplier
 from taxitest.toml_input import Table
 
-PROJECT_AIRCRAFT_ROOT = Path(__file__).resolve().parents[2] / "aircraft" / "jsbsim"
 FT = 0.3048  # [m per ft]
 INCH = 0.0254  # [m per in]
 KT = 0.514444  # [m/s per kt]
@@ -118,14 +118,13 @@ def adapter_params(aircraft, cfg: JsbsimConfig) -> AdapterParams:
 
 
 def aircraft_root_for(model: str, aircraft_root: Path | None = None) -> Path:
-    """The folder holding MODEL/MODEL.xml: the given one, else the project's copies, else JSBSim's own."""
+    """The folder holding MODEL/MODEL.xml: the given one, else the project's copies (on the search path,
+    bundled: taxitest.aircraft.jsbsim_model_root), else JSBSim's own."""
     import jsbsim
 
     if aircraft_root is not None:
         return Path(aircraft_root)
-    if (PROJECT_AIRCRAFT_ROOT / model / f"{model}.xml").exists():
-        return PROJECT_AIRCRAFT_ROOT
-    return Path(jsbsim.get_default_root_dir()) / "aircraft"
+    return jsbsim_model_root(model) or Path(jsbsim.get_default_root_dir()) / "aircraft"
 
 
 def open_fdm(model: str, dt: float, aircraft_root: Path | None = None):
@@ -211,10 +210,10 @@ class JsbsimPlant:
         self.elevation_m = elevation_m
         self.wind = wind
         self.dt = dt
-        self.aircraft_root = aircraft_root
+        self.aircraft_root = aircraft_root or jsbsim_model_root(aircraft.jsbsim_model, aircraft.path)
         self.adapter = Adapter(adapter_params(aircraft, self.config), dt)
         self.fdm = None
-        self._fresh = open_fdm(aircraft.jsbsim_model, dt, aircraft_root)  # fails early on a bad model
+        self._fresh = open_fdm(aircraft.jsbsim_model, dt, self.aircraft_root)  # fails early on a bad model
         self.override = None  # (throttle, brake, steer_cmd) bypassing the adapter; for calibration
         self._gear_offset = 0.0
         self._t = 0.0

@@ -1,7 +1,8 @@
 """Shortest turn-feasible route between two places of an airport (Dijkstra on the turn graph), and
 how it differs from the shortest path of the undirected taxiway graph.
 
-A place is a node (id or name, see Airport.find_node) or a runway end ("10", "RWY 10", "runway 05").
+A place is a node's name, a runway end ("10", "RWY 10", "runway 05") or a node id ("id:103"); see
+taxitest.airport.lookup for the order.
 Going to a runway end means arriving at its threshold node able to line up: the last leg is within
 the turn limit of the takeoff direction. Starting from one, any first edge is fine. A route only
 runs along the runways of its two ends (crossing others is fine) unless allow_runways names more.
@@ -17,21 +18,18 @@ part (Route.taxi_nodes), which is what the reference trajectory follows.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import networkx as nx
 import numpy as np
 
-from taxitest.airport.model import Airport, NodeKind, RunwayEnd, fold_name
+from taxitest.airport.lookup import find_place, runway_end_node
+from taxitest.airport.model import Airport, RunwayEnd
 from taxitest.errors import InputError
 from taxitest.reference import Reference, build_reference
 from taxitest.routing.route_check import route_violations, turn_angles
 from taxitest.routing.turn_graph import DirectedEdges, build_turn_graph, directed_edges
-
-_RUNWAY_PREFIX = re.compile(r"^\s*(?:runway|rwy|rw)\s*", re.IGNORECASE)
-_RUNWAY_IDENT = re.compile(r"^\s*(?:(?:runway|rwy|rw)\s*)?\d{1,2}[LRC]?\s*$", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -131,34 +129,21 @@ class RoutePlanner:
                 self._line_ups[end.ident] = self._add_line_up_sink(place)
 
     def resolve(self, name: str) -> Place:
-        """A place by node id/name or runway end; unknown names are an InputError."""
-        if _RUNWAY_IDENT.match(name):
-            ident = _RUNWAY_PREFIX.sub("", name).strip()
-            try:
-                end = self.airport.runway_end(ident)
-            except InputError:
-                end = None
-            if end is not None:
-                return self._runway_place(name, end)
-        return Place(name, self.airport.find_node(name).id)
+        """A place by name, runway end or id (see taxitest.airport.lookup); unknown -> InputError."""
+        found = find_place(self.airport, name)
+        if found.runway_end is None:
+            return Place(name, found.node.id)
+        return self._runway_place(name, found.runway_end, found.node.id)
 
-    def _runway_place(self, asked: str, end: RunwayEnd) -> Place:
+    def _runway_place(self, asked: str, end: RunwayEnd, node: str | None = None) -> Place:
         runway = next(rw for rw in self.airport.runways if end in rw.ends)
         ends_xy = self.airport.runway_xy(runway)
         k = runway.ends.index(end)
         here, there = ends_xy[k], ends_xy[1 - k]
         theta = math.atan2(there[1] - here[1], there[0] - here[0])
-        wanted = fold_name(f"RWY {end.ident}")
-        named = [n.id for n in self.airport.nodes.values() if fold_name(n.name) == wanted]
-        if named:
-            node = named[0]
-        else:
-            members = {e.a for e in self.airport.edges if e.runway == runway.name}
-            members |= {e.b for e in self.airport.edges if e.runway == runway.name}
-            members |= {n.id for n in self.airport.nodes_of_kind(NodeKind.RUNWAY)}
-            if not members:
-                raise InputError(f"{self.airport.icao}: runway end {end.ident} has no node on the taxi network")
-            node = min(members, key=lambda i: float(np.linalg.norm(self.airport.xy(i) - here)))
+        node = node or runway_end_node(self.airport, end)
+        if node is None:
+            raise InputError(f"{self.airport.icao}: runway end {end.ident} has no node on the taxi network")
         return Place(asked, node, end, theta, runway.name)
 
     def _add_stand_manoeuvres(self) -> None:
@@ -173,7 +158,8 @@ class RoutePlanner:
             s_id = stand.id
             for j in neighbours.get(s_id, set()) - {s_id}:
                 spur = float(np.linalg.norm(self.airport.xy(j) - self.airport.xy(s_id)))
-                for first in self.graph.successors(("start", j)):
+                starts = self.graph.successors(("start", j)) if ("start", j) in self.graph else ()
+                for first in starts:
                     if self.graph.nodes[first]["edge"][1] != s_id:
                         d = self.graph.edges[("start", j), first]
                         arcs.append((("pushback", s_id), first, {**d, "weight": d["weight"] + spur}))
@@ -202,7 +188,7 @@ class RoutePlanner:
         a, b = self.resolve(start), self.resolve(goal)
         if a.node == b.node:
             raise InputError(f"start {start!r} and goal {goal!r} are the same node {a.node}; expected two places")
-        allowed = set(allow_runways or ())
+        allowed = self._runway_names(allow_runways or ())
         for place in (a, b):
             if place.runway:
                 allowed.add(place.runway)
@@ -252,6 +238,24 @@ class RoutePlanner:
             takeoff_theta=b.takeoff_theta, allowed_runways=frozenset(allowed),
             taxi_span=(first, last), manoeuvres=manoeuvres,
         )
+
+    def _runway_names(self, names) -> set[str]:
+        """The airport's names of the runways a route may also run along ("28/10" -> "10/28")."""
+        labels = {e.runway for e in self.airport.edges if e.runway}
+        out = set()
+        for name in names:
+            if name in labels:
+                out.add(name)
+                continue
+            try:
+                out.add(self.airport.runway_named(name).name)
+            except InputError:
+                known = ", ".join(sorted(labels | {rw.name for rw in self.airport.runways})) or "(none)"
+                raise InputError(
+                    f"{self.airport.icao}: no runway {name!r} to allow (--allow-runway, route.allow_runways); "
+                    f"the runways are {known}"
+                ) from None
+        return out
 
     def _search(self, source, target, weight):
         """(length [m], path) of the turn graph's shortest path, or None."""

@@ -82,7 +82,9 @@ def test_geojson_errors(sources, tmp_path):
 
 
 def test_unknown_airport_name():
-    assert "no such file and no airports/NOWHERE.geojson" in error_of(load_airport, "nowhere")
+    message = error_of(load_airport, "nowhere")
+    assert "no such file and no NOWHERE.geojson in the working folder, $TAXITEST_PATH" in message
+    assert "KLAF" in message  # the bundled airports are listed
 
 
 def test_cli_prints_one_line_and_exits_2(sources, tmp_path, capsys):

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from taxitest.airport.geojson_file import geojson_text
-from taxitest.airport.loading import AIRPORTS_DIR, import_airport, load_airport
+from taxitest.airport.loading import import_airport, load_airport
+from taxitest.resources import bundled_folder
 from taxitest.airport.model import NodeKind, fold_name
+from taxitest.errors import InputWarning
 
 pytestmark = pytest.mark.shared
 
@@ -64,7 +66,7 @@ def test_klaf_names_are_unique_and_every_node_is_found_by_name(klaf):
     assert len(set(folded)) == len(folded)
     for node in klaf.nodes.values():
         assert klaf.find_node(node.name) is node
-        assert klaf.find_node(node.id) is node
+        assert klaf.find_node(f"id:{node.id}") is node
 
 
 def test_klaf_runway_nodes_lie_on_the_centrelines_and_the_network_is_connected(klaf):
@@ -83,7 +85,7 @@ def test_klaf_runway_nodes_lie_on_the_centrelines_and_the_network_is_connected(k
 
 
 def test_committed_klaf_file_is_what_the_importer_makes_now(klaf):
-    committed = AIRPORTS_DIR / "KLAF.geojson"
+    committed = bundled_folder("airports") / "KLAF.geojson"
     assert committed.read_text(encoding="utf-8") == geojson_text(klaf)
     assert load_airport("KLAF").nodes == klaf.nodes
 
@@ -102,10 +104,18 @@ def test_kirk_sample_network(shared):
 
 
 def test_kord_groundnet_loads(shared):
-    kord = load_airport(str(shared / "large" / "KORD.groundnet.terrasync-main.xml"))
+    with pytest.warns(InputWarning) as caught:
+        kord = load_airport(str(shared / "large" / "KORD.groundnet.terrasync-main.xml"))
+    messages = [str(w.message) for w in caught]
+    assert any("no runway data" in m and "--runways FILE" in m for m in messages)
+    # 9 taxi nodes lie exactly on another one without an arc between them: one place each
+    (merged,) = [m for m in messages if "merged" in m]
+    assert "9 node(s) at the same place" in merged and "1040 into 742" in merged
     assert "236 parkings, 1415 taxi nodes, 3256 arcs" in kord.sources[0]
-    assert len(kord.nodes) == 236 + 1415
-    assert sum(1 if e.one_way else 2 for e in kord.edges) == 3256  # every arc kept, pairs merged
+    assert len(kord.nodes) == 236 + 1415 - 9
+    # every arc kept, pairs merged; 7 pairs ran twice between the merged places and are one edge now
+    assert sum(1 if e.one_way else 2 for e in kord.edges) == 3256 - 2 * 7
+    assert nx.is_connected(nx.Graph([(e.a, e.b) for e in kord.edges]))
     assert len(kord.stands()) == 236
     folded = [fold_name(n.name) for n in kord.nodes.values()]
     assert len(set(folded)) == len(folded)
