@@ -11,11 +11,14 @@ from taxitest.errors import InputError
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("plan", help="plan a turn-feasible taxi route between two named places")
-    p.add_argument("airport", metavar="AIRPORT", help="a name under airports/ or a .geojson/.apt.dat/.xml path")
-    p.add_argument("--from", dest="start", required=True, metavar="NAME", help="start node (id or name) or runway end")
-    p.add_argument("--to", dest="goal", required=True, metavar="NAME",
-                   help="goal node (id or name) or runway end ('10', 'RWY 10')")
-    p.add_argument("--aircraft", metavar="NAME", help="aircraft descriptor under aircraft/ (default c172p)")
+    p.add_argument("airport", metavar="AIRPORT",
+                   help="a name (NAME.geojson in the working folder, $TAXITEST_PATH or the bundled airports) "
+                        "or a .geojson/.apt.dat/.xml path")
+    p.add_argument("--from", dest="start", required=True, metavar="PLACE",
+                   help="start: a stand or node name, a runway end ('28', 'RWY 28L') or a node id ('id:103')")
+    p.add_argument("--to", dest="goal", required=True, metavar="PLACE", help="goal, written like --from")
+    p.add_argument("--aircraft", metavar="NAME",
+                   help="aircraft descriptor NAME.toml (working folder, $TAXITEST_PATH, bundled; default c172p)")
     p.add_argument("--turn-radius", type=float, metavar="M",
                    help="fillet radius q [m] (with --max-turn, instead of --aircraft)")
     p.add_argument("--max-turn", type=float, metavar="DEG", help="largest heading change at a node [deg]")
@@ -70,6 +73,12 @@ def run(args) -> int:
     from taxitest.airport.loading import load_airport
     from taxitest.routing import RoutePlanner
 
+    if args.plot:
+        from taxitest.plotting.airport_plots import check_figure_path
+
+        check_figure_path(args.plot, "--plot")
+    if args.plot_graphs and Path(args.plot_graphs).exists() and not Path(args.plot_graphs).is_dir():
+        raise InputError(f"--plot-graphs {args.plot_graphs}: is a file; expected a folder for the graph figures")
     q, max_turn, vehicle = limits(args)
     airport = load_airport(args.airport)
     planner = RoutePlanner(airport, q, max_turn)

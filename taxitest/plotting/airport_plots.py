@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from taxitest.airport.model import Airport, NodeKind
+from taxitest.errors import InputError
 
 _KIND_STYLE = {
     NodeKind.PARKING: ("tab:green", "s"),
@@ -31,6 +32,22 @@ def _figure(size=(11, 9)):
     ax.set_ylabel("north [m]")
     ax.grid(True, lw=0.3, alpha=0.5)
     return fig, ax
+
+
+def check_figure_path(path: str | Path, flag: str) -> Path:
+    """A figure file name whose extension matplotlib can write (png, pdf, svg, ...); else an InputError
+    naming the flag, checked before any work is done."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    path = Path(path)
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in formats:
+        given = f"extension .{suffix}" if suffix else "no extension"
+        raise InputError(f"{flag} {path}: {given}; expected one of .{', .'.join(formats)}")
+    if path.is_dir():
+        raise InputError(f"{flag} {path}: is a folder; expected a figure file name")
+    return path
 
 
 def _save(fig, path: Path) -> Path:

@@ -2,13 +2,17 @@
 
 import json
 
+import pytest
+
 from taxitest.airport.geojson_file import geojson_text, read_geojson, write_geojson
 from taxitest.airport.loading import import_airport, load_airport
 from taxitest.cli import main
+from taxitest.errors import InputWarning
 
 
 def test_round_trip_is_exact(sources, tmp_path):
-    airport = import_airport([sources.groundnet])
+    with pytest.warns(InputWarning, match="no runway data"):
+        airport = import_airport([sources.groundnet])
     path = tmp_path / "KTST.geojson"
     write_geojson(airport, path)
     again = read_geojson(path)

@@ -1,5 +1,6 @@
 """Importers and the combiner on tiny hand-written files with known answers."""
 
+import json
 import math
 
 import pytest
@@ -9,7 +10,11 @@ from taxitest.airport.groundnet import parse_coordinate, read_groundnet
 from taxitest.airport.loading import import_airport, load_airport
 from taxitest.airport.model import NodeKind
 from taxitest.airport.ourairports import read_ourairports_runways
-from taxitest.errors import InputError
+from taxitest.airport.geojson_file import read_geojson
+from taxitest.cli import main
+from taxitest.errors import InputError, InputWarning
+
+from named_sources import NAMED_APT_DAT
 
 
 def test_groundnet_coordinates_are_degrees_and_decimal_minutes():
@@ -38,7 +43,8 @@ def test_groundnet_arcs_pair_into_two_way_edges_and_keep_one_way(sources):
 
 
 def test_groundnet_alone_joins_the_ramp_start_and_derives_a_hold_short(sources):
-    airport = load_airport(str(sources.groundnet))
+    with pytest.warns(InputWarning, match="no runway data"):
+        airport = load_airport(str(sources.groundnet))
     assert len(airport.nodes) == 7 and len(airport.edges) == 6
     hold = airport.nodes["4"]
     assert hold.kind == NodeKind.HOLD_SHORT and hold.derived and hold.name == "HS A"
@@ -109,3 +115,66 @@ def test_runway_ident_has_two_digits():
 def test_two_networks_are_refused(sources):
     with pytest.raises(InputError, match="exactly one taxi network"):
         import_airport([sources.apt_dat, sources.groundnet])
+
+
+# A groundnet of the KAPT field (conftest.NAMED_APT_DAT): its two runway-end nodes are marked isOnRunway,
+# but a groundnet holds no runway data.
+KAPT_GROUNDNET = """<?xml version="1.0"?>
+<groundnet>
+  <parkingList>
+    <Parking index="14" type="gate" name="Stand 1" lat="40.00198115" lon="-85.99297353" heading="180" radius="18"/>
+  </parkingList>
+  <TaxiNodes>
+    <node index="10" lat="40.00000000" lon="-86.00000000" isOnRunway="1"/>
+    <node index="11" lat="39.99999915" lon="-85.98594747" isOnRunway="1"/>
+    <node index="12" lat="40.00135093" lon="-86.00000000" isOnRunway="0"/>
+    <node index="13" lat="40.00135008" lon="-85.98594719" isOnRunway="0"/>
+    <node index="15" lat="40.00135072" lon="-85.99297360" isOnRunway="0"/>
+  </TaxiNodes>
+  <TaxiWaySegments>
+    <arc begin="10" end="12" name="A"/><arc begin="12" end="10" name="A"/>
+    <arc begin="12" end="15" name="A"/><arc begin="15" end="12" name="A"/>
+    <arc begin="15" end="13" name="A"/><arc begin="13" end="15" name="A"/>
+    <arc begin="13" end="11" name="A"/><arc begin="11" end="13" name="A"/>
+    <arc begin="14" end="15" name="S"/><arc begin="15" end="14" name="S"/>
+  </TaxiWaySegments>
+</groundnet>
+"""
+
+KAPT_RUNWAYS_CSV = (
+    '"id","airport_ref","airport_ident","length_ft","width_ft","surface","lighted","closed","le_ident",'
+    '"le_latitude_deg","le_longitude_deg","le_elevation_ft","le_heading_degT","le_displaced_threshold_ft",'
+    '"he_ident","he_latitude_deg","he_longitude_deg","he_elevation_ft","he_heading_degT","he_displaced_threshold_ft"\n'
+    '1,1,"KAPT",3937,150,"ASP",1,0,"09",40.0,-86.0,900,90,,"27",39.99999915,-85.98594747,900,270,\n'
+)
+
+
+def test_groundnet_alone_warns_and_runway_ends_say_how_to_add_runways(sources, capsys):
+    net = sources.write("KAPT.groundnet.xml", KAPT_GROUNDNET)
+    with pytest.warns(InputWarning, match=r"KAPT.groundnet.xml: no runway data, so runway ends cannot be goals"):
+        airport = import_airport([net])
+    assert airport.runways == []
+    assert main(["plan", str(net), "--from", "Stand 1", "--to", "27"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("taxitest: warning: KAPT.groundnet.xml: no runway data") and "--runways FILE" in err[0]
+    assert err[1] == ("taxitest: error: KAPT: no runway end '27': this airport has no runway data; import it with "
+                      "--runways FILE (an OurAirports runways.csv or an apt.dat with runway rows)")
+
+
+@pytest.mark.parametrize("runways", ["KAPT.apt.dat", "runways.csv"])
+def test_runways_flag_adds_runway_data_to_a_groundnet(sources, tmp_path, capsys, runways):
+    net = sources.write("KAPT.groundnet.xml", KAPT_GROUNDNET)
+    sources.write("KAPT.apt.dat", NAMED_APT_DAT)  # it has a taxi network of its own: only its runways are taken
+    sources.write("runways.csv", KAPT_RUNWAYS_CSV)
+    out = tmp_path / "KAPT.geojson"
+    assert main(["airport", "import", str(net), "--runways", str(sources.folder / runways), "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and captured.out.startswith("KAPT: 6 nodes, 6 edges (1 derived), 1 runways, 1 stands")
+    airport = read_geojson(out)
+    (runway,) = airport.runways
+    assert runway.name == "09/27" and runway.width_m == pytest.approx(30.0 if runways.endswith(".dat") else 45.72)
+    assert [(e.ident, e.node) for e in runway.ends] == [("09", "10"), ("27", "11")]
+    assert any(e.derived and e.runway == "09/27" and {e.a, e.b} == {"10", "11"} for e in airport.edges)
+    assert main(["plan", str(out), "--from", "Stand 1", "--to", "27", "--json"]) == 0
+    route = json.loads(capsys.readouterr().out)
+    assert route["nodes"] == ["14", "15", "13", "11"] and route["length_m"] == pytest.approx(820.0, abs=0.5)

@@ -20,7 +20,7 @@ def _all_routes(aircraft_name):
     airport = load_airport("KLAF")
     ac = load_aircraft(aircraft_name)
     planner = RoutePlanner(airport, ac.routing.turn_radius_m, ac.routing.max_turn_deg)
-    ends = [e.ident for rw in airport.runways for e in rw.ends]
+    ends = [f"RWY {e.ident}" for rw in airport.runways for e in rw.ends]
     routes, failed = [], set()
     for stand in airport.stands():
         for end in ends:
