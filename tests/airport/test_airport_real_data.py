@@ -9,7 +9,9 @@ from taxitest.airport.geojson_file import geojson_text
 from taxitest.airport.loading import import_airport, load_airport
 from taxitest.resources import bundled_folder
 from taxitest.airport.model import NodeKind, fold_name
-from taxitest.errors import InputWarning
+from taxitest.airport.lookup import find_place
+from taxitest.errors import InputError, InputWarning
+from taxitest.routing import RoutePlanner
 
 pytestmark = pytest.mark.shared
 
@@ -119,3 +121,44 @@ def test_kord_groundnet_loads(shared):
     assert len(kord.stands()) == 236
     folded = [fold_name(n.name) for n in kord.nodes.values()]
     assert len(set(folded)) == len(folded)
+
+
+def test_egll_numeric_gate_names_are_kept_and_win_over_ids(shared):
+    with pytest.warns(InputWarning, match="no runway data"):
+        egll = load_airport(str(shared / "large" / "EGLL.groundnet.FGMEMBERS-SCENERY-Airports.xml"))
+    assert (egll.nodes["0"].name, egll.nodes["0"].kind) == ("103", NodeKind.GATE)  # not "103#0"
+    assert egll.nodes["103"].name == "357"  # the parking with index 103 is gate 357
+    with pytest.warns(InputWarning) as caught:
+        route = RoutePlanner(egll, 25.0, 120.0).plan("103", "357")
+    assert [str(w.message) for w in caught] == [
+        "EGLL: '103' is taken as stand '103' (id 0); for stand '357' (id 103) write 'id:103'",
+        "EGLL: '357' is taken as stand '357' (id 103); for node 'T#357' (id 357) write 'id:357'",
+    ]
+    assert route.nodes[0] == "0" and route.names[0] == "103"
+    assert route.nodes[-1] == "103" and route.names[-1] == "357"  # gate 357, not the taxi node whose id is 357
+    with pytest.raises(InputError, match=r"EGLL: no runway end '28L': this airport has no runway data; import it with --runways"):
+        egll.find_node("28L")
+    # 242 of the 271 parkings keep their names; the 29 called "Maintenance_Area" are told apart by id
+    renamed = sorted(n.name for n in egll.stands() if "#" in n.name)
+    assert renamed == [f"Maintenance_Area#{i}" for i in range(242, 271)]
+
+
+def test_kirk_node_9_is_not_runway_end_09(shared):
+    kirk = load_airport(str(shared / "KIRK.sample_taxi_network.apt.dat"))
+    assert kirk.nodes["9"].name == "D_stop"  # its 1201 name, the only one used once
+    with pytest.warns(InputWarning, match=r"KIRK: '9' is taken as node 'D_stop' \(id 9\); for runway end 09 write 'RWY 09'"):
+        route = RoutePlanner(kirk, 12.0, 120.0).plan("9", "RWY 18")
+    assert route.nodes[0] == "9" and route.nodes[-1] == "20"
+    assert find_place(kirk, "09").node.id == "19"
+
+
+@pytest.mark.parametrize("runways", ["klaf/ourairports_KLAF_runways.csv", "klaf/KLAF.apt.dat.InfiniteFlightAirportEditing"])
+def test_klaf_groundnet_with_runways_flag_matches_the_full_import(shared, klaf, runways):
+    net = import_airport([shared / KLAF_SOURCES[0]], runways=shared / runways)
+    assert [r.name for r in net.runways] == ["05/23", "10/28"]
+    assert {e.ident: e.node for r in net.runways for e in r.ends} == {"05": "14", "23": "8", "10": "17", "28": "18"}
+    for i, node in net.nodes.items():  # the network's nodes: the same names and kinds as the full import
+        assert (node.name, node.kind) == (klaf.nodes[i].name, klaf.nodes[i].kind)
+    full, alone = RoutePlanner(klaf, 12.0, 120.0), RoutePlanner(net, 12.0, 120.0)
+    for a, b in (("Main_Term", "RWY 28"), ("RWY 10", "Purdue_Tran")):
+        assert alone.plan(a, b).nodes == full.plan(a, b).nodes
