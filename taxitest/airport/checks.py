@@ -20,7 +20,7 @@ MAX_WIDTH_M = 200.0  # widest taxiway or runway accepted [m]
 MIN_RUNWAY_M = 30.0  # a runway shorter than this is degenerate [m]
 MAX_RUNWAY_M = 10_000.0  # [m]
 ELEVATION_RANGE_M = (-500.0, 9_000.0)  # airport elevations on Earth [m MSL]
-_ICAO = re.compile(r"^[A-Za-z0-9_-]{1,16}$")  # it names output files (plots): no path separators
+ICAO = re.compile(r"^[A-Za-z0-9_-]{1,16}$")  # it names output files (plots): no path separators
 
 
 def finite(value) -> bool:
@@ -77,7 +77,7 @@ def check_airport(airport, label: str) -> None:
     def fail(what: str):
         raise InputError(f"{label}: {what}")
 
-    if not _ICAO.match(airport.icao):
+    if not ICAO.match(airport.icao):
         fail(f"icao {airport.icao!r}; expected an airport code of 1 to 16 letters, digits, '-' or '_'")
     problem = reference_problem(airport.ref_lat, airport.ref_lon, airport.elevation_m)
     if problem:

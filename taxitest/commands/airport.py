@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
+from taxitest.airport.checks import ICAO
 from taxitest.errors import InputError
 
 
@@ -46,6 +47,8 @@ def run_import(args) -> int:
     from taxitest.airport.geojson_file import write_geojson
     from taxitest.airport.loading import import_airport
 
+    if args.icao is not None and not ICAO.match(args.icao):
+        raise InputError(f"--icao {args.icao!r}: expected an airport code of 1 to 16 letters, digits, '-' or '_'")
     out = Path(args.out)
     if out.suffix.lower() not in (".geojson", ".json"):
         raise InputError(f"--out {args.out}: expected a .geojson file name")

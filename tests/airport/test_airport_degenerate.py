@@ -292,3 +292,16 @@ def test_mutated_airport_files_load_or_fail_in_one_line(ktst, tmp_path):
             except InputError as exc:
                 assert "\n" not in str(exc)
     assert outcomes["refused"] > 100 and outcomes["loaded"] > 20  # the mutator reached both sides
+
+
+def test_import_icao_must_be_a_plain_code(sources, tmp_path, capsys):
+    assert cli_error(capsys, "airport", "import", str(sources.apt_dat), "--icao", "../x", "--out",
+                     str(tmp_path / "x.geojson")) == "--icao '../x': expected an airport code of 1 to 16 letters, digits, '-' or '_'"
+
+
+def test_runways_flag_takes_runway_files_only(sources, tmp_path, capsys):
+    out = str(tmp_path / "x.geojson")
+    assert cli_error(capsys, "airport", "import", str(sources.apt_dat), "--runways", str(sources.groundnet), "--out", out) == (
+        f"{sources.groundnet}: --runways takes an OurAirports runways.csv or an X-Plane apt.dat; this is a groundnet file")
+    assert cli_error(capsys, "airport", "import", str(sources.apt_dat), "--runways", str(tmp_path / "none.csv"),
+                     "--out", out) == f"{tmp_path / 'none.csv'}: cannot read an airport file (No such file or directory)"
