@@ -14,6 +14,8 @@ import os
 from importlib import resources
 from pathlib import Path
 
+from taxitest.errors import InputError
+
 ENV_VAR = "TAXITEST_PATH"
 KINDS = ("airports", "aircraft")
 
@@ -29,7 +31,13 @@ def bundled_folder(kind: str) -> Path:
     """The package's own folder of airports or aircraft (a real folder: wheels install unzipped)."""
     if kind not in KINDS:
         raise ValueError(f"kind {kind!r}; expected one of {KINDS}")
-    return Path(str(resources.files(f"taxitest.bundled.{kind}")))
+    try:
+        return Path(str(resources.files(f"taxitest.bundled.{kind}")))
+    except ModuleNotFoundError:  # a source tree on PYTHONPATH that was never installed
+        raise InputError(
+            f"the bundled {kind} are not installed (taxitest.bundled.{kind}); install the package: "
+            "pip install -e . (or make test)"
+        ) from None
 
 
 def search_folders(kind: str) -> list[Path]:
