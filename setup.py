@@ -7,7 +7,9 @@ from setuptools import find_namespace_packages, find_packages, setup
 
 BUNDLED = {"taxitest.bundled.airports": "airports", "taxitest.bundled.aircraft": "aircraft"}
 # Each data subfolder (aircraft/jsbsim/737, ...) is listed as a package too, as setuptools asks of data folders.
-DATA_FOLDERS = [f"{package}.{sub}" for package, folder in BUNDLED.items() for sub in find_namespace_packages(where=folder)]
+DATA_FOLDERS = [
+    f"{package}.{sub}" for package, folder in BUNDLED.items() for sub in find_namespace_packages(where=folder)
+]
 
 setup(
     packages=find_packages(include=["taxitest*"]) + list(BUNDLED) + DATA_FOLDERS,

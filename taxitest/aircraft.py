@@ -1,4 +1,5 @@
-"""Aircraft descriptors (NAME.toml, found as taxitest.resources says): what routing, the controller's model and the plant need.
+"""Aircraft descriptors (NAME.toml, found as taxitest.resources says): what routing, the controller's model
+and the plant need.
 
 Sections:
   [aircraft]  name, description, wingspan_m, jsbsim_model ("" for the pure unicycle)

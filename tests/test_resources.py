@@ -11,7 +11,6 @@ from taxitest.errors import InputError
 from taxitest.resources import ENV_VAR, bundled_folder, search_folders
 
 
-
 def ktst_file(folder: Path, name: str) -> Path:
     """The bundled KLAF file with its code changed to KTST, written as folder/name."""
     text = (bundled_folder("airports") / "KLAF.geojson").read_text(encoding="utf-8")

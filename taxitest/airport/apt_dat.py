@@ -2,8 +2,9 @@
 
 Only the first airport of the file is read. Rows the testbed does not use are skipped. The taxi
 network's node names (1201, the row's last field) are kept as the source gives them; the combiner
-keeps those that are unique and names the other nodes after their taxiways. 1204 rows mark the preceding 1202 edge as inside a runway's
-active zone; the nodes where the network enters an active zone become hold-short points.
+keeps those that are unique and names the other nodes after their taxiways. 1204 rows mark the
+preceding 1202 edge as inside a runway's active zone; the nodes where the network enters an active
+zone become hold-short points.
 """
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from taxitest.airport.model import Edge, Node, NodeKind, Runway, RunwayEnd
 from taxitest.airport.checks import runway_length_problem
+from taxitest.airport.model import Edge, Node, NodeKind, Runway, RunwayEnd
 from taxitest.airport.parts import AirportParts, file_digest, read_source_bytes
 from taxitest.errors import InputError
 

@@ -44,7 +44,9 @@ def geojson_text(airport: Airport) -> str:
     """The file's text: the metadata block, then one feature per line."""
     doc = airport_to_geojson(airport)
     head = json.dumps({"type": doc["type"], "airport": doc["airport"]}, indent=1, ensure_ascii=False, allow_nan=False)
-    lines = ",\n".join(json.dumps(f, ensure_ascii=False, allow_nan=False, separators=(",", ":")) for f in doc["features"])
+    lines = ",\n".join(
+        json.dumps(f, ensure_ascii=False, allow_nan=False, separators=(",", ":")) for f in doc["features"]
+    )
     return head[:-2] + ',\n "features": [\n' + lines + "\n ]\n}\n"
 
 
@@ -175,11 +177,15 @@ def read_geojson(path: str | Path) -> Airport:
         raise InputError(f"{label}: byte {exc.start}: not UTF-8 text; expected a GeoJSON airport file") from None
     depth = _nesting_depth(text)
     if depth > MAX_NESTING:
-        raise InputError(f"{label}: JSON nested {depth} levels deep; expected a GeoJSON airport file (at most {MAX_NESTING})")
+        raise InputError(
+            f"{label}: JSON nested {depth} levels deep; expected a GeoJSON airport file (at most {MAX_NESTING})"
+        )
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise InputError(f"{label}: line {exc.lineno}: not valid JSON ({exc.msg}); expected a GeoJSON airport file") from None
+        raise InputError(
+            f"{label}: line {exc.lineno}: not valid JSON ({exc.msg}); expected a GeoJSON airport file"
+        ) from None
     except RecursionError:  # cannot happen below MAX_NESTING, kept as the last guard
         raise InputError(f"{label}: JSON nested too deeply; expected a GeoJSON airport file") from None
     return airport_from_geojson(doc, label)

@@ -51,7 +51,9 @@ def source_format(path: Path) -> str:
     )
 
 
-def read_sources(paths: list[str | Path], icao: str | None = None, runways: str | Path | None = None) -> list[AirportParts]:
+def read_sources(
+    paths: list[str | Path], icao: str | None = None, runways: str | Path | None = None
+) -> list[AirportParts]:
     """Read every source file; the CSV tables are filtered to the airport the other files name.
     runways: a file whose runway data alone is taken, before every other file's (see runway_parts)."""
     paths = [Path(p) for p in paths]
@@ -82,7 +84,9 @@ def runway_parts(path: Path, icao: str | None) -> AirportParts:
     elif kind == "apt.dat":
         parts = read_apt_dat(path)
     else:
-        raise InputError(f"{path}: --runways takes an OurAirports runways.csv or an X-Plane apt.dat; this is a {kind} file")
+        raise InputError(
+            f"{path}: --runways takes an OurAirports runways.csv or an X-Plane apt.dat; this is a {kind} file"
+        )
     if not parts.runways:
         raise InputError(f"{path}: --runways: no runway (apt.dat row 100) in the file")
     return AirportParts(source=f"{parts.source} (runways only)", kind="runways", runways=parts.runways)

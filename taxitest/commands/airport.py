@@ -30,7 +30,8 @@ def add_parser(subparsers) -> None:
     show.add_argument("airport", metavar="AIRPORT",
                       help="a name (NAME.geojson in the working folder, $TAXITEST_PATH or the bundled airports) "
                            "or a .geojson/.apt.dat/.xml path")
-    show.add_argument("--all", action="store_true", help="list every node, not only stands, runway and hold-short nodes")
+    show.add_argument("--all", action="store_true",
+                      help="list every node, not only stands, runway and hold-short nodes")
     show.set_defaults(func=run_show)
 
 

@@ -38,7 +38,7 @@ NUMERIC_GROUNDNET = """<?xml version="1.0"?>
     <arc begin="6" end="2" isPushBackRoute="0" name="B2"/>
   </TaxiWaySegments>
 </groundnet>
-"""
+"""  # noqa: E501 (one element per line, as FlightGear writes them)
 
 # An apt.dat whose 1201 rows name their nodes (the last field): runway 09/27 along y = 0 [m] from
 # x = 0 to 1200, taxiway A parallel at y = 150 joined to both runway ends; node 9 ("Ramp Alpha", at

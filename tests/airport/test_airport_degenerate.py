@@ -108,7 +108,8 @@ def test_geojson_bad_widths_are_refused(ktst, capsys, width):
     doc = ktst[0]
     feature(doc, "edge", a="0")["properties"]["width_m"] = 15.0
     feature(doc, "runway")["properties"]["width_m"] = width
-    assert cli_error(capsys, "airport", "show", write(doc)).startswith(f"KTST.geojson: runway '09/27': width {float(width)!r} m")
+    message = cli_error(capsys, "airport", "show", write(doc))
+    assert message.startswith(f"KTST.geojson: runway '09/27': width {float(width)!r} m")
 
 
 def test_apt_dat_runway_width_zero_and_zero_length_are_refused(sources, tmp_path, capsys):
@@ -123,6 +124,7 @@ def test_apt_dat_runway_width_zero_and_zero_length_are_refused(sources, tmp_path
 
 
 def test_ourairports_widths_and_zero_length_runway(sources, tmp_path, capsys):
+    out = str(tmp_path / "x.geojson")
     header, first, *rest = sources.runways.read_text().splitlines()
     unknown = first.replace(',2800,100,', ',2800,0,')
     path = sources.write("runways.csv", "\n".join([header, unknown, *rest]))
@@ -131,15 +133,15 @@ def test_ourairports_widths_and_zero_length_runway(sources, tmp_path, capsys):
     assert airport.runways[0].width_m is None
     negative = first.replace(',2800,100,', ',2800,-100,')
     path = sources.write("runways.csv", "\n".join([header, negative, *rest]))
-    message = cli_error(capsys, "airport", "import", str(sources.apt_dat), str(path), "--out", str(tmp_path / "x.geojson"))
+    message = cli_error(capsys, "airport", "import", str(sources.apt_dat), str(path), "--out", out)
     assert message == "runways.csv: line 2: runway 09/27: width_ft = -100; expected a width ≥ 0 ft"
     same = first.replace('"27",40.0,-92.0,', '"27",40.0,-92.01,')
     path = sources.write("runways.csv", "\n".join([header, same, *rest]))
-    message = cli_error(capsys, "airport", "import", str(sources.apt_dat), str(path), "--out", str(tmp_path / "x.geojson"))
+    message = cli_error(capsys, "airport", "import", str(sources.apt_dat), str(path), "--out", out)
     assert message.startswith("runways.csv: line 2: runway 09/27 is 0.0 m long; expected 30 to 10000 m")
     nan = first.replace(',990,270,', ',990,nan,')
     path = sources.write("runways.csv", "\n".join([header, nan, *rest]))
-    message = cli_error(capsys, "airport", "import", str(sources.apt_dat), str(path), "--out", str(tmp_path / "x.geojson"))
+    message = cli_error(capsys, "airport", "import", str(sources.apt_dat), str(path), "--out", out)
     assert message == "runways.csv: line 2: column he_heading_degT = 'nan'; expected a finite number"
 
 
@@ -220,7 +222,8 @@ def test_files_are_checked_before_they_are_read(tmp_path, capsys):
         "/dev/zero: is not a regular file; expected an airport file (a regular file)")
     folder = tmp_path / "folder.geojson"
     folder.mkdir()
-    assert cli_error(capsys, "airport", "show", str(folder)).endswith("is a folder; expected an airport file (a regular file)")
+    message = cli_error(capsys, "airport", "show", str(folder))
+    assert message.endswith("is a folder; expected an airport file (a regular file)")
 
 
 def test_allow_runway_must_name_a_runway(ktst, capsys):
@@ -295,13 +298,17 @@ def test_mutated_airport_files_load_or_fail_in_one_line(ktst, tmp_path):
 
 
 def test_import_icao_must_be_a_plain_code(sources, tmp_path, capsys):
-    assert cli_error(capsys, "airport", "import", str(sources.apt_dat), "--icao", "../x", "--out",
-                     str(tmp_path / "x.geojson")) == "--icao '../x': expected an airport code of 1 to 16 letters, digits, '-' or '_'"
+    message = cli_error(capsys, "airport", "import", str(sources.apt_dat), "--icao", "../x", "--out",
+                        str(tmp_path / "x.geojson"))
+    assert message == "--icao '../x': expected an airport code of 1 to 16 letters, digits, '-' or '_'"
 
 
 def test_runways_flag_takes_runway_files_only(sources, tmp_path, capsys):
     out = str(tmp_path / "x.geojson")
-    assert cli_error(capsys, "airport", "import", str(sources.apt_dat), "--runways", str(sources.groundnet), "--out", out) == (
-        f"{sources.groundnet}: --runways takes an OurAirports runways.csv or an X-Plane apt.dat; this is a groundnet file")
-    assert cli_error(capsys, "airport", "import", str(sources.apt_dat), "--runways", str(tmp_path / "none.csv"),
-                     "--out", out) == f"{tmp_path / 'none.csv'}: cannot read an airport file (No such file or directory)"
+    message = cli_error(capsys, "airport", "import", str(sources.apt_dat), "--runways", str(sources.groundnet),
+                        "--out", out)
+    assert message == (f"{sources.groundnet}: --runways takes an OurAirports runways.csv or an X-Plane apt.dat; "
+                       "this is a groundnet file")
+    message = cli_error(capsys, "airport", "import", str(sources.apt_dat), "--runways", str(tmp_path / "none.csv"),
+                        "--out", out)
+    assert message == f"{tmp_path / 'none.csv'}: cannot read an airport file (No such file or directory)"

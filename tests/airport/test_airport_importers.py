@@ -6,11 +6,11 @@ import math
 import pytest
 
 from taxitest.airport.apt_dat import read_apt_dat, runway_ident
+from taxitest.airport.geojson_file import read_geojson
 from taxitest.airport.groundnet import parse_coordinate, read_groundnet
 from taxitest.airport.loading import import_airport, load_airport
 from taxitest.airport.model import NodeKind
 from taxitest.airport.ourairports import read_ourairports_runways
-from taxitest.airport.geojson_file import read_geojson
 from taxitest.cli import main
 from taxitest.errors import InputError, InputWarning
 

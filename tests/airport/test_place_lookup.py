@@ -106,7 +106,8 @@ def test_runway_end_beats_a_bare_id_and_says_so(named):
 def test_unknown_places_say_what_exists(named, numeric):
     with pytest.raises(InputError, match=r"no runway end or node named '28L'; the runway ends are 09, 27"):
         find_place(named, "28L")
-    with pytest.raises(InputError, match=r"KNUM: no runway end '28L': this airport has no runway data; import it with --runways FILE"):
+    with pytest.raises(InputError, match=r"KNUM: no runway end '28L': this airport has no runway data; import it "
+                                         r"with --runways FILE"):
         find_place(numeric, "28L")
     with pytest.raises(InputError, match=r"no node named 'Apronn'; did you mean 'Apron'\?"):
         find_place(named, "Apronn")

@@ -24,7 +24,8 @@ def test_plan_json(capsys):
     (["--from", "Hangar 05", "--to", "28", "--plot", "route"], "--plot route: no extension; expected one of"),
     (["--from", "Hangar 05", "--to", "28", "--allow-runway", "99/99"],
      "KLAF: no runway '99/99' to allow (--allow-runway, route.allow_runways); the runways are 05/23, 10/28"),
-    (["--from", "Hangar 05", "--to", "28L"], "KLAF: no runway end or node named '28L'; the runway ends are 05, 23, 10, 28"),
+    (["--from", "Hangar 05", "--to", "28L"],
+     "KLAF: no runway end or node named '28L'; the runway ends are 05, 23, 10, 28"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
     assert main(["plan", "KLAF", *argv]) == 2
@@ -32,7 +33,6 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
     assert len(err) == 1 and needle in err[0]
 
 
-@needs_klaf
 def test_a_bare_number_is_the_runway_end_and_the_warning_says_how_to_name_the_node(capsys):
     assert main(["plan", "KLAF", "--from", "Hangar 05", "--to", "28", "--json"]) == 0
     captured = capsys.readouterr()
@@ -44,7 +44,6 @@ def test_a_bare_number_is_the_runway_end_and_the_warning_says_how_to_name_the_no
     assert json.loads(captured.out)["nodes"][-1] == "28" and captured.err == ""
 
 
-@needs_klaf
 def test_plot_with_a_known_extension_is_written(tmp_path, capsys):
     out = tmp_path / "route.svg"
     assert main(["plan", "KLAF", "--from", "Hangar 05", "--to", "RWY 28", "--plot", str(out)]) == 0
