@@ -14,7 +14,7 @@ import warnings
 from taxitest.errors import EXIT_BAD_INPUT, InputError, InputWarning
 
 # Sub-command modules under taxitest.commands, each with add_parser(subparsers) that sets func.
-COMMANDS = ("airport", "plan", "run", "batch", "compare", "mismatch", "calibrate", "serve")
+COMMANDS = ("airport", "plan", "run", "batch", "compare", "mismatch", "calibrate", "serve", "hil_client")
 
 
 class _Parser(argparse.ArgumentParser):

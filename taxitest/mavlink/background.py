@@ -6,11 +6,17 @@ copy of the record down a pipe; the child rebuilds it and calls the real sink in
 what is streamed and recorded is exactly what the sink would send in-process. A full pipe blocks the
 sender (back-pressure), so nothing is dropped. The run pays a pickle and a pipe write per control step
 instead of building, packing and sending MAVLink messages; on a 2-core machine the child runs beside it.
+
+Signals: the child ignores SIGINT and SIGTERM. A Ctrl-C in a terminal goes to the whole process group;
+the run handles it (it stops, keeps its log and closes its sinks), and the child ends when the run
+closes the pipe, or when the run's process is gone (the pipe's end of file), after closing its links
+and tlog. So an interrupted run prints no traceback of the child and loses no telemetry it sent.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import signal
 import struct
 import sys
 
@@ -19,6 +25,7 @@ import numpy as np
 from taxitest.interfaces import ControlInfo, RunInfo, StepRecord
 
 JOIN_TIMEOUT_S = 30.0  # [s] how long close() waits for the child to drain the pipe
+CHILD_IGNORES = (signal.SIGINT, signal.SIGTERM)
 # t, x (6), u (2), p_ref (2), θ_ref, h_ref, h_obs_min, cross-track, solve_ms, throttle; then the status text
 RECORD = struct.Struct("<17d")
 
@@ -33,7 +40,12 @@ class BackgroundSink:
         context = multiprocessing.get_context("fork")
         reader, writer = context.Pipe(duplex=False)
         self._process = context.Process(target=_serve, args=(self._sink, info, reader, writer), daemon=True)
-        self._process.start()
+        # blocked across the fork, so no signal reaches the child before it ignores them
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, CHILD_IGNORES)
+        try:
+            self._process.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         reader.close()
         self._writer = writer
 
@@ -57,22 +69,26 @@ class BackgroundSink:
             return
         if self._writer is None:
             return
+        writer, self._writer = self._writer, None
         try:
-            self._writer.send_bytes(b"")  # end of the run
+            writer.send_bytes(b"")  # end of the run
         except OSError:
             pass
-        self._writer.close()
-        self._writer = None
+        finally:
+            writer.close()  # the child's end of file, however this ends
         self._process.join(JOIN_TIMEOUT_S)
         if self._process.is_alive():
             print("taxitest: the telemetry process did not finish; stopping it", file=sys.stderr)
-            self._process.terminate()
+            self._process.kill()  # it ignores SIGTERM
             self._process.join(1.0)
 
 
 def _serve(sink, info: RunInfo, reader, writer) -> None:
     """The child: replay every record into the real sink, then close it. After a failure it keeps
     draining the pipe, so the run that feeds it never blocks."""
+    for signum in CHILD_IGNORES:
+        signal.signal(signum, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, CHILD_IGNORES)
     writer.close()
     working = True
     try:

@@ -15,6 +15,12 @@ MANUAL_CONTROL (a ground-station joystick, axes −1000..1000): x > 0 throttle, 
 both sides, r steering (positive right); mapped through the "actuators" rules.
 HIL_ACTUATOR_CONTROLS with the armed bit (mode & 128) clear means idle thrust and full brakes.
 
+Valid values: the channels a mode uses must be finite and inside the ranges above (force_torque:
+both −1..1, the MAVLink range), within CHANNEL_TOLERANCE; MANUAL_CONTROL x and r within −1000..1000
+(r = INT16_MAX, "no such axis" in MAVLink, means steering centred). `check` and `check_manual` name
+the first value that is not; the server then holds the failsafe (it never clips or zeroes such a
+value into a command). Unused channels are not looked at (PX4 sends NaN on unused outputs).
+
 Every decoded message is a Command: u for plants that take force and torque, plus the actuator
 positions themselves when the message (or the failsafe) gave positions. A plant with an
 `override` attribute (the JSBSim plant) is driven by those positions directly, bypassing its
@@ -34,6 +40,14 @@ from taxitest.aircraft import ModelParams
 MODES = ("force_torque", "actuators")
 MODE_FLAG_ARMED = 128
 FLAG_LOCKSTEP = 1
+CHANNEL_TOLERANCE = 1e-6  # float32 rounding allowed beyond a channel's range
+CHANNEL_RANGES = {  # per mode: (name, low, high) of each channel used, in channel order
+    "force_torque": (("u_F", -1.0, 1.0), ("u_tau", -1.0, 1.0)),
+    "actuators": (("throttle", 0.0, 1.0), ("brake_left", 0.0, 1.0), ("brake_right", 0.0, 1.0),
+                  ("steering", -1.0, 1.0)),
+}
+MANUAL_AXIS_MAX = 1000
+MANUAL_AXIS_ABSENT = 32767  # INT16_MAX: the axis does not exist
 
 
 @dataclass(frozen=True)
@@ -99,9 +113,18 @@ class ChannelMap:
         controls[1] = float(u[1]) / self.torque_scale
         return controls
 
+    def check(self, controls) -> str | None:
+        """None when the channels this mode uses are finite and in range, else what is wrong (one phrase)."""
+        values = list(controls)
+        for index, (name, low, high) in enumerate(CHANNEL_RANGES[self.mode]):
+            v = float(values[index]) if index < len(values) else float("nan")
+            if not (low - CHANNEL_TOLERANCE <= v <= high + CHANNEL_TOLERANCE):  # NaN fails too
+                return f"channel {index} ({name}) = {v:g}, expected {low:g}..{high:g}"
+        return None
+
     def decode(self, controls, x: np.ndarray) -> Command:
-        """16 channels -> a Command, in this map's mode; NaN or infinite channels count as zero."""
-        c = [float(v) if math.isfinite(v) else 0.0 for v in list(controls)[:4]] + [0.0] * 4
+        """16 channels -> a Command, in this map's mode. Give it only channels that passed check()."""
+        c = [float(v) for v in list(controls)[:4]] + [0.0] * 4
         if self.mode == "force_torque":
             return Command(self.clip(c[0] * self.force_scale, c[1] * self.torque_scale))
         return self.from_actuators(Actuators.clipped(c[0], c[1], c[2], c[3]), x)
@@ -132,7 +155,18 @@ class ChannelMap:
         """Idle thrust and full brakes on both sides, steering centred."""
         return self.from_actuators(IDLE_FULL_BRAKES, x)
 
+    @staticmethod
+    def check_manual(x_axis: int, r_axis: int) -> str | None:
+        """None when MANUAL_CONTROL's x and r are usable, else what is wrong (one phrase)."""
+        if not -MANUAL_AXIS_MAX <= x_axis <= MANUAL_AXIS_MAX:
+            return f"MANUAL_CONTROL x = {x_axis}, expected -1000..1000"
+        if not (-MANUAL_AXIS_MAX <= r_axis <= MANUAL_AXIS_MAX or r_axis == MANUAL_AXIS_ABSENT):
+            return f"MANUAL_CONTROL r = {r_axis}, expected -1000..1000"
+        return None
+
     def manual(self, x_axis: int, r_axis: int, x: np.ndarray) -> Command:
-        """MANUAL_CONTROL axes (−1000..1000) -> a Command: x forward = throttle, x back = brakes, r = steering."""
-        fwd = float(np.clip(x_axis / 1000.0, -1.0, 1.0))
-        return self.from_actuators(Actuators.clipped(max(fwd, 0.0), max(-fwd, 0.0), max(-fwd, 0.0), r_axis / 1000.0), x)
+        """MANUAL_CONTROL axes (−1000..1000) -> a Command: x forward = throttle, x back = brakes, r = steering.
+        Give it only axes that passed check_manual()."""
+        fwd = x_axis / 1000.0
+        steer = 0.0 if r_axis == MANUAL_AXIS_ABSENT else r_axis / 1000.0
+        return self.from_actuators(Actuators.clipped(max(fwd, 0.0), max(-fwd, 0.0), max(-fwd, 0.0), steer), x)

@@ -20,10 +20,13 @@ def _rate(text: str) -> tuple[str, float]:
 
 
 def add_stream_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add --mavlink, --tlog, --realtime, --mavlink-sysid, --mavlink-compid, --mavlink-rate."""
+    """Add --mavlink, --allow-remote, --tlog, --realtime, --mavlink-sysid, --mavlink-compid, --mavlink-rate."""
     group = parser.add_argument_group("MAVLink streaming")
     group.add_argument("--mavlink", metavar="URL", action="append", default=[],
                        help="stream the run to a pymavlink URL, e.g. udpout:127.0.0.1:14550 (repeatable)")
+    group.add_argument("--allow-remote", action="store_true",
+                       help="allow --mavlink links beyond this machine (a bind other than 127.x.x.x, a remote target, "
+                            "multicast); without it they are refused")
     group.add_argument("--tlog", metavar="FILE", type=Path, help="record the MAVLink stream to a .tlog file")
     group.add_argument("--realtime", metavar="FACTOR", nargs="?", type=float, const=1.0, default=None,
                        help="pace simulated time to the wall clock (FACTOR x real time, default 1)")
@@ -40,7 +43,7 @@ def sinks_from_args(args: argparse.Namespace) -> list:
     from taxitest.mavlink.telemetry import make_sinks
 
     sinks = make_sinks(args.mavlink, args.tlog, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
-                       rates=dict(args.mavlink_rate))
+                       rates=dict(args.mavlink_rate), allow_remote=args.allow_remote)
     return [BackgroundSink(sink) for sink in sinks]
 
 

@@ -8,14 +8,15 @@ first state at or after each multiple of its dt (zero-order hold, like the in-pr
 every state is answered with one HIL_ACTUATOR_CONTROLS (armed, lockstep flag set) carrying the
 held command in the "force_torque" channel map.
 
-    python -m taxitest.mavlink.hil_client SCENARIO.toml --link tcp:127.0.0.1:4560 [--signing-key FILE] [--set K=V]
+    taxitest hil-client SCENARIO.toml --link tcp:127.0.0.1:4560 [--signing-key FILE] [--set K=V]
 
-Give it the scenario file and --set overrides the server was given, so both sides build the same run.
+(the command lives in taxitest/commands/hil_client.py; `python -m taxitest.mavlink.hil_client` is the
+same command). Give it the scenario file and --set overrides the server was given, so both sides build
+the same run. With a SigningGuard it signs what it sends and drops what the guard rejects (signing.py).
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -44,21 +45,25 @@ class HilClient:
                  start_theta: float = 0.0, signing: SigningGuard | None = None, idle_timeout: float = 5.0):
         self.controller, self.conn, self.frame, self.channels = controller, conn, frame, channels
         self.idle_timeout = idle_timeout
+        self.signing = signing
         self.ml = link.dialect()
+        self._encoder = link.encoder(conn.mav.srcSystem, conn.mav.srcComponent)  # conn.mav parses without a key
+        if signing is not None:
+            signing.sign_with(self._encoder)
         self.records: list[ClientRecord] = []
         self._theta = float(start_theta)
         self._local = None  # latest LOCAL_POSITION_NED
         self._answered_usec = -1
         self._next_control = 0.0
         self._u = np.zeros(2)
-        if signing is not None:
-            signing.attach(conn)
 
     def run(self) -> list[ClientRecord]:
         last_heard = time.monotonic()
         while time.monotonic() - last_heard < self.idle_timeout:
             self.conn.select(0.05)
             received, _ = link.receive(self.conn, limit=200, until=self._is_power_off)
+            if self.signing is not None:
+                received = [msg for msg in received if self.signing.accepts(msg)]
             if received:
                 last_heard = time.monotonic()
             for msg in received:
@@ -103,50 +108,22 @@ class HilClient:
         self.records.append(ClientRecord(t, x, self._u.copy()))
         controls = self.channels.encode(self._u)
         out = self.ml.MAVLink_hil_actuator_controls_message(msg.time_usec, controls, MODE_FLAG_ARMED, FLAG_LOCKSTEP)
-        link.send(self.conn, out)
+        self._send(out)
+
+    def _send(self, msg) -> None:
+        packet = msg.pack(self._encoder)
+        self._encoder.seq = (self._encoder.seq + 1) % 256
+        try:
+            self.conn.write(packet)
+        except OSError:
+            pass  # the server went away: the idle timeout ends the run
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Build the scenario's controller and drive a running `taxitest serve` with it."""
-    from taxitest.errors import EXIT_BAD_INPUT, InputError
-    from taxitest.mavlink.signing import read_key
-    from taxitest.scenario import load_scenario
-    from taxitest.scenario.build import build_controller, build_parts
+    """`python -m taxitest.mavlink.hil_client ...`: the same as `taxitest hil-client ...`."""
+    from taxitest.cli import main as cli_main
 
-    parser = argparse.ArgumentParser(prog="python -m taxitest.mavlink.hil_client", description=__doc__.splitlines()[0])
-    parser.add_argument("scenario", help="the scenario file the server runs")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a scenario value, as given to the server (repeatable)")
-    parser.add_argument("--link", default="tcp:127.0.0.1:4560", help="the server's pymavlink URL")
-    parser.add_argument("--signing-key", metavar="FILE", help="32-byte MAVLink 2 signing key")
-    parser.add_argument("--sysid", type=int, default=245, help="this client's MAVLink system id (default 245)")
-    parser.add_argument("--idle-timeout", type=float, default=5.0, metavar="S",
-                        help="stop when the server is silent this long [s] (default 5)")
-    args = parser.parse_args(argv)
-    try:
-        if not 1 <= args.sysid <= 255:
-            raise InputError(f"--sysid {args.sysid}: expected 1..255")
-        if not args.idle_timeout > 0:
-            raise InputError(f"--idle-timeout {args.idle_timeout}: expected a positive number of seconds")
-        signing = SigningGuard(read_key(args.signing_key), link_id=1) if args.signing_key else None
-        parts = build_parts(load_scenario(args.scenario, args.overrides))
-        controller = build_controller(parts)
-        conn = link.open_link(args.link, args.sysid, 1)
-    except InputError as exc:
-        print(f"hil_client: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    channels = ChannelMap(parts.aircraft.model, dt=1.0 / parts.scenario.plant.rate_hz)
-    client = HilClient(controller, conn, frame=parts.info.frame, channels=channels,
-                       start_theta=parts.start.theta, signing=signing, idle_timeout=args.idle_timeout)
-    try:
-        records = client.run()
-    except KeyboardInterrupt:
-        print("hil_client: interrupted", file=sys.stderr)
-        return 130
-    finally:
-        conn.close()
-    print(f"hil_client: {len(records)} steps answered", file=sys.stderr)
-    return 0
+    return cli_main(["hil-client", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

@@ -17,12 +17,20 @@ In lockstep the wait for a command is that timeout; after it the server keeps st
 own at wall-clock pace with the failsafe command, and a fresh command resumes lockstep.
 Actuator positions (mode "actuators", MANUAL_CONTROL, the failsafe) drive a plant that has an
 `override` attribute (JSBSim) directly; force/torque commands clear the override (see channels.py).
+Bad commands: a HIL_ACTUATOR_CONTROLS or MANUAL_CONTROL whose used channels are not finite or out of
+range (channels.py) is never applied: it holds the failsafe (counted as `invalid`) until a good one.
+Peers (peers.py): several clients may be connected; all receive the state. The controller is the
+NEWEST peer to send an accepted (signed, when signing is on) command: a peer that sends its first
+command takes over at once, and commands from peers it superseded are ignored (counted as
+`superseded`). A silent client, or one that only sends garbage, never becomes the controller and
+cannot keep the real one out; a controller that crashes and reconnects is a new peer and takes over.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+import weakref
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable, TextIO
@@ -33,9 +41,10 @@ from taxitest.frames import LocalFrame
 from taxitest.interfaces import Plant, PlantState, Pose
 from taxitest.mavlink import link, messages
 from taxitest.mavlink.channels import MODE_FLAG_ARMED, Actuators, ChannelMap, Command
-from taxitest.mavlink.signing import SigningGuard
+from taxitest.mavlink.peers import Peer, PeerLink
 
 IDLE_RESEND_S = 0.1  # how often the start state is repeated while waiting for a first command [s]
+COMMAND_TYPES = ("HIL_ACTUATOR_CONTROLS", "MANUAL_CONTROL")
 
 
 @dataclass(frozen=True)
@@ -50,52 +59,75 @@ class ServerRecord:
 
 @dataclass
 class ServerCounters:
-    commands: int = 0  # accepted HIL_ACTUATOR_CONTROLS / MANUAL_CONTROL
+    commands: int = 0  # accepted HIL_ACTUATOR_CONTROLS / MANUAL_CONTROL from the controller
+    invalid: int = 0  # commands with a non-finite or out-of-range value: each held the failsafe
     stale: int = 0  # lockstep commands older than the current state, dropped
+    superseded: int = 0  # commands from a peer a newer controller took over from, ignored
+    takeovers: int = 0  # times a newer peer became the controller
     rejected_signature: int = 0  # unsigned or wrongly signed packets refused
     malformed: int = 0  # bytes that did not parse as MAVLink
     failsafe_events: int = 0
+    peers_dropped: int = 0  # peers that closed, did not read, or were evicted by newer ones
 
 
 @dataclass
 class ServerResult:
     records: list[ServerRecord] = field(default_factory=list)
     counters: ServerCounters = field(default_factory=ServerCounters)
-    status: str = "finished"  # finished | plant: ... | no command within wait
+    status: str = "finished"  # finished | interrupted | plant: ... | no command within wait | io_error: ...
+
+
+@dataclass(frozen=True)
+class BadCommand:
+    """A command that must not be applied: why (it holds the failsafe)."""
+
+    reason: str
 
 
 class HilServer:
-    """Runs `plant` from `start` for `duration` [s] over the open pymavlink connection `conn`."""
+    """Runs `plant` from `start` for `duration` [s] over `peer_link` (peers.open_peer_link).
 
-    def __init__(self, plant: Plant, conn, *, frame: LocalFrame, elevation_m: float, start: Pose,
+    on_record(record) is called after every plant step (the served log streams from there); an OSError
+    from it ends the run with status io_error.
+    """
+
+    def __init__(self, plant: Plant, peer_link: PeerLink, *, frame: LocalFrame, elevation_m: float, start: Pose,
                  channels: ChannelMap, duration: float, lockstep: bool = False, timeout: float = 0.5,
-                 wait_first: float = 60.0, signing: SigningGuard | None = None, gps_rate: float = 10.0,
-                 clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep,
-                 say: TextIO = sys.stderr):
-        self.plant, self.conn, self.frame, self.elevation = plant, conn, frame, elevation_m
+                 wait_first: float = 60.0, gps_rate: float = 10.0,
+                 on_record: Callable[[ServerRecord], None] | None = None,
+                 clock: Callable[[], float] = time.monotonic, say: TextIO = sys.stderr):
+        self.plant, self.link, self.frame, self.elevation = plant, peer_link, frame, elevation_m
         self.start, self.channels, self.duration = start, channels, duration
         self.lockstep, self.timeout, self.wait_first = lockstep, timeout, wait_first
-        self.signing, self.gps_rate = signing, gps_rate
-        self.clock, self.sleep, self.say = clock, sleep, say
+        self.gps_rate, self.on_record = gps_rate, on_record
+        self.clock, self.say = clock, say
         self.ml = link.dialect()
         self.result = ServerResult()
-        self._pending: deque[Command] = deque()  # lockstep: one command per step
-        self._held: Command | None = None  # free run: the latest command
+        self._pending: deque[Command | BadCommand] = deque()  # lockstep: one command per step
+        self._held: Command | BadCommand | None = None  # free run: the latest command
         self._direct = hasattr(plant, "override")  # the plant takes actuator positions itself
         self._last_command_wall: float | None = None
         self._failsafe = False
+        self._controller: Peer | None = None
+        self._commanders: weakref.WeakSet[Peer] = weakref.WeakSet()  # every peer that has commanded
         self._state: PlantState | None = None
         self._prev_v = np.zeros(2)
-        if signing is not None:
-            signing.attach(conn)
+        self._accel = np.zeros(2)
 
     # -- main loop --------------------------------------------------------------------------------
     def run(self) -> ServerResult:
         self._state = self.plant.reset(self.start)
         self._prev_v = np.asarray(self._state.x[2:4], dtype=float)
-        if not self._wait_for_first_command():
-            self.result.status = "no command within wait"
-            return self._finish()
+        try:
+            if not self._wait_for_first_command():
+                self.result.status = "no command within wait"
+                return self._finish()
+            self._serve()
+        except KeyboardInterrupt:  # Ctrl-C: stop, tell the peers, keep what was served
+            self.result.status = "interrupted"
+        return self._finish()
+
+    def _serve(self) -> None:
         n_steps = int(round(self.duration / self.plant.dt))
         next_wall = self.clock()
         for _ in range(n_steps):
@@ -109,13 +141,19 @@ class HilServer:
             self._accel = (np.asarray(state.x[2:4], float) - self._prev_v) / self.plant.dt
             self._prev_v = np.asarray(state.x[2:4], dtype=float)
             self._state = state
-            self.result.records.append(ServerRecord(state.t, state.x.copy(), np.asarray(command.u, float),
-                                                    self._failsafe, command.actuators, dict(state.raw)))
+            record = ServerRecord(state.t, state.x.copy(), np.asarray(command.u, float), self._failsafe,
+                                  command.actuators, dict(state.raw))
+            self.result.records.append(record)
+            if self.on_record is not None:
+                try:
+                    self.on_record(record)
+                except OSError as exc:
+                    self.result.status = f"io_error: {exc.filename or 'log'}: {exc.strerror or exc}"
+                    return
             self._send_state(state)
             if state.status is not None:
                 self.result.status = f"plant: {state.status}"
-                break
-        return self._finish()
+                return
 
     def _step(self, command: Command) -> PlantState:
         """One plant step holding command: positions straight to a plant that takes them, else u."""
@@ -124,17 +162,14 @@ class HilServer:
         return self.plant.step(command.u)
 
     def _finish(self) -> ServerResult:
-        link.send(self.conn, messages.statustext(self.ml, f"taxitest serve: {self.result.status}"))
-        link.send(self.conn, messages.heartbeat(self.ml, self.ml.MAV_STATE_POWEROFF))
-        self._poll(0.0)
-        if self.signing is not None:
-            self.result.counters.rejected_signature = self.signing.rejected
+        self.link.send(messages.statustext(self.ml, f"taxitest serve: {self.result.status}"))
+        self.link.send(messages.heartbeat(self.ml, self.ml.MAV_STATE_POWEROFF))
+        self.result.counters.peers_dropped = self.link.dropped
         return self.result
 
     # -- commands ---------------------------------------------------------------------------------
     def _wait_for_first_command(self) -> bool:
         deadline = self.clock() + self.wait_first
-        self._accel = np.zeros(2)
         while self.clock() < deadline:
             self._send_state(self._state)
             end = min(self.clock() + IDLE_RESEND_S, deadline)
@@ -152,77 +187,90 @@ class HilServer:
             if remaining <= 0:
                 break
             self._poll(remaining)
-        if self._pending:
-            self._leave_failsafe()
-            return self._pending.popleft()
-        self._enter_failsafe()
-        return self.channels.failsafe(self._state.x)
+        if not self._pending:
+            return self._failsafe_command(f"link lost: no command for {self.timeout:g} s")
+        return self._apply(self._pending.popleft())
 
     def _free_run_command(self) -> Command:
         self._poll(0.0)
         if self._last_command_wall is None or self.clock() - self._last_command_wall > self.timeout:
-            self._enter_failsafe()
-            return self.channels.failsafe(self._state.x)
-        self._leave_failsafe()
-        return self._held
+            return self._failsafe_command(f"link lost: no command for {self.timeout:g} s")
+        return self._apply(self._held)
 
-    def _enter_failsafe(self) -> None:
+    def _apply(self, command: Command | BadCommand) -> Command:
+        if isinstance(command, BadCommand):
+            return self._failsafe_command(f"invalid command: {command.reason}")
+        if self._failsafe:
+            self._failsafe = False
+            print(f"taxitest serve: commands back at t = {self._state.t:.2f} s", file=self.say, flush=True)
+        return command
+
+    def _failsafe_command(self, reason: str) -> Command:
+        """Idle thrust and full brakes; entering the failsafe is said once and counted."""
         if not self._failsafe:
             self._failsafe = True
             self.result.counters.failsafe_events += 1
-            text = (f"link lost: no command for {self.timeout:g} s, idle thrust and full brakes "
-                    f"(t = {self._state.t:.2f} s)")
-            print(f"taxitest serve: {text}", file=self.say, flush=True)
-            link.send(self.conn, messages.statustext(self.ml, "link lost: idle thrust, full brakes",
-                                                     self.ml.MAV_SEVERITY_CRITICAL))
-
-    def _leave_failsafe(self) -> None:
-        if self._failsafe:
-            self._failsafe = False
-            print(f"taxitest serve: link back at t = {self._state.t:.2f} s", file=self.say, flush=True)
+            print(f"taxitest serve: {reason}; idle thrust and full brakes (t = {self._state.t:.2f} s)",
+                  file=self.say, flush=True)
+            self.link.send(messages.statustext(self.ml, f"failsafe: {reason}", self.ml.MAV_SEVERITY_CRITICAL))
+        return self.channels.failsafe(self._state.x)
 
     def _poll(self, timeout: float) -> None:
-        """Wait up to timeout [s] for input, then take every waiting message."""
-        if timeout > 0:
-            try:
-                self.conn.select(timeout)
-            except (OSError, ValueError):
-                self.sleep(min(timeout, 0.001))
-        received, bad = link.receive(self.conn, limit=200)
-        self.result.counters.malformed += bad - self._new_rejections()
-        for msg in received:
-            self._take(msg)
+        """Wait up to timeout [s] for input, then take every message read."""
+        received = self.link.poll(timeout)
+        self.result.counters.malformed += received.malformed
+        self.result.counters.rejected_signature += received.rejected
+        for peer, msg in received.messages:
+            self._take(peer, msg)
 
-    def _new_rejections(self) -> int:
-        if self.signing is None:
-            return 0
-        fresh = self.signing.rejected - self.result.counters.rejected_signature
-        self.result.counters.rejected_signature = self.signing.rejected
-        return fresh
-
-    def _take(self, msg) -> None:
+    def _take(self, peer: Peer, msg) -> None:
         kind = msg.get_type()
+        if kind not in COMMAND_TYPES:
+            return
+        if kind == "MANUAL_CONTROL" and (self.lockstep or msg.target not in (0, self.link.system_id)):
+            return
+        if peer is not self._controller:
+            if peer in self._commanders:  # it was the controller once; a newer one took over
+                self.result.counters.superseded += 1
+                return
+            self._take_over(peer)
         x = self._state.x
         if kind == "HIL_ACTUATOR_CONTROLS":
-            armed = msg.mode & MODE_FLAG_ARMED
-            command = self.channels.decode(msg.controls, x) if armed else self.channels.failsafe(x)
-            if self.lockstep:
-                if msg.time_usec < messages.time_usec(self._state.t):
-                    self.result.counters.stale += 1
-                    return
-                self._pending.append(command)
-            self._held = command
-        elif kind == "MANUAL_CONTROL" and not self.lockstep:
-            if getattr(msg, "target", 0) not in (0, self._system_id()):
+            if self.lockstep and msg.time_usec < messages.time_usec(self._state.t):
+                self.result.counters.stale += 1
                 return
-            self._held = self.channels.manual(msg.x, msg.r, x)
+            if not msg.mode & MODE_FLAG_ARMED:
+                command = self.channels.failsafe(x)  # disarmed: idle and brakes, as asked
+            else:
+                reason = self.channels.check(msg.controls)
+                command = BadCommand(reason) if reason else self.channels.decode(msg.controls, x)
+            if self.lockstep:
+                self._pending.append(command)
         else:
-            return
-        self.result.counters.commands += 1
+            reason = self.channels.check_manual(msg.x, msg.r)
+            command = BadCommand(reason) if reason else self.channels.manual(msg.x, msg.r, x)
+        self._held = command
+        if isinstance(command, BadCommand):
+            self.result.counters.invalid += 1
+        else:
+            self.result.counters.commands += 1
         self._last_command_wall = self.clock()
 
-    def _system_id(self) -> int:
-        return self.conn.mav.srcSystem
+    def _take_over(self, peer: Peer) -> None:
+        """peer sent its first command: it is the controller from now on (the newest wins)."""
+        previous, self._controller = self._controller, peer
+        self._commanders.add(peer)
+        self.link.pinned = peer
+        self._pending.clear()
+        self._held = None
+        t = self._state.t
+        if previous is None:
+            print(f"taxitest serve: controller {peer.name} (t = {t:.2f} s)", file=self.say, flush=True)
+            return
+        self.result.counters.takeovers += 1
+        print(f"taxitest serve: controller {peer.name} took over from {previous.name} (t = {t:.2f} s)",
+              file=self.say, flush=True)
+        self.link.send(messages.statustext(self.ml, "a newer controller took over", self.ml.MAV_SEVERITY_WARNING))
 
     # -- state out ----------------------------------------------------------------------------------
     def _send_state(self, state: PlantState) -> None:
@@ -230,12 +278,12 @@ class HilServer:
         vs = messages.vehicle_state(t, state.x, self.frame, self.elevation, accel_enu=tuple(self._accel))
         if self._due(t, 1.0):
             status = ml.MAV_STATE_CRITICAL if self._failsafe else ml.MAV_STATE_ACTIVE
-            link.send(self.conn, messages.heartbeat(ml, status))
+            self.link.send(messages.heartbeat(ml, status))
         if self._due(t, self.gps_rate):
-            link.send(self.conn, messages.hil_gps(ml, vs))
-        link.send(self.conn, messages.local_position_ned(ml, t, state.x))
-        link.send(self.conn, messages.hil_sensor(ml, vs))
-        link.send(self.conn, messages.hil_state_quaternion(ml, vs))
+            self.link.send(messages.hil_gps(ml, vs))
+        self.link.send(messages.local_position_ned(ml, t, state.x))
+        self.link.send(messages.hil_sensor(ml, vs))
+        self.link.send(messages.hil_state_quaternion(ml, vs))
 
     def _due(self, t: float, hz: float) -> bool:
         """True on the first step of each 1/hz slot of simulated time (and always at t = 0)."""

@@ -12,9 +12,7 @@ import socket
 import struct
 
 from taxitest.errors import InputError
-
-LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
-NETWORK_SCHEMES = ("tcp", "tcpin", "udp", "udpin", "udpout", "udpbcast")
+from taxitest.mavlink.urls import check_link
 
 
 def mavutil():
@@ -42,40 +40,10 @@ def encoder(system_id: int, component_id: int):
     return mav
 
 
-def url_host(url: str) -> str | None:
-    """The host part of a pymavlink URL such as tcpin:127.0.0.1:4560 (None when it has none)."""
-    parts = url.split(":")
-    if len(parts) == 3 and parts[0] in NETWORK_SCHEMES:
-        return parts[1]
-    return None
-
-
-def check_network_url(url: str) -> None:
-    """A network URL must be SCHEME:HOST:PORT with a port 1..65535 (pymavlink's own errors are cryptic)."""
-    scheme = url.split(":", 1)[0]
-    if scheme not in NETWORK_SCHEMES:
-        return
-    parts = url.split(":")
-    port = parts[2] if len(parts) == 3 else ""
-    if not (len(parts) == 3 and parts[1] and port.isdigit() and 1 <= int(port) <= 65535):
-        raise InputError(
-            f"link {url!r}: expected {scheme}:HOST:PORT with a port 1..65535, e.g. {scheme}:127.0.0.1:4560"
-        )
-
-
-def check_loopback(url: str, allow_remote: bool) -> None:
-    """Refuse to listen or send beyond this machine unless the user asked for it."""
-    host = url_host(url)
-    if host is None or host in LOOPBACK_HOSTS or allow_remote:
-        return
-    raise InputError(
-        f"link {url!r} binds or talks to {host!r}, not loopback; pass --allow-remote to expose the simulator"
-    )
-
-
-def open_link(url: str, system_id: int, component_id: int):
-    """A pymavlink connection speaking MAVLink 2; a bad URL or a busy port is an InputError."""
-    check_network_url(url)
+def open_link(url: str, system_id: int, component_id: int, *, allow_remote: bool = False):
+    """A pymavlink connection speaking MAVLink 2. A link outside the allow-list of urls.py, one beyond
+    loopback without allow_remote, a busy port or a missing device is an InputError."""
+    check_link(url, allow_remote)
     mu = mavutil()
     try:
         conn = mu.mavlink_connection(

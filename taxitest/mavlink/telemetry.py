@@ -21,6 +21,7 @@ from taxitest.interfaces import RunInfo, StepRecord
 from taxitest.mavlink import link, messages
 from taxitest.mavlink.mission import mission_item, route_points
 from taxitest.mavlink.tlog import TlogWriter
+from taxitest.mavlink.urls import check_link
 
 # Default stream rates [Hz] in simulated time; the control step rate caps what is reachable.
 DEFAULT_RATES: dict[str, float] = {  # [Hz] of simulated time; the low ends of what ground stations want
@@ -273,8 +274,9 @@ class TelemetrySink:
 
 
 def make_sinks(mavlink_urls: list[str], tlog_path: Path | None, *, system_id: int = 1, component_id: int = 1,
-               rates: dict[str, float] | None = None) -> list:
-    """The sinks for `taxitest run --mavlink URL... --tlog FILE`: one TelemetrySink, or none when both are absent."""
+               rates: dict[str, float] | None = None, allow_remote: bool = False) -> list:
+    """The sinks for `taxitest run --mavlink URL... --tlog FILE`: one TelemetrySink, or none when both are absent.
+    Every URL must pass the loopback guard (urls.check_link) unless allow_remote."""
     if not mavlink_urls and tlog_path is None:
         return []
     if not 1 <= system_id <= 255:
@@ -282,6 +284,8 @@ def make_sinks(mavlink_urls: list[str], tlog_path: Path | None, *, system_id: in
     if not 0 <= component_id <= 255:
         raise InputError(f"--mavlink-compid {component_id}: expected 0..255 (ground stations expect 1)")
     resolve_rates(rates)
-    links = [link.open_link(url, system_id, component_id) for url in mavlink_urls]
+    for url in mavlink_urls:  # every link checked before any is opened
+        check_link(url, allow_remote)
+    links = [link.open_link(url, system_id, component_id, allow_remote=allow_remote) for url in mavlink_urls]
     tlog = TlogWriter(Path(tlog_path)) if tlog_path is not None else None
     return [TelemetrySink(links, tlog, system_id=system_id, component_id=component_id, rates=rates)]

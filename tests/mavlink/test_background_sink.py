@@ -67,3 +67,62 @@ def test_a_tlog_without_links_numbers_its_packets(tmp_path):
     while (m := conn.recv_match()) is not None:
         seqs.append(m.get_seq())
     assert len(seqs) > 20 and seqs == [i % 256 for i in range(len(seqs))]
+
+
+CTRL_C_SCENARIO = """
+name = "ctrl_c"
+airport = "KLAF"
+aircraft = "unicycle"
+duration = 60.0
+[route]
+line = [[-1122.8, 174.5], [-1024.3, 157.2]]
+speed = 1.0
+[controller]
+type = "pid_cbf"
+[plant]
+type = "unicycle"
+[output]
+plots = false
+"""
+
+
+def test_ctrl_c_with_mavlink_ends_the_telemetry_child_quietly(tmp_path):
+    """Ctrl-C in a terminal reaches the whole process group, the telemetry child too. The run must stop with
+    its own exit code (1: stopped early), keep its log, print no traceback, and the child must still close
+    its tlog properly (its last packet is the run's closing STATUSTEXT)."""
+    import os
+    import signal
+    import socket
+    import subprocess
+    import sys
+
+    scenario = tmp_path / "ctrl_c.toml"
+    scenario.write_text(CTRL_C_SCENARIO)
+    out, tlog = tmp_path / "out", tmp_path / "run.tlog"
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as drain:
+        drain.bind(("127.0.0.1", 0))
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "taxitest", "run", str(scenario), "--out", str(out), "--realtime", "4",
+             "--mavlink", f"udpout:127.0.0.1:{drain.getsockname()[1]}", "--tlog", str(tlog)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # even if our own SIGINT is ignored
+        try:
+            deadline = time.monotonic() + 60
+            log = out / "log.csv"
+            while time.monotonic() < deadline and proc.poll() is None:
+                if log.exists() and len(log.read_text().splitlines()) > 20:
+                    break
+                time.sleep(0.1)
+            assert proc.poll() is None, proc.communicate()
+            os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
+            stdout, stderr = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    assert len(stderr.strip().splitlines()) <= 1, stderr
+    assert proc.returncode == 1 and "ctrl_c: interrupted" in stdout, stdout + stderr
+    assert len((out / "log.csv").read_text().splitlines()) > 20
+    packets = _read(tlog)
+    assert len(packets) > 20 and b"finished" in packets[-1]  # the child closed the sink, after the last record

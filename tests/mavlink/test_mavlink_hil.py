@@ -2,29 +2,21 @@
 
 from __future__ import annotations
 
-import io
 import os
 import socket
-import threading
 import time
 
 import numpy as np
 import pytest
 
-from taxitest.aircraft import ModelParams
-from taxitest.interfaces import Pose
+from mavlink_helpers import HIL_DT, HIL_MODEL, HIL_START, PDController, free_port, hil_server, in_thread, klaf_run
 from taxitest.mavlink import link
 from taxitest.mavlink.channels import FLAG_LOCKSTEP, MODE_FLAG_ARMED, ChannelMap
 from taxitest.mavlink.hil_client import HilClient
-from taxitest.mavlink.hil_server import HilServer
 from taxitest.mavlink.signing import SigningGuard
 from taxitest.plants.unicycle import UnicyclePlant
 
-from mavlink_helpers import KLAF_ELEVATION, PDController, free_port, klaf_run
-
-MODEL = ModelParams(force_min=-3.0, force_max=3.0, torque_min=-2.0, torque_max=2.0)
-START = Pose(0.0, 0.0, 0.3, 1.0)
-PLANT_DT = 0.01
+MODEL, START, PLANT_DT = HIL_MODEL, HIL_START, HIL_DT
 TOLERANCE_M = 1e-3  # position agreement, in-process vs over MAVLink [m]; measured 2.5e-8 m
 
 
@@ -42,26 +34,10 @@ def in_process(duration: float) -> np.ndarray:
     return np.array(out)
 
 
-def make_server(url, duration, *, lockstep=True, timeout=0.5, signing=None, wait_first=10.0):
-    conn = link.open_link(url, 1, 1)
-    frame = klaf_run().frame
-    server = HilServer(UnicyclePlant(MODEL, dt=PLANT_DT), conn, frame=frame, elevation_m=KLAF_ELEVATION,
-                       start=START, channels=ChannelMap(MODEL, PLANT_DT), duration=duration, lockstep=lockstep,
-                       timeout=timeout, signing=signing, wait_first=wait_first, say=io.StringIO())
-    return server, conn
-
-
-def in_thread(server):
-    box = {}
-    thread = threading.Thread(target=lambda: box.setdefault("result", server.run()), daemon=True)
-    thread.start()
-    return thread, box
-
-
 def test_lockstep_over_tcp_matches_in_process_run():
     duration = 4.0
     port = free_port(socket.SOCK_STREAM)
-    server, sconn = make_server(f"tcpin:127.0.0.1:{port}", duration)
+    server, sconn = hil_server(f"tcpin:127.0.0.1:{port}", duration)
     thread, box = in_thread(server)
     cconn = link.open_link(f"tcp:127.0.0.1:{port}", 245, 1)
     client = HilClient(PDController(0.1), cconn, frame=klaf_run().frame, channels=ChannelMap(MODEL, PLANT_DT),
@@ -88,7 +64,7 @@ def test_lockstep_over_tcp_matches_in_process_run():
 def test_link_loss_brakes_to_a_stop_in_free_run():
     """A client that sends commands for 0.3 s and goes silent: failsafe after the 0.2 s timeout, aircraft stops."""
     port = free_port()
-    server, sconn = make_server(f"udpin:127.0.0.1:{port}", 1.5, lockstep=False, timeout=0.2)
+    server, sconn = hil_server(f"udpin:127.0.0.1:{port}", 1.5, lockstep=False, timeout=0.2)
     thread, box = in_thread(server)
     cconn = link.open_link(f"udpout:127.0.0.1:{port}", 245, 1)
     ml = link.dialect()
@@ -117,7 +93,7 @@ def test_link_loss_brakes_to_a_stop_in_free_run():
 
 def test_lockstep_failsafe_when_the_client_stops():
     port = free_port()
-    server, sconn = make_server(f"udpin:127.0.0.1:{port}", 0.5, lockstep=True, timeout=0.1)
+    server, sconn = hil_server(f"udpin:127.0.0.1:{port}", 0.5, lockstep=True, timeout=0.1)
     thread, box = in_thread(server)
     cconn = link.open_link(f"udpout:127.0.0.1:{port}", 245, 1)
     ml = link.dialect()
@@ -135,7 +111,7 @@ def test_signing_rejects_unsigned_and_forged_commands():
     key, wrong = os.urandom(32), os.urandom(32)
     port = free_port()
     guard = SigningGuard(key)
-    server, sconn = make_server(f"udpin:127.0.0.1:{port}", 0.2, lockstep=True, timeout=0.05, signing=guard,
+    server, sconn = hil_server(f"udpin:127.0.0.1:{port}", 0.2, lockstep=True, timeout=0.05, signing=guard,
                                 wait_first=0.6)
     thread, box = in_thread(server)
     ml = link.dialect()
@@ -154,7 +130,7 @@ def test_signing_rejects_unsigned_and_forged_commands():
     assert result.counters.commands == 0 and result.counters.rejected_signature == 20
     # a correctly signed client is accepted
     port2 = free_port()
-    server2, sconn2 = make_server(f"udpin:127.0.0.1:{port2}", 0.05, lockstep=True, timeout=0.5,
+    server2, sconn2 = hil_server(f"udpin:127.0.0.1:{port2}", 0.05, lockstep=True, timeout=0.5,
                                   signing=SigningGuard(key), wait_first=5.0)
     thread2, box2 = in_thread(server2)
     good = link.open_link(f"udpout:127.0.0.1:{port2}", 247, 1)
@@ -175,7 +151,7 @@ def test_random_bytes_do_not_crash_the_server(transport):
     kind = socket.SOCK_DGRAM if transport == "udp" else socket.SOCK_STREAM
     port = free_port(kind)
     url = f"udpin:127.0.0.1:{port}" if transport == "udp" else f"tcpin:127.0.0.1:{port}"
-    server, sconn = make_server(url, 0.3, lockstep=True, timeout=0.5, wait_first=10.0)
+    server, sconn = hil_server(url, 0.3, lockstep=True, timeout=0.5, wait_first=10.0)
     thread, box = in_thread(server)
     ml = link.dialect()
     garbage = [rng.integers(0, 256, size=int(n), dtype=np.uint8).tobytes() for n in rng.integers(1, 300, size=60)]

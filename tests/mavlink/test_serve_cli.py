@@ -1,13 +1,14 @@
-"""`taxitest serve` + `python -m taxitest.mavlink.hil_client` as separate processes on loopback.
+"""`taxitest serve` + `taxitest hil-client` as separate processes on loopback.
 
 A real scenario file (KLAF, 100 m of runway 10) split over MAVLink in lockstep must drive the same
-trajectory as the in-process run; signing through the CLI; the JSBSim plant in actuators mode; and
-bad input giving one line and exit 2.
+trajectory as the in-process run; signing through the CLI; the JSBSim plant in actuators mode; the
+served log streams and survives Ctrl-C; and bad input giving one line and exit 2.
 """
 
 from __future__ import annotations
 
 import queue
+import signal
 import socket
 import subprocess
 import sys
@@ -126,7 +127,7 @@ class Server:
 
 
 def client(scenario: Path, port: int, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "taxitest.mavlink.hil_client", str(scenario),
+    return subprocess.Popen([sys.executable, "-m", "taxitest", "hil-client", str(scenario),
                              "--link", f"tcp:127.0.0.1:{port}", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -200,7 +201,7 @@ def test_signing_through_the_cli_rejects_unsigned_and_accepts_signed(tmp_path):
     assert code_a == 1 and "no command within wait" in err_a and "commands 0," in err_a
     rejected = int(err_a.split("rejected signatures ")[1].split(",")[0])
     assert rejected >= 1  # the unsigned client's answer to the start state, counted
-    assert code_b == 0 and "finished after 100 steps; commands 100," in err_b
+    assert code_b == 0 and "finished after 100 steps; commands 100," in err_b, err_b
     assert "rejected signatures 0," in err_b
 
 
@@ -284,3 +285,78 @@ def test_client_bad_key_file_is_one_line_and_exit_2(tmp_path):
                              str(tmp_path / "nokey")], capture_output=True, text=True, timeout=60)
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2 and len(lines) == 1 and "cannot read the file" in lines[0], result.stderr
+
+
+def test_the_hil_client_is_a_documented_subcommand():
+    from taxitest.cli import build_parser
+
+    result = run_cli("hil-client", "--help")
+    assert result.returncode == 0 and "usage: taxitest hil-client" in result.stdout
+    for option in ("--link", "--signing-key", "--set", "--idle-timeout", "--allow-remote"):
+        assert option in result.stdout
+    assert "hil-client" in build_parser().format_help()
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert "taxitest hil-client" in readme and "taxitest serve" in readme
+
+
+@pytest.mark.parametrize("value", ["inf", "-inf", "nan", "1e9", "0", "-1", "0.001", "11"])
+def test_serve_timeout_is_bounded(tmp_path, capsys, value):
+    from taxitest.cli import main as cli_main
+
+    scenario = write(tmp_path, "runway10.toml", UNICYCLE_SCENARIO)
+    port = free_port(socket.SOCK_STREAM)
+    assert cli_main(["serve", str(scenario), "--link", f"tcpin:127.0.0.1:{port}", f"--timeout={value}",
+                     "--wait", "0.2"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("taxitest: error: --timeout") and "0.01..10 s" in lines[0], lines
+
+
+def test_serve_log_path_is_checked_before_serving(tmp_path, capsys):
+    from taxitest.cli import main as cli_main
+
+    scenario = write(tmp_path, "runway10.toml", UNICYCLE_SCENARIO)
+    not_a_folder = write(tmp_path, "file.txt", "")
+    port = free_port(socket.SOCK_STREAM)
+    assert cli_main(["serve", str(scenario), "--link", f"tcpin:127.0.0.1:{port}", "--wait", "0.5",
+                     "--log", str(not_a_folder / "served.csv")]) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "--log" in lines[0] and "file.txt" in lines[0], err
+    assert "waiting for commands" not in err  # refused before it listened
+
+
+def test_serve_log_streams_and_ctrl_c_keeps_it(tmp_path):
+    """Free run fed 20 Hz commands: the log grows while the server runs; Ctrl-C ends it with exit 1 and one
+    summary line, and every row in the log is whole and was served before the interrupt."""
+    from taxitest.mavlink import link
+    from taxitest.mavlink.channels import MODE_FLAG_ARMED
+
+    scenario = write(tmp_path, "runway10.toml", UNICYCLE_SCENARIO)
+    log = tmp_path / "served.csv"
+    port = free_port()
+    server = Server(str(scenario), "--set", "controller.type=pid_cbf", "--link", f"udpin:127.0.0.1:{port}",
+                    "--wait", "30", "--log", str(log))
+    server.wait_ready()
+    conn = link.open_link(f"udpout:127.0.0.1:{port}", 245, 1)
+    ml = link.dialect()
+    rows_while_running = 0
+    try:
+        started = time.monotonic()
+        while time.monotonic() - started < 20 and rows_while_running < 100:
+            conn.mav.send(ml.MAVLink_hil_actuator_controls_message(0, [0.3] + [0.0] * 15, MODE_FLAG_ARMED, 0))
+            time.sleep(0.05)
+            rows_while_running = max(len(log.read_text().splitlines()) - 1, 0) if log.exists() else 0
+        assert server.proc.poll() is None and rows_while_running >= 100  # streamed, not written at the end
+        server.proc.send_signal(signal.SIGINT)
+        code, err = server.finish(30)
+    finally:
+        conn.close()
+        server.kill()
+    after = err.split("waiting for commands\n", 1)[1]
+    assert code == 1 and "Traceback" not in err, err
+    assert [line for line in after.splitlines() if line.startswith("taxitest serve: interrupted after")], err
+    steps = int(after.split("interrupted after ")[1].split(" steps")[0])
+    data = read_csv(log)
+    text = log.read_text()
+    assert text.endswith("\n") and len(data["t"]) == steps >= rows_while_running
+    assert np.allclose(np.diff(data["t"]), 0.01) and np.all(data["failsafe"] == 0)
