@@ -39,7 +39,8 @@ class ClientRecord:
 
 
 class HilClient:
-    """Drives a HilServer with `controller` until the server powers off or is silent for idle_timeout [s]."""
+    """Drives a HilServer with `controller` until the server powers off, closes the link, or is silent
+    for idle_timeout [s]."""
 
     def __init__(self, controller: Controller, conn, *, frame: LocalFrame, channels: ChannelMap,
                  start_theta: float = 0.0, signing: SigningGuard | None = None, idle_timeout: float = 5.0):
@@ -61,6 +62,8 @@ class HilClient:
         last_heard = time.monotonic()
         while time.monotonic() - last_heard < self.idle_timeout:
             self.conn.select(0.05)
+            if link.peer_closed(self.conn):
+                return self.records  # the server went away without its last word
             received, _ = link.receive(self.conn, limit=200, until=self._is_power_off)
             if self.signing is not None:
                 received = [msg for msg in received if self.signing.accepts(msg)]

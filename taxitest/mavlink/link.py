@@ -109,6 +109,20 @@ def send(conn, msg) -> bool:
     return True
 
 
+def peer_closed(conn) -> bool:
+    """True when conn is a TCP client link (tcp:) whose server has closed it. pymavlink would print
+    "EOF on TCP socket" on every read from then on, and select() would never wait again."""
+    port = getattr(conn, "port", None)
+    if not isinstance(port, socket.socket) or hasattr(conn, "listen") or port.type != socket.SOCK_STREAM:
+        return False
+    try:
+        return port.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT) == b""
+    except BlockingIOError:
+        return False
+    except OSError:
+        return True
+
+
 def _drop_closed_tcp_client(conn) -> None:
     """pymavlink's tcpin keeps a closed client socket forever; forget it so a new client can connect."""
     port = getattr(conn, "port", None)

@@ -85,6 +85,8 @@ class ScriptedClient:
         from taxitest.mavlink.channels import FLAG_LOCKSTEP, MODE_FLAG_ARMED
 
         self.conn.select(timeout)
+        if link.peer_closed(self.conn):
+            return False
         messages, _ = link.receive(self.conn, limit=200)
         for msg in messages:
             kind = msg.get_type()

@@ -20,6 +20,7 @@ from taxitest.mavlink.hil_client import HilClient
 from taxitest.mavlink.signing import SigningGuard
 
 STEP_USEC = round(HIL_DT * 1e6)
+LOCKSTEP_WAIT_S = 5.0  # lockstep wait for a command: link loss is not what these tests are about (a loaded machine)
 NAN, INF = float("nan"), float("inf")
 # (channels, valid?) per plant step, repeating; force_torque uses channels 0-1, actuators 0-3
 SCRIPTS = {
@@ -37,7 +38,7 @@ SCRIPTS = {
 def test_non_finite_and_out_of_range_channels_hold_idle_and_full_brakes(mode):
     script = SCRIPTS[mode]
     port = free_port(socket.SOCK_STREAM)
-    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 0.45, mode=mode)
+    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 0.45, mode=mode, timeout=LOCKSTEP_WAIT_S)
     thread, box = in_thread(server)
     client = ScriptedClient(f"tcp:127.0.0.1:{port}", STEP_USEC)
     client.run(lambda k, _: controls(*script[k % len(script)][0]))
@@ -108,7 +109,7 @@ def test_a_silent_tcp_client_does_not_lock_the_controller_out():
     """A client that connects first and neither sends nor reads: the real controller is served all the same,
     and the silent one is dropped once its unread state piles up (nobody waits for it)."""
     port = free_port(socket.SOCK_STREAM)
-    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 30.0, wait_first=10.0)
+    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 30.0, wait_first=10.0, timeout=LOCKSTEP_WAIT_S)
     thread, box = in_thread(server)
     silent = _small_receive_buffer_connection(port)
     time.sleep(0.3)  # it is connected and being sent the start state before the controller comes
@@ -125,7 +126,7 @@ def test_a_silent_tcp_client_does_not_lock_the_controller_out():
 
 def test_the_newest_client_takes_over_and_the_old_one_is_ignored():
     port = free_port(socket.SOCK_STREAM)
-    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 1.0)
+    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 1.0, timeout=LOCKSTEP_WAIT_S)
     thread, box = in_thread(server)
     first = ScriptedClient(f"tcp:127.0.0.1:{port}", STEP_USEC, sysid=245)
     second = ScriptedClient(f"tcp:127.0.0.1:{port}", STEP_USEC, sysid=246)
@@ -150,7 +151,8 @@ def test_a_forged_packet_with_a_huge_timestamp_does_not_lock_out_the_signed_cont
     """pymavlink stores a packet's timestamp before it checks the signature; here it counts only when right."""
     key = os.urandom(32)
     port = free_port(socket.SOCK_STREAM)
-    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 0.5, signing=SigningGuard(key), wait_first=10.0)
+    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 0.5, signing=SigningGuard(key), wait_first=10.0,
+                                   timeout=LOCKSTEP_WAIT_S)
     thread, box = in_thread(server)
     forger = link.open_link(f"tcp:127.0.0.1:{port}", 245, 1)  # the client's own system and component
     ml = link.dialect()
@@ -178,7 +180,7 @@ def test_a_ground_station_watching_the_server_leaves_the_controller_in_charge(tm
     """MAVProxy connects first as a ground station (heartbeats, stream requests, no commands); the controller
     that comes after it drives the run, and MAVProxy sees the simulated aircraft all along."""
     port = free_port(socket.SOCK_STREAM)
-    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 2.0, wait_first=40.0)
+    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 2.0, wait_first=40.0, timeout=LOCKSTEP_WAIT_S)
     thread, box = in_thread(server)
     state = tmp_path / "state"
     state.mkdir()

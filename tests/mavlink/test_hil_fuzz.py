@@ -2,6 +2,7 @@
 
 What must hold: the server never raises and never stalls; a command is applied only when it is valid
 (and signed, when signing is on); everything else holds idle thrust and full brakes.
+TAXITEST_FUZZ_SCALE=N (default 1) multiplies the number of cases, for a longer campaign run locally.
 """
 
 from __future__ import annotations
@@ -21,8 +22,10 @@ from taxitest.mavlink.signing import SigningGuard
 from taxitest.plants.unicycle import UnicyclePlant
 
 STEP_USEC = round(HIL_DT * 1e6)
+LOCKSTEP_WAIT_S = 5.0  # lockstep wait for a command: link loss is not what these tests are about (a loaded machine)
 RANGES = {"force_torque": [(-1.0, 1.0)] * 2, "actuators": [(0.0, 1.0)] * 3 + [(-1.0, 1.0)]}
 TOLERANCE = 1e-6  # float32 rounding the channel ranges allow
+SCALE = max(int(os.environ.get("TAXITEST_FUZZ_SCALE", "1")), 1)
 
 
 def fuzzed_value(rng, low: float, high: float) -> float:
@@ -54,14 +57,14 @@ def valid(values, mode: str) -> bool:
 @pytest.mark.parametrize("mode", ["force_torque", "actuators"])
 def test_fuzzed_channel_values_apply_only_valid_commands(mode):
     rng = np.random.default_rng(8 if mode == "force_torque" else 10)
-    n = 300
+    n = 300 * SCALE
     script = []
     for _ in range(n):
         used = [fuzzed_value(rng, low, high) for low, high in RANGES[mode]]
         unused = [fuzzed_value(rng, -1.0, 1.0) for _ in range(16 - len(used))]  # never looked at
         script.append((used + unused, bool(rng.random() > 0.1)))  # 10 % disarmed
     port = free_port(socket.SOCK_STREAM)
-    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", n * HIL_DT, mode=mode)
+    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", n * HIL_DT, mode=mode, timeout=LOCKSTEP_WAIT_S)
     thread, box = in_thread(server)
     client = ScriptedClient(f"tcp:127.0.0.1:{port}", STEP_USEC)
     ml = client.ml
@@ -71,13 +74,14 @@ def test_fuzzed_channel_values_apply_only_valid_commands(mode):
         client.send(ml.MAVLink_hil_actuator_controls_message(time_usec, values, MODE_FLAG_ARMED if armed else 0, 1))
         return None
 
-    client.run(answer, limit=30)
+    client.run(answer, limit=30 * SCALE)
     thread.join(10)
     client.close()
     peer_link.close()
     assert "error" not in box
     result = box["result"]
-    assert result.status == "finished" and len(result.records) == n
+    assert result.status == "finished" and len(result.records) == n, server.say.getvalue()
+    assert result.counters.stale == 0, server.say.getvalue()  # no link-loss step shifted the script
     channels = ChannelMap(HIL_MODEL, HIL_DT, mode)
     bad = 0
     for k, record in enumerate(result.records):
@@ -88,13 +92,14 @@ def test_fuzzed_channel_values_apply_only_valid_commands(mode):
             bad += 1
             assert record.failsafe and record.actuators == IDLE_FULL_BRAKES and record.u[0] <= 0.0, (k, values[:4])
         else:
-            assert not record.failsafe, (k, values[:4])
+            assert not record.failsafe, (k, values[:4], server.say.getvalue())
             assert np.all(np.isfinite(record.u)) and np.all(np.abs(record.u) <= [3.0, 2.0])
             if mode == "force_torque":
                 expected = channels.clip(values[0] * channels.force_scale, values[1] * channels.torque_scale)
                 assert np.allclose(record.u, expected), k
             else:
                 assert record.actuators.brake_left == pytest.approx(np.clip(values[1], 0, 1)), k
+    print(f"{mode}: {n} fuzzed commands, {bad} invalid, {sum(1 for _, armed in script if not armed)} disarmed")
     assert result.counters.invalid == bad > 30  # the campaign did try many bad values
 
 
@@ -191,7 +196,7 @@ def test_garbage_and_flooding_never_move_the_aircraft_after_the_controller_stops
     well-formed invalid commands over UDP. Every later step holds idle thrust and full brakes."""
     port = free_port()
     timeout = 0.2
-    server, peer_link = hil_server(f"udpin:127.0.0.1:{port}", 1.5, lockstep=False, timeout=timeout)
+    server, peer_link = hil_server(f"udpin:127.0.0.1:{port}", 1.5 * SCALE, lockstep=False, timeout=timeout)
     thread, box = in_thread(server)
     ml = link.dialect()
     conn = link.open_link(f"udpout:127.0.0.1:{port}", 245, 1)
@@ -201,22 +206,24 @@ def test_garbage_and_flooding_never_move_the_aircraft_after_the_controller_stops
         conn.mav.send(ml.MAVLink_hil_actuator_controls_message(0, good, MODE_FLAG_ARMED, 0))
         time.sleep(0.01)
     stopped = last - first  # [s] simulated time runs at wall pace from the first command in free run
-    flood = Flood(port, 100, seeds(ml), udp=True, budget=6000)
+    flood = Flood(port, 100, seeds(ml), udp=True, budget=6000 * SCALE)
     flood.start()
-    thread.join(20)
+    thread.join(20 * SCALE)
     flood.join()
     conn.close()
     peer_link.close()
     assert "error" not in box and not thread.is_alive()
     result = box["result"]
-    assert result.status == "finished" and len(result.records) == 150
+    assert result.status == "finished" and len(result.records) == 150 * SCALE
     for r in result.records:  # nothing but the controller's command or the failsafe was ever applied
         assert (not r.failsafe and r.u[0] == 1.5 and r.u[1] == 0.0) or (r.failsafe and r.actuators == IDLE_FULL_BRAKES)
     driven = [r.t for r in result.records if not r.failsafe]
     assert driven and max(driven) < stopped + timeout + 0.15  # the failsafe came with the timeout, and held
     assert all(r.failsafe for r in result.records if r.t > max(driven))
     assert np.hypot(*result.records[-1].x[2:4]) < 0.05  # braked to a stop
-    assert flood.sent > 1000 and result.counters.malformed > 100 and result.counters.invalid > 10
+    c = result.counters
+    print(f"flood: {flood.sent} datagrams, malformed {c.malformed}, invalid {c.invalid}, peers dropped {c.peers_dropped}")
+    assert flood.sent > 1000 and c.malformed > 100 and c.invalid > 10
 
 
 def reference_run(n: int, u_scale: float) -> np.ndarray:
@@ -231,8 +238,8 @@ def test_a_signed_lockstep_run_is_untouched_by_forgeries_replays_and_floods():
     key = os.urandom(32)
     ml = link.dialect()
     port = free_port(socket.SOCK_STREAM)
-    n = 200
-    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", n * HIL_DT, signing=SigningGuard(key))
+    n = 200 * SCALE
+    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", n * HIL_DT, signing=SigningGuard(key), timeout=LOCKSTEP_WAIT_S)
     thread, box = in_thread(server)
     client = ScriptedClient(f"tcp:127.0.0.1:{port}", STEP_USEC, signing=SigningGuard(key, link_id=1))
     forger = link.encoder(245, 1)
@@ -240,16 +247,21 @@ def test_a_signed_lockstep_run_is_untouched_by_forgeries_replays_and_floods():
     forged = [ml.MAVLink_hil_actuator_controls_message(10**9, controls(1.0), MODE_FLAG_ARMED, 1).pack(forger)
               for _ in range(4)]
     pool = seeds(ml) + forged
-    flood = Flood(port, 300, pool, udp=False, tcp_port=port, budget=3000)
+    flood = Flood(port, 300, pool, udp=False, tcp_port=port, budget=3000 * SCALE)
     replayer = socket.create_connection(("127.0.0.1", port))
 
     def answer(k, _):
+        nonlocal replayer
         if client.last_packet and k % 5 == 0:
-            replayer.sendall(client.last_packet)  # the previous genuine command, again, from another peer
+            try:
+                replayer.sendall(client.last_packet)  # the previous genuine command, again, from another peer
+            except OSError:  # evicted for sending nothing but rejected packets: come back
+                replayer.close()
+                replayer = socket.create_connection(("127.0.0.1", port))
         return controls(0.4, 0.1)
 
     flood.start()
-    client.run(answer, limit=60)
+    client.run(answer, limit=60 * SCALE)
     thread.join(10)
     flood.join()
     replayer.close()
@@ -261,4 +273,7 @@ def test_a_signed_lockstep_run_is_untouched_by_forgeries_replays_and_floods():
     assert result.counters.failsafe_events == 0 and result.counters.commands == n
     served = np.array([r.x for r in result.records])
     assert np.max(np.abs(served - reference_run(n, 0.4))) < 1e-4  # float32 channels: 0.4 and 0.1 as sent
-    assert result.counters.rejected_signature > 50 and result.counters.malformed > 50 and flood.sent > 500
+    c = result.counters
+    print(f"signed: {flood.sent} flood packets, rejected {c.rejected_signature}, malformed {c.malformed}, "
+          f"peers dropped {c.peers_dropped}")
+    assert c.rejected_signature > 50 and c.malformed > 50 and flood.sent > 500
