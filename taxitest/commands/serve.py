@@ -14,6 +14,7 @@ Ctrl-C (exit 1, status "interrupted") or a kill keeps every step served so far.
 from __future__ import annotations
 
 import csv
+import errno
 import sys
 from contextlib import ExitStack
 from pathlib import Path
@@ -124,6 +125,7 @@ class ServedLog:
             raise InputError(f"--log {path}: cannot write the file ({exc.strerror})") from None
         self._csv = csv.writer(self._file)
         self._raw_names: list[str] | None = None
+        self._failed = False
 
     def __enter__(self):
         return self
@@ -132,24 +134,39 @@ class ServedLog:
         self.close()
 
     def write(self, record) -> None:
+        """One row; an OSError (a full disk) names the file, and the log takes no more rows."""
         if self._raw_names is None:
             self._header(sorted(record.raw))
         a = record.actuators
         positions = [f"{getattr(a, n):.6g}" for n in ACTUATOR_COLUMNS] if a is not None else [""] * 4
-        self._csv.writerow([f"{record.t:.6f}", *(f"{v:.6f}" for v in record.x[:6]), f"{record.u[0]:.6f}",
-                            f"{record.u[1]:.6f}", int(record.failsafe), *positions,
-                            *(f"{float(record.raw.get(n, float('nan'))):.9g}" for n in self._raw_names)])
+        self._row([f"{record.t:.6f}", *(f"{v:.6f}" for v in record.x[:6]), f"{record.u[0]:.6f}",
+                   f"{record.u[1]:.6f}", int(record.failsafe), *positions,
+                   *(f"{float(record.raw.get(n, float('nan'))):.9g}" for n in self._raw_names)])
 
     def close(self) -> None:
         if self._file.closed:
             return
         try:
-            if self._raw_names is None:
+            if self._raw_names is None and not self._failed:
                 self._header([])
+        except OSError:
+            pass  # said by the run's status already, or nothing was served
         finally:
-            self._file.close()
+            try:
+                self._file.close()
+            except OSError:
+                pass
+
+    def _row(self, values: list) -> None:
+        if self._failed:
+            raise OSError(errno.EIO, "an earlier write failed", str(self.path))
+        try:
+            self._csv.writerow(values)
+        except OSError as exc:
+            self._failed = True
+            raise OSError(exc.errno, exc.strerror, str(self.path)) from None
 
     def _header(self, raw_names: list[str]) -> None:
         self._raw_names = raw_names
-        self._csv.writerow(["t", "px", "py", "vx", "vy", "theta", "omega", "u_F", "u_tau", "failsafe",
-                            *(f"cmd_{n}" for n in ACTUATOR_COLUMNS), *(f"raw_{n}" for n in raw_names)])
+        self._row(["t", "px", "py", "vx", "vy", "theta", "omega", "u_F", "u_tau", "failsafe",
+                   *(f"cmd_{n}" for n in ACTUATOR_COLUMNS), *(f"raw_{n}" for n in raw_names)])

@@ -108,6 +108,7 @@ class HilServer:
         self._direct = hasattr(plant, "override")  # the plant takes actuator positions itself
         self._last_command_wall: float | None = None
         self._failsafe = False
+        self._link_lost = False  # the failsafe is for silence (lockstep then steps at wall-clock pace)
         self._controller: Peer | None = None
         self._commanders: weakref.WeakSet[Peer] = weakref.WeakSet()  # every peer that has commanded
         self._state: PlantState | None = None
@@ -180,7 +181,7 @@ class HilServer:
         return False
 
     def _lockstep_command(self) -> Command:
-        wait = self.plant.dt if self._failsafe else self.timeout
+        wait = self.plant.dt if self._link_lost else self.timeout
         deadline = self.clock() + wait
         while not self._pending:
             remaining = deadline - self.clock()
@@ -188,16 +189,21 @@ class HilServer:
                 break
             self._poll(remaining)
         if not self._pending:
-            return self._failsafe_command(f"link lost: no command for {self.timeout:g} s")
+            return self._lost()
         return self._apply(self._pending.popleft())
 
     def _free_run_command(self) -> Command:
         self._poll(0.0)
         if self._last_command_wall is None or self.clock() - self._last_command_wall > self.timeout:
-            return self._failsafe_command(f"link lost: no command for {self.timeout:g} s")
+            return self._lost()
         return self._apply(self._held)
 
+    def _lost(self) -> Command:
+        self._link_lost = True
+        return self._failsafe_command(f"link lost: no command for {self.timeout:g} s")
+
     def _apply(self, command: Command | BadCommand) -> Command:
+        self._link_lost = False
         if isinstance(command, BadCommand):
             return self._failsafe_command(f"invalid command: {command.reason}")
         if self._failsafe:

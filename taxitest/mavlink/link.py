@@ -6,6 +6,8 @@ pymavlink is imported here and only here, lazily, after MAVLINK20=1 is put in th
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import select
 import socket
@@ -46,9 +48,10 @@ def open_link(url: str, system_id: int, component_id: int, *, allow_remote: bool
     check_link(url, allow_remote)
     mu = mavutil()
     try:
-        conn = mu.mavlink_connection(
-            url, source_system=system_id, source_component=component_id, robust_parsing=True, autoreconnect=False
-        )
+        with contextlib.redirect_stdout(io.StringIO()):  # pymavlink prints each failed tcp: retry
+            conn = mu.mavlink_connection(
+                url, source_system=system_id, source_component=component_id, robust_parsing=True, autoreconnect=False
+            )
     except OSError as exc:
         hint = {98: "; is another server on that port?", 111: "; is the server running?"}.get(exc.errno, "")
         raise InputError(f"cannot open MAVLink link {url!r}: {exc.strerror or exc}{hint}") from None

@@ -238,9 +238,8 @@ class UdpPeerLink(PeerLink):
 
     def __init__(self, host: str, port: int, system_id: int, component_id: int, signing=None, **kw):
         super().__init__(system_id, component_id, signing, **kw)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # no SO_REUSEADDR: a second server
+        try:  # on the port must fail, not share the commands with this one
             self.sock.bind((host, port))
         except OSError:
             self.sock.close()

@@ -232,3 +232,18 @@ def _states_in_tlog(path: Path) -> list:
         if m.get_srcSystem() == 1:
             found.append(m)
     return found
+
+
+@pytest.mark.parametrize("scheme", ["udpin", "tcpin"])
+def test_a_second_server_on_the_same_port_is_refused(scheme):
+    """Two servers must not share a port (for UDP, SO_REUSEADDR would let both bind and split the commands)."""
+    from taxitest.errors import InputError
+    from taxitest.mavlink.peers import open_peer_link
+
+    port = free_port(socket.SOCK_DGRAM if scheme == "udpin" else socket.SOCK_STREAM)
+    first = open_peer_link(f"{scheme}:127.0.0.1:{port}", 1, 1)
+    try:
+        with pytest.raises(InputError, match="is another server on that port"):
+            open_peer_link(f"{scheme}:127.0.0.1:{port}", 1, 1)
+    finally:
+        first.close()

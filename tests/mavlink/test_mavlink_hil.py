@@ -181,3 +181,23 @@ def test_random_bytes_do_not_crash_the_server(transport):
     assert result.counters.malformed > 0
     client.close()
     sconn.close()
+
+
+@pytest.mark.parametrize("server_scheme, client_scheme, kind", [("udpout", "udpin", socket.SOCK_DGRAM),
+                                                                 ("tcp", "tcpin", socket.SOCK_STREAM)])
+def test_a_server_that_connects_to_a_listening_controller_signed(server_scheme, client_scheme, kind):
+    """serve --link udpout:/tcp: (one pymavlink connection as the one peer), with signing both ways."""
+    key = os.urandom(32)
+    port = free_port(kind)
+    cconn = link.open_link(f"{client_scheme}:127.0.0.1:{port}", 245, 1)  # the controller listens
+    server, sconn = hil_server(f"{server_scheme}:127.0.0.1:{port}", 1.0, timeout=5.0, signing=SigningGuard(key))
+    thread, box = in_thread(server)
+    client = HilClient(PDController(0.1), cconn, frame=klaf_run().frame, channels=ChannelMap(MODEL, PLANT_DT),
+                       start_theta=START.theta, signing=SigningGuard(key, link_id=1), idle_timeout=5.0)
+    client.run()
+    thread.join(10)
+    cconn.close()
+    sconn.close()
+    result = box["result"]
+    assert result.status == "finished" and result.counters.commands == 100 and result.counters.failsafe_events == 0
+    assert np.max(np.hypot(*(np.array([r.x for r in result.records])[:, :2] - in_process(1.0)[:, :2]).T)) < TOLERANCE_M

@@ -228,9 +228,11 @@ def test_jsbsim_plant_in_actuators_mode_takes_throttle_brakes_and_steering(tmp_p
                 if msg.get_type() == "HIL_STATE_QUATERNION":
                     states.append(msg)
                     controls = [0.0] * 16
-                    if msg.time_usec < 8_000_000:  # 8 s of half throttle steering right, then full brakes
+                    if msg.time_usec < 8_000_000:  # 8 s of half throttle steering right
                         controls[0], controls[3] = 0.5, 0.4
-                    else:
+                    elif msg.time_usec < 9_000_000:  # 1 s of half throttle with NaN brakes: the failsafe holds
+                        controls[0], controls[1], controls[2] = 0.5, float("nan"), float("nan")
+                    else:  # then full brakes
                         controls[1] = controls[2] = 1.0
                     conn.mav.send(ml.MAVLink_hil_actuator_controls_message(msg.time_usec, controls, MODE_FLAG_ARMED,
                                                                            FLAG_LOCKSTEP))
@@ -251,8 +253,11 @@ def test_jsbsim_plant_in_actuators_mode_takes_throttle_brakes_and_steering(tmp_p
     driving, braking = log["t"] < 8.0 - 1e-6, log["t"] > 8.0 + 0.1
     # the positions reached JSBSim as they were sent, not through the force/torque adapter
     assert np.allclose(log["raw_throttle"][driving], 0.5) and np.allclose(log["raw_steer_cmd"][driving], 0.4)
-    assert np.allclose(log["raw_brake_left"][driving], 0.0)
+    assert np.allclose(log["raw_brake_left"][driving], 0.0) and np.all(log["failsafe"][driving] == 0)
     assert np.allclose(log["raw_brake_left"][braking], 1.0) and np.allclose(log["raw_throttle"][braking], 0.0)
+    nan_brakes = (log["t"] > 8.0 + 1e-6) & (log["t"] < 9.0 - 1e-6)
+    assert np.all(log["failsafe"][nan_brakes] == 1) and np.all(log["cmd_brake_left"][nan_brakes] == 1.0)
+    assert "invalid 120," in err  # one bad command per plant step of that second, each counted
     speed = np.hypot(log["vx"], log["vy"])
     at_8s = int(np.searchsorted(log["t"], 8.0))
     assert speed[at_8s] > 1.0 and speed[-1] < 0.2 * speed[at_8s]  # it moved, then the brakes stopped it
