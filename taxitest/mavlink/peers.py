@@ -11,8 +11,8 @@ udpin:/udp: links and serves up to MAX_PEERS peers (TCP connections, or UDP sour
   - a new peer beyond MAX_PEERS evicts another: first one that sent more bad packets than good,
     then one older than GRACE_S that never sent a good one, then the one heard from least recently;
     never `pinned` (the caller's controller) and never a newcomer still in its grace period, so a
-    client that has just connected has GRACE_S to speak. When nobody may go, the newcomer is refused;
-    (a flood of fresh connections can keep a new client out, not the pinned one);
+    client that has just connected has GRACE_S to speak. When nobody may go, the newcomer is refused
+    (so a flood of fresh connections can keep a new client out, but never the pinned one);
   - with a SigningGuard, every packet is checked by it (signing.py) before the caller sees it.
 Who may command is the caller's policy (hil_server.py); this module only says which peer sent what.
 Other links (tcp:, udpout:, a serial autopilot, ...) are one pymavlink connection, served as one peer.
