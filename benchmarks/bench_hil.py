@@ -34,7 +34,6 @@ sys.path.insert(0, str(ROOT))
 from taxitest.aircraft import ModelParams  # noqa: E402
 from taxitest.frames import LocalFrame  # noqa: E402
 from taxitest.interfaces import Pose  # noqa: E402
-from taxitest.mavlink import link  # noqa: E402
 from taxitest.mavlink.channels import ChannelMap  # noqa: E402
 from taxitest.mavlink.hil_server import HilServer  # noqa: E402
 from taxitest.mavlink.peers import open_peer_link  # noqa: E402

@@ -21,7 +21,6 @@ from pathlib import Path
 
 from taxitest.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
-
 TIMEOUT_RANGE_S = (0.01, 10.0)  # the link-loss failsafe: finite, and no longer than a taxiing aircraft may run blind
 WAIT_MAX_S = 3600.0  # [s] the longest wait for a first command
 ACTUATOR_COLUMNS = ("throttle", "brake_left", "brake_right", "steering")

@@ -30,8 +30,8 @@ from taxitest.errors import InputError
 BIND, TARGET, NETWORK, LOCAL = "bind", "target", "network", "local"
 HOST_PORT_SCHEMES = {"tcp": TARGET, "tcpin": BIND, "udpin": BIND, "udp": BIND, "udpout": TARGET,
                      "udpbcast": TARGET, "wsserver": BIND, "ws": TARGET, "wss": TARGET}
-LISTENING_SCHEMES = ("tcpin", "udpin", "udp", "wsserver")
-SCHEME_LIST = "tcp:, tcpin:, udp:, udpin:, udpout:, udpbcast:, ws:, wss:, wsserver:, mcast:, uds:, unix:, /dev/SERIAL[,BAUD]"
+SCHEME_LIST = ("tcp:, tcpin:, udp:, udpin:, udpout:, udpbcast:, ws:, wss:, wsserver:, mcast:, uds:, unix:, "
+               "/dev/SERIAL[,BAUD]")
 
 
 @dataclass(frozen=True)

@@ -12,12 +12,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mavlink_helpers import (HIL_DT, HIL_MODEL, HIL_START, PDController, ScriptedClient, controls, free_port,
-                             hil_server, in_thread, klaf_run)
 from taxitest.mavlink import link
 from taxitest.mavlink.channels import IDLE_FULL_BRAKES, ChannelMap
 from taxitest.mavlink.hil_client import HilClient
 from taxitest.mavlink.signing import SigningGuard
+
+from mavlink_helpers import (
+    HIL_DT,
+    HIL_MODEL,
+    HIL_START,
+    PDController,
+    ScriptedClient,
+    controls,
+    free_port,
+    hil_server,
+    in_thread,
+    klaf_run,
+)
+from prerequisites import program
 
 STEP_USEC = round(HIL_DT * 1e6)
 LOCKSTEP_WAIT_S = 5.0  # lockstep wait for a command: link loss is not what these tests are about (a loaded machine)
@@ -171,20 +183,18 @@ def test_a_forged_packet_with_a_huge_timestamp_does_not_lock_out_the_signed_cont
     assert result.counters.rejected_signature >= 1 and result.counters.failsafe_events == 0
 
 
-MAVPROXY = Path(__file__).resolve().parents[2] / ".venv" / "bin" / "mavproxy.py"
-
 
 @pytest.mark.slow
-@pytest.mark.skipif(not MAVPROXY.exists(), reason="mavproxy.py is not installed in the venv")
 def test_a_ground_station_watching_the_server_leaves_the_controller_in_charge(tmp_path):
     """MAVProxy connects first as a ground station (heartbeats, stream requests, no commands); the controller
     that comes after it drives the run, and MAVProxy sees the simulated aircraft all along."""
+    mavproxy = program("mavproxy.py")  # the test extra installs it; skips without it, fails under CI
     port = free_port(socket.SOCK_STREAM)
     server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", 2.0, wait_first=40.0, timeout=LOCKSTEP_WAIT_S)
     thread, box = in_thread(server)
     state = tmp_path / "state"
     state.mkdir()
-    proc = subprocess.Popen([str(MAVPROXY), f"--master=tcp:127.0.0.1:{port}", "--daemon", "--non-interactive",
+    proc = subprocess.Popen([str(mavproxy), f"--master=tcp:127.0.0.1:{port}", "--daemon", "--non-interactive",
                              f"--state-basedir={state}"], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, env=dict(os.environ, HOME=str(tmp_path)), cwd=tmp_path)
     try:

@@ -15,11 +15,12 @@ import time
 import numpy as np
 import pytest
 
-from mavlink_helpers import HIL_DT, HIL_MODEL, HIL_START, ScriptedClient, controls, free_port, hil_server, in_thread
 from taxitest.mavlink import link
 from taxitest.mavlink.channels import IDLE_FULL_BRAKES, MODE_FLAG_ARMED, ChannelMap
 from taxitest.mavlink.signing import SigningGuard
 from taxitest.plants.unicycle import UnicyclePlant
+
+from mavlink_helpers import HIL_DT, HIL_MODEL, HIL_START, ScriptedClient, controls, free_port, hil_server, in_thread
 
 STEP_USEC = round(HIL_DT * 1e6)
 LOCKSTEP_WAIT_S = 5.0  # lockstep wait for a command: link loss is not what these tests are about (a loaded machine)
@@ -222,7 +223,8 @@ def test_garbage_and_flooding_never_move_the_aircraft_after_the_controller_stops
     assert all(r.failsafe for r in result.records if r.t > max(driven))
     assert np.hypot(*result.records[-1].x[2:4]) < 0.05  # braked to a stop
     c = result.counters
-    print(f"flood: {flood.sent} datagrams, malformed {c.malformed}, invalid {c.invalid}, peers dropped {c.peers_dropped}")
+    print(f"flood: {flood.sent} datagrams, malformed {c.malformed}, invalid {c.invalid}, "
+          f"peers dropped {c.peers_dropped}")
     assert flood.sent > 1000 and c.malformed > 100 and c.invalid > 10
 
 
@@ -239,7 +241,8 @@ def test_a_signed_lockstep_run_is_untouched_by_forgeries_replays_and_floods():
     ml = link.dialect()
     port = free_port(socket.SOCK_STREAM)
     n = 200 * SCALE
-    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", n * HIL_DT, signing=SigningGuard(key), timeout=LOCKSTEP_WAIT_S)
+    server, peer_link = hil_server(f"tcpin:127.0.0.1:{port}", n * HIL_DT, signing=SigningGuard(key),
+                                   timeout=LOCKSTEP_WAIT_S)
     thread, box = in_thread(server)
     client = ScriptedClient(f"tcp:127.0.0.1:{port}", STEP_USEC, signing=SigningGuard(key, link_id=1))
     forger = link.encoder(245, 1)

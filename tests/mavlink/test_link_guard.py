@@ -10,10 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from mavlink_helpers import free_port
 from taxitest.cli import main as cli_main
 from taxitest.errors import InputError
 from taxitest.mavlink.urls import check_link, parse_link
+
+from mavlink_helpers import free_port
 
 # every form pymavlink's mavlink_connection knows, each beyond loopback
 REMOTE = [

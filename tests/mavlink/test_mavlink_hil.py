@@ -9,12 +9,13 @@ import time
 import numpy as np
 import pytest
 
-from mavlink_helpers import HIL_DT, HIL_MODEL, HIL_START, PDController, free_port, hil_server, in_thread, klaf_run
 from taxitest.mavlink import link
 from taxitest.mavlink.channels import FLAG_LOCKSTEP, MODE_FLAG_ARMED, ChannelMap
 from taxitest.mavlink.hil_client import HilClient
 from taxitest.mavlink.signing import SigningGuard
 from taxitest.plants.unicycle import UnicyclePlant
+
+from mavlink_helpers import HIL_DT, HIL_MODEL, HIL_START, PDController, free_port, hil_server, in_thread, klaf_run
 
 MODEL, START, PLANT_DT = HIL_MODEL, HIL_START, HIL_DT
 TOLERANCE_M = 1e-3  # position agreement, in-process vs over MAVLink [m]; measured 2.5e-8 m
