@@ -5,6 +5,8 @@ Entry points for the rest of the package:
   add_stream_arguments(parser), streams_from_args(args) -> (sinks, pacer)   CLI wiring (cli_options.py)
   Pacer(factor).wait_until(t_sim)                     real-time pacing (pacing.py)
   HilServer / HilClient                               plant and controller over MAVLink (hil_server.py, hil_client.py)
+  open_peer_link(url, ...)                            the server's link to several peers (peers.py)
+  check_link(url, allow_remote)                       link strings: the allow-list and loopback guard (urls.py)
 pymavlink is imported lazily (link.py), so importing this package costs nothing.
 """
 
