@@ -53,14 +53,17 @@ class Aircraft:
     path: Path | None = None
 
 
-# Lower bounds of the [model] values (None: any number); shared with scenario [model] overrides.
-MODEL_LOWS = {"mass": 1e-6, "yaw_inertia": 1e-9, "friction": 0.0, "force_min": None, "force_max": None,
-              "torque_min": None, "torque_max": None, "max_yaw_rate": 0.0, "max_speed": 0.0}
+# Bounds of the [model] values, shared with scenario [model] overrides: far beyond any aircraft (an A380
+# is 575 t), they keep every number finite and physical.
+MODEL_LOWS = {"mass": 1e-6, "yaw_inertia": 1e-9, "friction": 0.0, "force_min": -1e7, "force_max": -1e7,
+              "torque_min": -1e10, "torque_max": -1e10, "max_yaw_rate": 0.0, "max_speed": 0.0}
+MODEL_HIGHS = {"mass": 1e6, "yaw_inertia": 1e10, "friction": 1e6, "force_min": 1e7, "force_max": 1e7,
+               "torque_min": 1e10, "torque_max": 1e10, "max_yaw_rate": 10.0, "max_speed": 100.0}
 
 
 def read_model(table: Table, base: ModelParams, source: str) -> ModelParams:
-    """[model] values over base, each checked against MODEL_LOWS, and the bounds' order."""
-    values = {k: table.take(k, float, getattr(base, k), low=low) for k, low in MODEL_LOWS.items()}
+    """[model] values over base, each checked against MODEL_LOWS / MODEL_HIGHS, and the bounds' order."""
+    values = {k: table.take(k, float, getattr(base, k), low=low, high=MODEL_HIGHS[k]) for k, low in MODEL_LOWS.items()}
     table.finish()
     model = ModelParams(**values)
     if model.force_min >= model.force_max or model.torque_min >= model.torque_max:

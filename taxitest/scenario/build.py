@@ -17,7 +17,7 @@ from taxitest.errors import InputError
 from taxitest.interfaces import Pose, RunInfo
 from taxitest.obstacles import Obstacle
 from taxitest.safety_monitor import SafetyMonitor
-from taxitest.scenario.schema import Scenario
+from taxitest.scenario.schema import LOCAL_EXTENT_M, Scenario, check_run_length
 
 START_OFF_AIRPORT_M = 150.0  # a start farther than this from every taxiway is off the airport [m]
 
@@ -38,7 +38,7 @@ class RunParts:
 
 
 def _keyed(scenario: Scenario, key: str, exc: InputError) -> InputError:
-    return InputError(f"{scenario.source}: key {key}: {exc}")
+    return InputError(f"{scenario.where(key)}: key {key}: {exc}")
 
 
 def build_parts(scenario: Scenario) -> RunParts:
@@ -58,7 +58,7 @@ def build_parts(scenario: Scenario) -> RunParts:
         model = dataclasses.replace(aircraft.model, **scenario.model)
         if model.force_min >= model.force_max or model.torque_min >= model.torque_max:
             raise InputError(
-                f"{scenario.source}: key model: force_min/torque_min must be below force_max/torque_max "
+                f"{scenario.where('model')}: key model: force_min/torque_min must be below force_max/torque_max "
                 f"(with the values of {aircraft.name} for the keys not given)"
             )
         aircraft = dataclasses.replace(aircraft, model=model)
@@ -70,7 +70,8 @@ def build_parts(scenario: Scenario) -> RunParts:
     route = None
     if r.line is not None:
         waypoints = np.array(r.line, dtype=float)
-        _check_on_airport(scenario, airport, waypoints[0])
+        _check_on_airport(scenario, airport, waypoints[0], "start")
+        _check_on_airport(scenario, airport, waypoints[1], "end")
     else:
         route = _plan(scenario, airport, q, max_turn)
         waypoints = np.asarray(route.taxi_xy, dtype=float)  # stand manoeuvres (pushback, pivot) are not tracked
@@ -82,6 +83,12 @@ def build_parts(scenario: Scenario) -> RunParts:
     except InputError as exc:
         raise _keyed(scenario, "route", exc) from None
 
+    if not reference.length > 2 * scenario.goal_tolerance:
+        raise InputError(
+            f"{scenario.where('goal_tolerance')}: key goal_tolerance: {scenario.goal_tolerance:g} m is not below half the "
+            f"route's length ({reference.length:.3g} m): the run would arrive where it starts; expected a longer "
+            f"route or a smaller goal_tolerance"
+        )
     ref0 = reference.sample(0.0)
     start = Pose(float(ref0.p[0]), float(ref0.p[1]), float(ref0.theta), 0.0)
     obstacles = [_place(scenario, spec, airport, reference) for spec in scenario.obstacles]
@@ -89,10 +96,12 @@ def build_parts(scenario: Scenario) -> RunParts:
         gap = float(np.linalg.norm(ob.position(0.0) - np.array([start.x, start.y])))
         if gap < ob.safe_distance:
             raise InputError(
-                f"{scenario.source}: key {spec.key}: obstacle {ob.name!r} is {gap:.1f} m from the start, inside its "
+                f"{scenario.where(spec.key)}: key {spec.key}: obstacle {ob.name!r} is {gap:.1f} m from the start, inside its "
                 f"safe distance {ob.safe_distance:g} m; expected the start to be at least that far away"
             )
     duration = scenario.duration or (1.3 * reference.duration + 30.0)
+    check_run_length(scenario.origin or scenario.source, duration, scenario.controller.rate_hz,
+                     "duration" if scenario.duration else "route.speed")
     goal = np.asarray(reference.sample(reference.duration).p, dtype=float)
     monitor = SafetyMonitor(reference, tuple(obstacles), scenario.controller.w)
     info = RunInfo(scenario.name, airport.frame, airport.elevation_m, waypoints, start)
@@ -127,7 +136,7 @@ def _explicit_route(scenario: Scenario, airport, q: float, max_turn: float):
     problems = route_violations(directed_edges(airport), ids, q, max_turn, names={n.id: n.name for n in nodes})
     if problems:
         raise InputError(
-            f"{scenario.source}: key route.nodes: not a route this aircraft can taxi at radius {q:g} m and "
+            f"{scenario.where('route.nodes')}: key route.nodes: not a route this aircraft can taxi at radius {q:g} m and "
             f"{max_turn:g}° max turn: {'; '.join(problems)}"
         )
     xy = np.array([airport.xy(i) for i in ids])
@@ -138,7 +147,7 @@ def _explicit_route(scenario: Scenario, airport, q: float, max_turn: float):
                  undirected_length_m=None, why="", taxi_span=(0, len(ids)))
 
 
-def _check_on_airport(scenario: Scenario, airport, point: np.ndarray):
+def _check_on_airport(scenario: Scenario, airport, point: np.ndarray, which: str = "start"):
     best = np.inf
     for edge in airport.edges:
         a, b = airport.xy(edge.a), airport.xy(edge.b)
@@ -147,9 +156,9 @@ def _check_on_airport(scenario: Scenario, airport, point: np.ndarray):
         best = min(best, float(np.linalg.norm(point - (a + f * ab))))
     if best > START_OFF_AIRPORT_M:
         raise InputError(
-            f"{scenario.source}: key route.line: the start ({point[0]:.0f}, {point[1]:.0f}) m is off the airport, "
-            f"{best:.0f} m from the "
-            f"nearest taxiway of {airport.icao}; expected a start on the airport (within {START_OFF_AIRPORT_M:g} m)"
+            f"{scenario.where('route.line')}: key route.line: the {which} ({point[0]:.0f}, {point[1]:.0f}) m is off the "
+            f"airport, {best:.0f} m from the nearest taxiway of {airport.icao}; expected a {which} on the airport "
+            f"(within {START_OFF_AIRPORT_M:g} m)"
         )
 
 
@@ -158,13 +167,19 @@ def _place(scenario: Scenario, spec, airport, reference) -> Obstacle:
         p = np.array(spec.xy)
     elif spec.latlon is not None:
         p = np.array(airport.frame.to_local(spec.latlon[0], spec.latlon[1]), dtype=float)
+        if not np.all(np.abs(p) <= LOCAL_EXTENT_M):
+            raise InputError(
+                f"{scenario.where(spec.key + '.latlon')}: key {spec.key}.latlon: {list(spec.latlon)} is "
+                f"{float(np.hypot(*p)) / 1000:.4g} km from {airport.icao}; expected a position within "
+                f"{LOCAL_EXTENT_M / 1000:g} km of the airport"
+            )
     else:
         if spec.at_sample is not None:
             t = spec.at_sample * scenario.route.sample_dt
             if t > reference.duration:
                 n = int(reference.duration / scenario.route.sample_dt)
                 raise InputError(
-                    f"{scenario.source}: key {spec.key}.at_sample: {spec.at_sample} is past the end of the reference; "
+                    f"{scenario.where(spec.key + '.at_sample')}: key {spec.key}.at_sample: {spec.at_sample} is past the end of the reference; "
                     f"expected 0 to {n} (samples every {scenario.route.sample_dt:g} s)"
                 )
             smp = reference.sample(t)
@@ -172,7 +187,7 @@ def _place(scenario: Scenario, spec, airport, reference) -> Obstacle:
         else:
             if spec.at_distance > reference.length:
                 raise InputError(
-                    f"{scenario.source}: key {spec.key}.at_distance: {spec.at_distance:g} m is past the end of the "
+                    f"{scenario.where(spec.key + '.at_distance')}: key {spec.key}.at_distance: {spec.at_distance:g} m is past the end of the "
                     f"route; expected 0 to {reference.length:.0f} m"
                 )
             base, theta, _ = reference.at_length(spec.at_distance)

@@ -9,18 +9,18 @@ holds the whole scenario with every default filled in; it is written beside the 
 from __future__ import annotations
 
 import copy
-import tomllib
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from taxitest.actuation import ActuationSpec
-from taxitest.aircraft import MODEL_LOWS
+from taxitest.aircraft import MODEL_HIGHS, MODEL_LOWS
 from taxitest.errors import InputError
 from taxitest.plants.loading import LoadingSpec
 from taxitest.plants.surface import SurfaceSpec
 from taxitest.scenario import sensing_tables
 from taxitest.sensors import SensorSpec
-from taxitest.toml_input import Table, read_toml
+from taxitest.toml_input import Origin, Table, check_number, check_text, loads_toml, read_toml, where
 
 CONTROLLERS = ("mpc_cbf", "pid_cbf")
 PLANTS = ("unicycle", "jsbsim")
@@ -28,6 +28,18 @@ WIND_MODELS = ("none", "side_force", "jsbsim")
 
 PAPER_Q = [1e3, 1e3, 1e3, 1e3, 1e3, 1e3]
 PAPER_R = [1e3, 1e3]
+
+# Bounds on what a scenario may ask for; each is far beyond any real taxi run and keeps a run finite.
+LOCAL_EXTENT_M = 20_000.0  # [m] local coordinates (route.line, obstacles xy) lie within this of the airport's reference point
+MIN_LINE_M = 10.0  # [m] the shortest straight route.line (a shorter one "arrives" at its start)
+MAX_DURATION_S = 4 * 3600.0  # [s] the longest run, given or derived from the reference
+MAX_CONTROL_STEPS = 1_000_000  # rows of log.csv (duration x controller.rate_hz); about 300 MB
+MAX_OBSTACLES = 50  # each obstacle adds CBF rows to every predicted step of the MPC
+MAX_ROUTE_NODES = 2_000
+MAX_GOAL_TOLERANCE_M = 25.0  # [m] a goal is a point on a taxiway, not a region of the airport
+MAX_OBSTACLE_SPEED = 100.0  # [m/s] ground vehicles and aircraft rolling; a take-off is about 80 m/s
+MAX_NAME_CHARS = 200
+MAX_PATH_CHARS = 4_096
 
 
 @dataclass(frozen=True)
@@ -118,33 +130,43 @@ class Scenario:
     surface: SurfaceSpec = SurfaceSpec()
     loading: LoadingSpec = LoadingSpec()
     resolved: dict = field(repr=False, compare=False, default_factory=dict)
+    origin: Origin | None = field(repr=False, compare=False, default=None)
+
+    def where(self, key: str) -> str:
+        """The file or --set flag that gave a dotted key, for error messages."""
+        return where(self.origin or self.source, key)
 
 
 def load_scenario(path: str | Path, overrides: list[str] = ()) -> Scenario:
-    """Read and check a scenario file; overrides are `dotted.key=value` (TOML values) applied first."""
+    """Read and check a scenario file; overrides are `dotted.key=value` (TOML values) applied first.
+
+    An error in a value that an override gave names that --set flag, not the file."""
     path = Path(path)
     data = read_toml(path)
-    for item in overrides:
-        _apply_override(data, item, str(path))
-    return parse_scenario(data, str(path), base_dir=path.parent)
+    applied = tuple(_apply_override(data, item, str(path)) for item in overrides)
+    return parse_scenario(data, Origin(str(path), applied), base_dir=path.parent)
 
 
-def parse_scenario(data: dict, source: str, base_dir: Path | None = None) -> Scenario:
+def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = None) -> Scenario:
+    origin = source if isinstance(source, Origin) else Origin(str(source))
+    source = origin.file
     data = copy.deepcopy(data)
-    top = Table(data, source)
-    name = top.take("name", str, Path(source).stem)
+    top = Table(data, origin)
+    name = top.take("name", str, Path(source).stem, max_chars=MAX_NAME_CHARS)
     description = top.take("description", str, "")
-    duration = top.take("duration", float, 0.0, low=0.0)
-    seed = top.take("seed", int, 0, low=0)
-    goal_tolerance = top.take("goal_tolerance", float, 3.0, low=0.0)
-    airport = top.take("airport", str, "KLAF")
-    aircraft = top.take("aircraft", str, "unicycle")
+    duration = top.take("duration", float, 0.0, low=0.0, high=MAX_DURATION_S)
+    seed = top.take("seed", int, 0, low=0, high=2**32 - 1)
+    goal_tolerance = top.take("goal_tolerance", float, 3.0, low=0.01, high=MAX_GOAL_TOLERANCE_M)
+    if not top.has("airport"):
+        top.fail("airport", 'missing; expected an airport name (e.g. airport = "KLAF") or the path of an airport file')
+    airport = top.take("airport", str, max_chars=MAX_PATH_CHARS)
+    aircraft = top.take("aircraft", str, "unicycle", max_chars=MAX_PATH_CHARS)
 
     route = _route(top.table("route", required=True))
     controller = _controller(top.table("controller"))
     plant = _plant(top.table("plant"))
     disturbance = _disturbance(top.table("disturbance"))
-    obstacles = _obstacles(top.take("obstacles", list, []), source)
+    obstacles = _obstacles(top, origin)
     model = _model(top.table("model"))
     sensing = {
         "sensors": sensing_tables.parse_sensors(top.table("sensors")),
@@ -160,12 +182,19 @@ def parse_scenario(data: dict, source: str, base_dir: Path | None = None) -> Sce
     ratio = plant.rate_hz / controller.rate_hz
     if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9:
         raise InputError(
-            f"{source}: key plant.rate_hz: {plant.rate_hz} Hz is not a whole multiple of controller.rate_hz "
-            f"{controller.rate_hz} Hz; expected e.g. {controller.rate_hz * max(1, round(ratio))}"
+            f"{origin.of('plant.rate_hz')}: key plant.rate_hz: {plant.rate_hz} Hz is not a whole multiple of "
+            f"controller.rate_hz {controller.rate_hz} Hz; expected e.g. {controller.rate_hz * max(1, round(ratio))}"
         )
-    if airport and base_dir is not None and ("/" in airport or airport.endswith((".geojson", ".dat", ".xml"))):
-        candidate = (base_dir / airport).resolve()
-        airport = str(candidate) if candidate.exists() else airport
+    if duration:
+        check_run_length(origin, duration, controller.rate_hz, "duration")
+    if not airport.strip():
+        top.fail("airport", "is empty; expected an airport name (e.g. \"KLAF\") or the path of an airport file")
+    if base_dir is not None and ("/" in airport or airport.endswith((".geojson", ".dat", ".xml"))):
+        try:
+            candidate = (base_dir / airport).resolve()
+            airport = str(candidate) if candidate.exists() else airport
+        except OSError:  # e.g. a name too long for the file system: the airport loader says so
+            pass
 
     scenario = Scenario(
         name=name,
@@ -184,23 +213,30 @@ def parse_scenario(data: dict, source: str, base_dir: Path | None = None) -> Sce
         model=model,
         plots=plots,
         **sensing,
+        origin=origin,
     )
     object.__setattr__(scenario, "resolved", resolved_dict(scenario))
     return scenario
 
 
-def _pair(table: Table, name: str, default=...):
-    value = table.take(name, list, default)
-    if value is None:
-        return None
-    if len(value) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-        table.fail(name, f"expected two numbers [a, b], got {value!r}")
-    return (float(value[0]), float(value[1]))
+def check_run_length(source, duration: float, control_rate_hz: float, key: str):
+    """A run of `duration` [s] must fit MAX_DURATION_S and MAX_CONTROL_STEPS; key names what set the duration."""
+    steps = duration * control_rate_hz
+    if not (duration <= MAX_DURATION_S and steps <= MAX_CONTROL_STEPS):
+        raise InputError(
+            f"{where(source, key)}: key {key}: a run of {duration:.6g} s at {control_rate_hz:g} Hz "
+            f"({steps:.3g} control steps) is too long; expected at most {MAX_DURATION_S:g} s and "
+            f"{MAX_CONTROL_STEPS} control steps"
+        )
+
+
+def _pair(table: Table, name: str, default=..., *, low=None, high=None):
+    return table.take_numbers(name, 2, default, low=low, high=high, what="numbers [a, b]")
 
 
 def _route(t: Table) -> RouteSpec:
-    start = t.take("from", str, None)
-    goal = t.take("to", str, None)
+    start = t.take("from", str, None, max_chars=MAX_NAME_CHARS)
+    goal = t.take("to", str, None, max_chars=MAX_NAME_CHARS)
     nodes = t.take("nodes", list, None)
     line = t.take("line", list, None)
     chosen = [k for k, v in (("from/to", start or goal), ("nodes", nodes), ("line", line)) if v]
@@ -209,61 +245,81 @@ def _route(t: Table) -> RouteSpec:
     if (start is None) != (goal is None):
         t.fail("to" if goal is None else "from", "from and to go together; expected both")
     if nodes is not None:
-        if len(nodes) < 2 or not all(isinstance(n, str) for n in nodes):
-            t.fail("nodes", f"expected a list of at least two node names, got {nodes!r}")
+        if not 2 <= len(nodes) <= MAX_ROUTE_NODES or not all(isinstance(n, str) for n in nodes):
+            t.fail("nodes", f"expected a list of 2 to {MAX_ROUTE_NODES} node names, got {_short(nodes)}")
+        for i, n in enumerate(nodes):
+            check_text(n, lambda m, i=i: t.fail(f"nodes[{i}]", m), MAX_NAME_CHARS)
         nodes = tuple(nodes)
     if line is not None:
-        ok = len(line) == 2 and all(
-            isinstance(p, list) and len(p) == 2 and all(isinstance(c, (int, float)) for c in p) for p in line
-        )
-        if not ok:
-            t.fail("line", f"expected [[x0, y0], [x1, y1]] in local metres, got {line!r}")
-        line = (tuple(map(float, line[0])), tuple(map(float, line[1])))
+        line = _line(t, line)
+    allow_runways = t.take("allow_runways", list, [])
+    if len(allow_runways) > 100 or not all(isinstance(r, str) for r in allow_runways):
+        t.fail("allow_runways", f"expected a list of runway designators (strings), got {_short(allow_runways)}")
+    for i, r in enumerate(allow_runways):
+        check_text(r, lambda m, i=i: t.fail(f"allow_runways[{i}]", m), 40)
     spec = RouteSpec(
         start=start,
         goal=goal,
         nodes=nodes,
         line=line,
         speed=t.take("speed", float, 3.0, low=0.1, high=30.0),
-        turn_radius=t.take("turn_radius", float, None, low=0.5),
+        turn_radius=t.take("turn_radius", float, None, low=0.5, high=1000.0),
         max_turn_deg=t.take("max_turn_deg", float, None, low=0.0, high=179.0),
-        max_lateral_accel=t.take("max_lateral_accel", float, None, low=0.01),
-        decel=t.take("decel", float, None, low=0.01),
+        max_lateral_accel=t.take("max_lateral_accel", float, None, low=0.01, high=20.0),
+        decel=t.take("decel", float, None, low=0.01, high=20.0),
         stop_at_end=t.take("stop_at_end", bool, False),
-        allow_runways=tuple(t.take("allow_runways", list, [])),
-        sample_dt=t.take("sample_dt", float, 0.1, low=1e-3),
+        allow_runways=tuple(allow_runways),
+        sample_dt=t.take("sample_dt", float, 0.1, low=1e-3, high=10.0),
     )
     t.finish()
     return spec
 
 
+def _line(t: Table, line: list):
+    """[[x0, y0], [x1, y1]] in local metres, each within LOCAL_EXTENT_M, at least MIN_LINE_M long."""
+    if len(line) != 2 or not all(isinstance(p, list) and len(p) == 2 for p in line):
+        t.fail("line", f"expected [[x0, y0], [x1, y1]] in local metres, got {_short(line)}")
+    points = tuple(
+        tuple(check_number(c, lambda m, i=i, j=j: t.fail(f"line[{i}][{j}]", m), low=-LOCAL_EXTENT_M, high=LOCAL_EXTENT_M)
+              for j, c in enumerate(p))
+        for i, p in enumerate(line)
+    )
+    length = math.dist(points[0], points[1])
+    if not length >= MIN_LINE_M:
+        t.fail("line", f"is {length:.3g} m long; expected a straight line of at least {MIN_LINE_M:g} m")
+    return points
+
+
+def _short(value, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _controller(t: Table) -> ControllerSpec:
     kind = t.take("type", str, "mpc_cbf", choices=CONTROLLERS)
     rate_hz = t.take("rate_hz", float, 10.0, low=0.1, high=1000.0)
-    w = t.take("w", float, 8.0, low=0.01)
-    alpha_ref = _pair(t, "alpha_ref", [10.0, 10.0])
-    alpha_obs = _pair(t, "alpha_obs", [10.0, 10.0])
+    w = t.take("w", float, 8.0, low=0.01, high=100.0)
+    alpha_ref = _pair(t, "alpha_ref", [10.0, 10.0], low=0.0, high=1e4)
+    alpha_obs = _pair(t, "alpha_obs", [10.0, 10.0], low=0.0, high=1e4)
     for key, alphas in (("alpha_ref", alpha_ref), ("alpha_obs", alpha_obs)):
         if min(alphas) <= 0:
             t.fail(key, f"{list(alphas)} must be positive class-K gains; expected both > 0")
     reference_cbf = t.take("reference_cbf", bool, True)
     obstacle_cbf = t.take("obstacle_cbf", bool, True)
     horizon = t.take("horizon", int, 20, low=1, high=200)
-    q_diag = t.take("q_diag", list, list(PAPER_Q))
-    r_diag = t.take("r_diag", list, list(PAPER_R))
-    for key, vec, n, positive in (("q_diag", q_diag, 6, False), ("r_diag", r_diag, 2, True)):
-        ok = len(vec) == n and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vec)
-        if not ok or any(v < 0 or (positive and v == 0) for v in vec):
-            t.fail(key, f"expected {n} {'positive' if positive else 'non-negative'} numbers, got {vec!r}")
+    q_diag = t.take_numbers("q_diag", 6, list(PAPER_Q), low=0.0, high=1e12, what="non-negative numbers")
+    r_diag = t.take_numbers("r_diag", 2, list(PAPER_R), low=0.0, high=1e12, what="positive numbers")
+    if min(r_diag) <= 0:
+        t.fail("r_diag", f"expected 2 positive numbers, got {list(r_diag)!r}")
     discrete_cbf = t.take("discrete_cbf", bool, False)
     gamma = t.take("gamma", float, 0.2, low=1e-6, high=1.0)
-    slack_weight = t.take("slack_weight", float, 1e6, low=0.0)
+    slack_weight = t.take("slack_weight", float, 1e6, low=0.0, high=1e12)
     observer_gain = t.take("observer_gain", float, 0.0, low=0.0, high=1.0)
     obstacle_margin = t.take("obstacle_margin", float, 0.0, low=0.0, high=50.0)
     input_reference = t.take("input_reference", bool, False)
     pid = t.table("pid")
     gains = {
-        name: pid.take(name, float, default, low=0.0)
+        name: pid.take(name, float, default, low=0.0, high=1e6)
         for name, default in (
             ("k_s", 1.0), ("k_a", 0.001), ("k_pf", 1.0), ("k_if", 0.5),
             ("k_al", 1.0), ("k_t", 0.01), ("k_pt", 0.001), ("k_dt", 0.22),
@@ -287,7 +343,7 @@ def _plant(t: Table) -> PlantSpec:
 
 def _disturbance(t: Table) -> DisturbanceSpec:
     spec = DisturbanceSpec(
-        force=_pair(t, "force", [0.0, 0.0]),
+        force=_pair(t, "force", [0.0, 0.0], low=-1e7, high=1e7),
         wind_model=t.take("wind_model", str, "none", choices=WIND_MODELS),
         wind_speed=t.take("wind_speed", float, 0.0, low=0.0, high=40.0),
         wind_from_deg=t.take("wind_from_deg", float, 0.0, low=-360.0, high=360.0),
@@ -299,38 +355,45 @@ def _disturbance(t: Table) -> DisturbanceSpec:
 def _model(t: Table) -> dict[str, float]:
     """Optional overrides of the aircraft descriptor's [model] values (same names, units and lower bounds;
     the bounds' order is checked once they are applied to the descriptor's values)."""
-    values = {k: t.take(k, float, None, low=low) for k, low in MODEL_LOWS.items()}
+    values = {k: t.take(k, float, None, low=low, high=MODEL_HIGHS[k]) for k, low in MODEL_LOWS.items()}
     t.finish()
     return {k: v for k, v in values.items() if v is not None}
 
 
-def _obstacles(items: list, source: str) -> tuple[ObstacleSpec, ...]:
+def _obstacles(top: Table, source: Origin) -> tuple[ObstacleSpec, ...]:
+    items = top.take("obstacles", list, [])
+    if len(items) > MAX_OBSTACLES:
+        top.fail("obstacles", f"{len(items)} obstacles are too many; expected at most {MAX_OBSTACLES}")
     specs = []
     for i, item in enumerate(items):
         key = f"obstacles[{i}]"
         t = Table(item, source, key)
-        at_sample = t.take("at_sample", int, None, low=0)
-        at_distance = t.take("at_distance", float, None, low=0.0)
-        xy = _pair(t, "xy", None)
+        at_sample = t.take("at_sample", int, None, low=0, high=10**7)
+        at_distance = t.take("at_distance", float, None, low=0.0, high=1e5)
+        xy = _pair(t, "xy", None, low=-LOCAL_EXTENT_M, high=LOCAL_EXTENT_M)
         latlon = _pair(t, "latlon", None)
-        given = (("at_sample", at_sample), ("at_distance", at_distance), ("xy", xy), ("latlon", latlon))
-        placements = [k for k, v in given if v is not None]
+        if latlon is not None and not (abs(latlon[0]) <= 90.0 and abs(latlon[1]) <= 180.0):
+            t.fail("latlon", f"{list(latlon)} is not a position; expected [lat, lon] in degrees, |lat| ≤ 90, |lon| ≤ 180")
+        placements = [k for k, v in (("at_sample", at_sample), ("at_distance", at_distance), ("xy", xy), ("latlon", latlon)) if v is not None]
         if len(placements) != 1:
-            t.fail("at_sample", "place the obstacle with exactly one of at_sample, at_distance, xy, latlon; "
-                   f"got {', '.join(placements) or 'none'}")
-        offset = t.take("offset", float, 0.0)
+            t.fail("at_sample", f"place the obstacle with exactly one of at_sample, at_distance, xy, latlon; got {', '.join(placements) or 'none'}")
+        offset = t.take("offset", float, 0.0, low=-1000.0, high=1000.0)
         if offset and xy is not None or offset and latlon is not None:
             t.fail("offset", "offset applies to at_sample / at_distance placements only")
+        velocity = _pair(t, "velocity", [0.0, 0.0], low=-MAX_OBSTACLE_SPEED, high=MAX_OBSTACLE_SPEED)
+        if math.hypot(*velocity) > MAX_OBSTACLE_SPEED:
+            t.fail("velocity", f"{list(velocity)} is {math.hypot(*velocity):.4g} m/s; expected at most "
+                               f"{MAX_OBSTACLE_SPEED:g} m/s")
         specs.append(
             ObstacleSpec(
-                name=t.take("name", str, f"obstacle{i + 1}"),
+                name=t.take("name", str, f"obstacle{i + 1}", max_chars=MAX_NAME_CHARS),
                 at_sample=at_sample,
                 at_distance=at_distance,
                 offset=offset,
                 xy=xy,
                 latlon=latlon,
-                velocity=_pair(t, "velocity", [0.0, 0.0]),
-                safe_distance=t.take("safe_distance", float, 10.0, low=0.01),
+                velocity=velocity,
+                safe_distance=t.take("safe_distance", float, 10.0, low=0.01, high=500.0),
                 key=key,
             )
         )
@@ -397,27 +460,47 @@ def _resolved(s: Scenario) -> dict:
     }
 
 
-def _apply_override(data: dict, item: str, source: str):
-    """Apply `a.b.c=value` to the raw scenario data; value is read as TOML, else as a bare string."""
-    if "=" not in item:
-        raise InputError(f"--set {item!r}: expected dotted.key=value")
-    key, text = item.split("=", 1)
+def _apply_override(data: dict, item: str, source: str) -> tuple[str, str]:
+    """Apply `a.b.c=value` (or `obstacles[1].xy=...`) to the raw scenario data; value is read as TOML,
+    else as a bare string. Returns (dotted key, item) for the Origin that blames errors on this flag."""
+    key, sep, text = item.partition("=")
     key = key.strip()
-    try:
-        value = tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = text
     parts = key.split(".")
+    if not sep or not all(p.strip() for p in parts):
+        raise InputError(f"--set {item!r}: expected dotted.key=value")
+    flag = f"--set {item}"
+    check_text(item, lambda m: _fail_flag(flag, m), MAX_PATH_CHARS)
+    if "\n" in text or "\r" in text:
+        raise InputError(f"{flag!r}: the value spans lines; expected one line")
+    try:
+        value = loads_toml(f"v = {text}", flag)["v"]
+    except InputError as exc:
+        if "not valid TOML" not in str(exc):
+            raise
+        value = text
     node = data
-    for part in parts[:-1]:
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
         if part.endswith("]") and "[" in part:
             name, index = part[:-1].split("[", 1)
             seq = node.get(name)
             if not isinstance(seq, list) or not index.isdigit() or int(index) >= len(seq):
-                raise InputError(f"--set {key}: {source} has no {name}[{index}]")
+                raise InputError(f"{flag}: {source} has no {name}[{index}]")
+            if last:
+                seq[int(index)] = value
+                break
             node = seq[int(index)]
+            if not isinstance(node, dict):
+                raise InputError(f"{flag}: {name}[{index}] is not a table in {source}")
             continue
+        if last:
+            node[part] = value
+            break
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
-            raise InputError(f"--set {key}: {part} is not a table in {source}")
-    node[parts[-1]] = value
+            raise InputError(f"{flag}: {part} is not a table in {source}")
+    return key, item
+
+
+def _fail_flag(flag: str, message: str):
+    raise InputError(f"{flag[:200]!r}: {message}")

@@ -8,7 +8,7 @@ from taxitest.errors import InputError
 from taxitest.scenario.schema import load_scenario, parse_scenario
 from taxitest.scenario.toml_writer import dumps
 
-MINIMAL = {"route": {"from": "Hangar 05", "to": "RWY 28"}}
+MINIMAL = {"airport": "KLAF", "route": {"from": "Hangar 05", "to": "RWY 28"}}
 
 
 def _error(data) -> str:
@@ -29,7 +29,7 @@ def test_defaults_are_filled_in_and_written_back():
 
 
 def test_typo_names_the_nearest_key():
-    message = _error({"route": {"from": "A", "to": "B", "sped": 3.0}})
+    message = _error({**MINIMAL, "route": {"from": "A", "to": "B", "sped": 3.0}})
     assert "route.sped" in message and "'speed'" in message
 
 
@@ -45,7 +45,7 @@ def test_wrong_type():
 
 def test_out_of_range_value():
     message = _error({**MINIMAL, "controller": {"w": -1.0}})
-    assert "controller.w" in message and "≥" in message
+    assert "controller.w" in message and "out of range" in message and "0.01 to 100" in message
 
 
 def test_bad_choice_lists_the_valid_ones():
@@ -54,12 +54,12 @@ def test_bad_choice_lists_the_valid_ones():
 
 
 def test_missing_route():
-    assert "route" in _error({})
+    assert "route" in _error({"airport": "KLAF"})
 
 
 def test_route_needs_exactly_one_form():
-    assert "exactly one" in _error({"route": {"from": "A", "to": "B", "line": [[0, 0], [1, 0]]}})
-    assert "from and to go together" in _error({"route": {"from": "A"}})
+    assert "exactly one" in _error({**MINIMAL, "route": {"from": "A", "to": "B", "line": [[0, 0], [1, 0]]}})
+    assert "from and to go together" in _error({**MINIMAL, "route": {"from": "A"}})
 
 
 def test_obstacle_needs_one_placement():
@@ -79,7 +79,7 @@ def test_plant_rate_must_be_multiple_of_control_rate():
 
 def test_overrides_apply_before_checking(tmp_path):
     path = tmp_path / "s.toml"
-    path.write_text('[route]\nfrom = "A"\nto = "B"\n[[obstacles]]\nat_sample = 10\n')
+    path.write_text('airport = "KLAF"\n[route]\nfrom = "A"\nto = "B"\n[[obstacles]]\nat_sample = 10\n')
     s = load_scenario(path, ["controller.horizon=33", "route.speed=2.5", "obstacles[0].offset=4"])
     assert s.controller.horizon == 33 and s.route.speed == 2.5 and s.obstacles[0].offset == 4.0
     with pytest.raises(InputError, match="controller.horizn"):
