@@ -1,17 +1,28 @@
 """The `taxitest` command: sub-commands, and the one place where errors become exit codes.
 
-Bad input (InputError) prints one line `taxitest: error: ...` and exits 2, with no traceback.
+Exit codes (the README lists them too):
+  0  success; for a run: it reached its goal with both safety conditions held at every plant step
+  1  a run that failed: unsafe, missed its goal, stopped early (timeout, plant stopped, a value not
+     finite, an OS error such as a full disk: "io_error"), or was interrupted (Ctrl-C or SIGTERM,
+     wherever they arrive: building, running, plotting); also a fault outside a run (RunFault, an OS
+     error like a full disk)
+  2  bad input: one line `taxitest: error: ...` naming the file, key, flag or value, no traceback
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
 import warnings
 
-from taxitest.errors import EXIT_BAD_INPUT, InputError, InputWarning
+from taxitest.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED, InputError, InputWarning, RunFault
+from taxitest.interrupts import terminate_like_interrupt
+
+# OS errors that are faults of the machine, not of what the user typed
+FAULT_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG, errno.ENOMEM}
 
 # Sub-command modules under taxitest.commands, each with add_parser(subparsers) that sets func.
 COMMANDS = ("airport", "plan", "run", "batch", "compare", "mismatch", "calibrate", "serve", "hil_client")
@@ -55,22 +66,30 @@ def _with_warnings(func, args):
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return int(_with_warnings(args.func, args) or 0)
-    except InputError as exc:
-        print(f"taxitest: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("taxitest: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # the reader of our output went away (e.g. `| head`): point stdout at /dev/null so the
-        # interpreter's final flush does not fail again
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 0
-    except OSError as exc:  # e.g. --out names a file or a folder we may not write
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"taxitest: error: {where}{exc.strerror or exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    for stream in (sys.stdout, sys.stderr):  # a path or name that cannot be printed is escaped, not a crash
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            reconfigure(errors="backslashreplace")
+    with terminate_like_interrupt():
+        try:
+            args = build_parser().parse_args(argv)
+            return int(_with_warnings(args.func, args) or 0)
+        except InputError as exc:
+            print(f"taxitest: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except RunFault as exc:
+            print(f"taxitest: error: {exc}", file=sys.stderr)
+            return EXIT_RUN_FAILED
+        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (taxitest.interrupts.Terminated)
+            print(f"taxitest: {str(exc) or 'interrupted'}", file=sys.stderr)
+            return EXIT_RUN_FAILED
+        except BrokenPipeError:
+            # the reader of our output went away (e.g. `| head`): point stdout at /dev/null so the
+            # interpreter's final flush does not fail again (run and batch keep their verdict's code)
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            return 0
+        except OSError as exc:  # e.g. --out names a file or a folder we may not write; a full disk
+            where = f"{exc.filename}: " if exc.filename else ""
+            print(f"taxitest: error: {where}{exc.strerror or exc}", file=sys.stderr)
+            return EXIT_RUN_FAILED if exc.errno in FAULT_ERRNOS else EXIT_BAD_INPUT

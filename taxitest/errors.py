@@ -1,4 +1,10 @@
-"""Errors that reach the user as one line and an exit code, never a traceback."""
+"""Errors that reach the user as one line and an exit code, never a traceback.
+
+Exit codes of every command: 0 success (a run reached its goal safely); 1 a run that failed, was
+unsafe, stopped early (timeout, plant stopped, a value not finite, an OS error such as a full disk,
+Ctrl-C or SIGTERM) or a fault outside the run; 2 bad input (a file, key, value or argument; one line
+naming it).
+"""
 
 EXIT_OK = 0
 EXIT_RUN_FAILED = 1
@@ -26,6 +32,14 @@ def warn_input(message: str) -> None:
     import warnings
 
     warnings.warn(" ".join(str(message).split()), InputWarning, stacklevel=2)
+
+
+class RunFault(Exception):
+    """A fault that is not the user's input, outside the loop (e.g. metrics.json cannot be written
+    on a full disk). One line naming the file; the CLI exits with EXIT_RUN_FAILED."""
+
+    def __init__(self, message: str):
+        super().__init__(" ".join(str(message).split()))
 
 
 def nearest_choice(word: str, choices) -> str | None:

@@ -3,17 +3,27 @@
 results/<run>/ holds scenario.toml (resolved, every default filled in; it runs again as it is),
 log.csv (one row per control step), metrics.json, and the plots. A run that stops early keeps
 what it logged and says where it stopped.
+
+The verdict comes from this run alone: the run holds an exclusive lock on its folder while it writes
+there (taxitest.results_folder: a second run into it is refused), removes whatever an earlier run left,
+and computes its metrics from the rows its own recorder wrote (kept in memory as written), never by
+reading back a file. metrics.json and error.txt are written atomically, with Ctrl-C and SIGTERM held
+back until they are, so a run with a log always has its metrics.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from taxitest.errors import RunFault
+from taxitest.interrupts import deferred
 from taxitest.metrics import compute_metrics, is_safe
 from taxitest.progress import ProgressBar
-from taxitest.recorder import CsvRecorder, read_log
+from taxitest.recorder import CsvRecorder
+from taxitest.results_folder import ResultsFolder, write_file
 from taxitest.runner import Loop, Outcome
 from taxitest.scenario.build import RunParts, build_controller, build_parts, build_plant, build_sensing
 from taxitest.scenario.schema import Scenario
@@ -32,34 +42,109 @@ class RunResult:
         """Reached the goal with both safety conditions held at every plant step."""
         return bool(self.metrics["reached_goal"]) and is_safe(self.metrics)
 
+    def verdict(self) -> str:
+        """One line: "ok", or "FAILED: " and why (how the run ended, and what was unsafe)."""
+        if self.ok:
+            return "ok"
+        m, o = self.metrics, self.outcome
+        why = []
+        if not m["reached_goal"]:
+            reason = " ".join(o.reason.split())
+            why.append(f"{o.status} at t = {o.stopped_at:.1f} s" + (f" ({reason})" if reason else ""))
+        if not is_safe(m):
+            why.append("unsafe: " + unsafe_text(m))
+        return "FAILED: " + "; ".join(why)
+
+
+def unsafe_text(m: dict) -> str:
+    """What broke the safety conditions, from a run's metrics."""
+    parts = []
+    if m.get("min_h_ref") is None:
+        parts.append("no h_ref was logged")
+    elif m["min_h_ref"] < 0:
+        parts.append(f"min h_ref {m['min_h_ref']:.3g} < 0")
+    if m.get("obstacles") and (m.get("min_h_obs") is None or m["min_h_obs"] < 0):
+        parts.append("no h_obs was logged" if m.get("min_h_obs") is None else f"min h_obs {m['min_h_obs']:.3g} < 0")
+    if m.get("nonfinite_barrier_steps"):
+        parts.append(f"{m['nonfinite_barrier_steps']} control steps with a barrier value that is not finite")
+    if m.get("time_in_violation_s"):
+        parts.append(f"{m['time_in_violation_s']:.2f} s in violation")
+    if m.get("status") == "non_finite":
+        parts.append("a value was not finite")
+    return ", ".join(parts) or "not shown safe"
+
+
+def check_scenario(scenario: Scenario) -> str:
+    """Build every part of a run (airport, route, reference, obstacles, plant, controller) without
+    running it or writing anything; a one-line summary. Bad input raises InputError as a run would."""
+    parts = build_parts(scenario)
+    plant, _ = build_sensing(parts, build_plant(parts))
+    try:
+        controller = build_controller(parts)
+    finally:
+        _close_plant(plant)
+    steps = math.ceil(parts.duration / controller.dt)
+    route = f"{len(parts.route.names)} nodes, " if parts.route is not None else "a straight line, "
+    return (f"{scenario.name}: ok: {route}{parts.reference.length:.0f} m, reference {parts.reference.duration:.1f} s, "
+            f"run at most {parts.duration:.1f} s ({steps} control steps), {len(parts.obstacles)} obstacles, "
+            f"{scenario.controller.kind} on {scenario.plant.kind}")
+
 
 def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, progress: bool | None = None,
-                 plots: bool | None = None) -> RunResult:
+                 plots: bool | None = None, label: str | None = None) -> RunResult:
+    """Run a scenario into out_dir. label: what the progress bar says (e.g. "run 3/11 name")."""
     parts = build_parts(scenario)
-    plant, measure = build_sensing(parts, build_plant(parts))
-    controller = build_controller(parts)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "scenario.toml").write_text(dumps(scenario.resolved))
-    recorder = CsvRecorder(out_dir / "log.csv")
-    show_bar = ProgressBar.wanted() if progress is None else progress
-    bar = ProgressBar(parts.duration, scenario.name) if show_bar else None
-    loop = Loop(
-        plant=plant, controller=controller, monitor=parts.monitor, start=parts.start, duration=parts.duration,
-        goal=parts.goal, goal_tolerance=scenario.goal_tolerance, info=parts.info, sinks=sinks, on_step=recorder,
-        pacer=pacer, progress=bar, earliest_goal_time=0.5 * parts.reference.duration, measure=measure,
-    )
+    with ResultsFolder(out_dir) as folder:
+        folder.clear()
+        out = folder.path
+        plant, measure = build_sensing(parts, build_plant(parts))
+        try:
+            controller = build_controller(parts)
+            _write(out / "scenario.toml", dumps(scenario.resolved), "the run did not start")
+        except BaseException:
+            _close_plant(plant)
+            raise
+        recorder = CsvRecorder(out / "log.csv")
+        wanted = ProgressBar.wanted() if progress is None else progress
+        bar = ProgressBar(parts.reference.length, label or scenario.name) if wanted else None
+        loop = Loop(
+            plant=plant, controller=controller, monitor=parts.monitor, start=parts.start, duration=parts.duration,
+            goal=parts.goal, goal_tolerance=scenario.goal_tolerance, info=parts.info, sinks=sinks, on_step=recorder,
+            pacer=pacer, progress=bar, earliest_goal_time=0.5 * parts.reference.duration, measure=measure,
+        )
+        try:
+            outcome = loop.run()
+        except KeyboardInterrupt as exc:  # arrived while the loop was closing its sinks
+            outcome = Outcome("interrupted", loop._t, str(exc) or "interrupted by the user")
+        with deferred():
+            outcome = _finish(outcome, recorder, plant, bar)
+            metrics = _metrics(scenario, parts, recorder, outcome, controller.dt)
+            what = f"the run ended as {outcome.status}"
+            _write(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n", what)
+            if outcome.traceback:
+                _write(out / "error.txt", outcome.traceback, what)
+        if (scenario.plots if plots is None else plots) and recorder.rows_written and outcome.status != "interrupted":
+            _plot(out, recorder.columns(), parts, scenario, metrics)
+    return RunResult(out, outcome, metrics, parts)
+
+
+def _finish(outcome: Outcome, recorder: CsvRecorder, plant, bar) -> Outcome:
+    """Close the log, the plant and the bar; a log that cannot be completed makes the run an io_error."""
     try:
-        outcome = loop.run()
-    finally:
         recorder.close()
+    except OSError as exc:
+        if outcome.status != "io_error":
+            outcome = Outcome("io_error", outcome.stopped_at, f"{exc.filename}: {exc.strerror}",
+                              wall_s=outcome.wall_s)
+    finally:
+        _close_plant(plant)
         if bar is not None:
-            bar.close()
-        close = getattr(plant, "close", None)
-        if close is not None:
-            close()
-    log = read_log(out_dir / "log.csv") if recorder.rows else {}
-    metrics = compute_metrics(log, asdict(outcome), controller.dt)
+            bar.finish(outcome.status == "reached_goal")
+    return outcome
+
+
+def _metrics(scenario: Scenario, parts: RunParts, recorder: CsvRecorder, outcome: Outcome, dt: float) -> dict:
+    metrics = compute_metrics(recorder.columns(), asdict(outcome), dt, obstacles=len(parts.obstacles))
     metrics["scenario"] = scenario.name
     metrics["plant"] = scenario.plant.kind
     metrics["controller"] = scenario.controller.kind
@@ -68,12 +153,30 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
         metrics["route_nodes"] = list(parts.route.names)
     metrics["route_length_m"] = parts.reference.length
     metrics["reference_duration_s"] = parts.reference.duration
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float) + "\n")
-    if outcome.traceback:
-        (out_dir / "error.txt").write_text(outcome.traceback)
-    if (scenario.plots if plots is None else plots) and log:
-        from taxitest.plotting.run_plots import plot_run
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in metrics.items()}
 
-        plot_run(out_dir, log, parts.reference, parts.obstacles, scenario.controller.w, parts.airport,
+
+def _plot(out: Path, log: dict, parts: RunParts, scenario: Scenario, metrics: dict):
+    from taxitest.plotting.run_plots import plot_run
+
+    kept = f"{out}/log.csv and metrics.json are complete (status {metrics['status']}, safe: {metrics['safe']})"
+    try:
+        plot_run(out, log, parts.reference, parts.obstacles, scenario.controller.w, parts.airport,
                  title=f"{scenario.controller.kind} on {scenario.plant.kind}")
-    return RunResult(out_dir, outcome, metrics, parts)
+    except KeyboardInterrupt as exc:
+        raise type(exc)(f"{str(exc) or 'interrupted'} while plotting; {kept}") from None
+    except OSError as exc:
+        raise RunFault(f"{exc.filename or out}: cannot write a plot: {exc.strerror}; {kept}") from None
+
+
+def _write(path: Path, text: str, context: str):
+    try:
+        write_file(path, text)
+    except OSError as exc:
+        raise RunFault(f"{exc.filename}: cannot write: {exc.strerror}; {context}") from None
+
+
+def _close_plant(plant):
+    close = getattr(plant, "close", None)
+    if close is not None:
+        close()

@@ -1,4 +1,11 @@
-"""Metrics of a run, computed from its record (log.csv columns) and its outcome, apart from the run."""
+"""Metrics of a run, computed from its record (log.csv columns) and its outcome, apart from the run.
+
+The verdict is strict: a run is safe only when every logged control step carries a finite h_ref (and,
+when the scenario has obstacles, a finite h_obs), every one of them is ≥ 0, no plant step was in
+violation, and the run did not stop on a value that is not finite. A missing or NaN barrier value is
+unsafe, never skipped. "No obstacles" comes from the scenario (the `obstacles` count), never from an
+empty column: `min_h_obs` is None only when there were none.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +14,9 @@ import math
 import numpy as np
 
 
-def compute_metrics(log: dict[str, list], outcome: dict, dt_control: float) -> dict:
-    """log: columns of log.csv; outcome: {status, stopped_at, reason, time_to_goal, wall_s}."""
+def compute_metrics(log: dict[str, list], outcome: dict, dt_control: float, *, obstacles: int) -> dict:
+    """log: columns of log.csv; outcome: {status, stopped_at, reason, time_to_goal, wall_s};
+    obstacles: how many obstacles the scenario has (the safety monitor's)."""
     n = len(log.get("t", []))
 
     def col(name):
@@ -24,19 +32,25 @@ def compute_metrics(log: dict[str, list], outcome: dict, dt_control: float) -> d
     u_f, u_tau = col("u_F"), col("u_tau")
     simulated = float(outcome.get("stopped_at", 0.0))
     wall = float(outcome.get("wall_s", 0.0))
+    missing = ~np.isfinite(h_ref)
+    if obstacles:
+        missing |= ~np.isfinite(h_obs)
     metrics = {
         "status": outcome.get("status"),
         "reason": outcome.get("reason", ""),
         "reached_goal": outcome.get("status") == "reached_goal",
+        "safe": False,  # set below, from the values above it
         "time_to_goal_s": outcome.get("time_to_goal"),
         "stopped_at_s": simulated,
         "control_steps": n,
+        "obstacles": int(obstacles),
         "rms_cross_track_m": _rms(cross),
         "max_cross_track_m": _max(np.abs(cross)),
         "rms_tracking_error_m": _rms(err),
         "max_tracking_error_m": _max(err),
         "min_h_ref": _min(h_ref),
-        "min_h_obs": _min(h_obs),
+        "min_h_obs": _min(h_obs) if obstacles else None,
+        "nonfinite_barrier_steps": int(np.count_nonzero(missing)),
         "time_in_violation_s": float(np.nansum(col("violation_s"))) if n else 0.0,
         "solve_ms_median": _pct(solve, 50),
         "solve_ms_p95": _pct(solve, 95),
@@ -53,13 +67,29 @@ def compute_metrics(log: dict[str, list], outcome: dict, dt_control: float) -> d
             values = col(raw)
             metrics[f"{raw[4:]}_mean"] = _mean(np.abs(values))
             metrics[f"{raw[4:]}_max"] = _max(np.abs(values))
+    metrics["safe"] = is_safe(metrics)
     return metrics
 
 
 def is_safe(metrics: dict) -> bool:
-    """Both safety conditions held at every plant step."""
-    h_ref, h_obs = metrics.get("min_h_ref"), metrics.get("min_h_obs")
-    return (h_ref is None or h_ref >= 0) and (h_obs is None or h_obs >= 0)
+    """Both safety conditions held at every plant step, and every value that says so is there and finite.
+
+    Anything missing (no h_ref, an unknown obstacle count, a NaN barrier value) is not safe."""
+    h_ref, h_obs, obstacles = metrics.get("min_h_ref"), metrics.get("min_h_obs"), metrics.get("obstacles")
+    if not _number(h_ref) or not h_ref >= 0:
+        return False
+    if not isinstance(obstacles, int) or isinstance(obstacles, bool) or obstacles < 0:
+        return False
+    if obstacles and (not _number(h_obs) or not h_obs >= 0):
+        return False
+    if metrics.get("nonfinite_barrier_steps") != 0 or metrics.get("status") == "non_finite":
+        return False
+    violation = metrics.get("time_in_violation_s")
+    return _number(violation) and violation == 0
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _clean(a):

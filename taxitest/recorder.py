@@ -1,11 +1,22 @@
-"""Writes a run's results folder as it goes: log.csv one row per control step, flushed every row,
-so a run that stops early keeps everything it logged.
+"""Writes a run's log.csv as it goes, one row per control step, and keeps the rows it wrote.
+
+Rows are written whole: each row is formatted into one string and rows go to the file in batches,
+at the latest FLUSH_INTERVAL_S of wall time after they were logged and always when the recorder is
+closed. A run killed outright keeps every row up to its last flush; a write that fails (a full disk)
+is cut back to the last complete row and raised as an OSError naming log.csv.
+
+The recorder also keeps, in memory, the values of the rows it wrote, exactly as written (parsed back
+from the text); the run's metrics come from these, never from whatever file is at the path later.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import math
+import os
+import time
+from array import array
 from pathlib import Path
 
 from taxitest.interfaces import StepRecord
@@ -15,53 +26,152 @@ BASE_COLUMNS = (
     "x_ref", "y_ref", "theta_ref", "h_ref", "h_obs_min", "h_ref_min_hold", "h_obs_min_hold", "violation_s",
     "cross_track", "tracking_error", "solve_ms", "status", "feasible", "slack", "correction", "active",
 )
+TEXT_COLUMNS = ("status", "active")
+FLUSH_INTERVAL_S = 0.5  # [s] wall time a logged row may wait in memory before it is written
+FLUSH_BYTES = 1 << 16  # rows are written at the latest when this many bytes wait
 
 
 class CsvRecorder:
-    """Call as on_step(record, stats) from the loop; raw plant values become raw_<name> columns."""
+    """Call as on_step(record, stats) from the loop; raw plant values become raw_<name> columns.
 
-    def __init__(self, path: Path):
+    An empty cell is a value that is not finite (NaN; h_obs_min without obstacles is +inf, also empty)."""
+
+    def __init__(self, path: Path, flush_interval: float = FLUSH_INTERVAL_S):
         self.path = Path(path)
         self.path.unlink(missing_ok=True)  # a log left by an earlier run in this folder must not pass for this one
-        self._fh = None
-        self._writer = None
+        self.flush_interval = flush_interval
+        self._fd: int | None = None
         self._raw_keys: list[str] = []
-        self.rows = 0
+        self._header: list[str] = []
+        self._pending: list[bytes] = []
+        self._pending_bytes = 0
+        self._last_flush = time.monotonic()
+        self._line = io.StringIO()
+        self._writer = csv.writer(self._line, lineterminator="\n")
+        self._values: dict[str, array | list] = {}
+        self.rows = 0  # rows logged
+        self.rows_written = 0  # rows in the file, whole
 
     def __call__(self, record: StepRecord, stats) -> None:
-        if self._writer is None:
-            self._raw_keys = sorted(k for k, v in record.raw.items() if isinstance(v, (int, float, str, bool)))
-            self._fh = open(self.path, "w", newline="")
-            self._writer = csv.writer(self._fh)
-            self._writer.writerow(list(BASE_COLUMNS) + [f"raw_{k}" for k in self._raw_keys])
+        if self._fd is None:
+            self._open(record)
         x, u, info = record.x, record.u, record.info
         e = x if record.x_est is None else record.x_est  # what the controller saw
         row = [
             record.t, x[0], x[1], x[2], x[3], x[4], x[5], math.hypot(x[2], x[3]),
             e[0], e[1], e[4], math.hypot(e[2], e[3]), u[0], u[1],
-            record.p_ref[0], record.p_ref[1], record.theta_ref, record.h_ref, _finite(record.h_obs_min),
-            stats.h_ref_min, _finite(stats.h_obs_min), stats.violation_s,
+            record.p_ref[0], record.p_ref[1], record.theta_ref, record.h_ref, record.h_obs_min,
+            stats.h_ref_min, stats.h_obs_min, stats.violation_s,
             record.cross_track, math.hypot(x[0] - record.p_ref[0], x[1] - record.p_ref[1]),
             info.solve_ms, info.status, int(info.feasible), info.slack, info.correction, " ".join(info.active),
         ]
         row += [record.raw.get(k, "") for k in self._raw_keys]
-        self._writer.writerow([_fmt(v) for v in row])
-        self._fh.flush()
+        cells = [_fmt(v) for v in row]
+        self._line.seek(0)
+        self._line.truncate()
+        self._writer.writerow(cells)
+        line = self._line.getvalue().encode("utf-8", "replace")
+        for name, cell in zip(self._header, cells):
+            self._keep(name, cell)
+        self._pending.append(line)
+        self._pending_bytes += len(line)
         self.rows += 1
+        if self._pending_bytes >= FLUSH_BYTES or time.monotonic() - self._last_flush >= self.flush_interval:
+            self.flush()
+
+    def _open(self, record: StepRecord):
+        self._raw_keys = sorted(k for k, v in record.raw.items() if isinstance(v, (int, float, str, bool)))
+        self._header = list(BASE_COLUMNS) + [f"raw_{k}" for k in self._raw_keys]
+        for name in self._header:
+            numeric = name not in TEXT_COLUMNS and not isinstance(record.raw.get(name[4:]), str)
+            self._values[name] = array("d") if numeric else []
+        try:
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0), 0o644)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, str(self.path)) from None
+        self._line.seek(0)
+        self._line.truncate()
+        self._writer.writerow(self._header)
+        self._write_all([self._line.getvalue().encode("utf-8")], count_rows=False)
+
+    def _keep(self, name: str, cell: str):
+        column = self._values[name]
+        if isinstance(column, array):
+            try:
+                column.append(float(cell) if cell != "" else math.nan)
+            except ValueError:  # a raw value that turned out to be text: keep the column as text from here
+                self._values[name] = [_fmt(v) for v in column] + [cell]
+        else:
+            column.append(cell)
+
+    def flush(self):
+        """Write the waiting rows; on an OS error the file keeps every whole row written before it."""
+        self._last_flush = time.monotonic()
+        if self._pending and self._fd is not None:
+            pending, self._pending, self._pending_bytes = self._pending, [], 0
+            self._write_all(pending, count_rows=True)
+
+    def _write_all(self, lines: list[bytes], count_rows: bool):
+        data = b"".join(lines)
+        done = 0
+        try:
+            while done < len(data):
+                done += os.write(self._fd, data[done:])
+        except OSError as exc:
+            whole, kept = 0, 0
+            for line in lines:
+                if whole + len(line) > done:
+                    break
+                whole += len(line)
+                kept += 1
+            size = os.lseek(self._fd, 0, os.SEEK_CUR) - done + whole
+            try:
+                os.ftruncate(self._fd, size)  # cut a partial row; freeing space works on a full disk
+                os.lseek(self._fd, size, os.SEEK_SET)
+            except OSError:
+                pass
+            if count_rows:
+                self.rows_written += kept
+            self._drop_unwritten()
+            raise OSError(exc.errno, exc.strerror, str(self.path)) from None
+        if count_rows:
+            self.rows_written += len(lines)
+
+    def _drop_unwritten(self):
+        """After a failed write, the kept values are cut to the rows that are in the file."""
+        for name, column in self._values.items():
+            del column[self.rows_written:]
+        self._pending, self._pending_bytes = [], 0
+
+    def columns(self) -> dict[str, list]:
+        """The rows in the file as columns, as read_log() would read them (numbers as floats, empty as NaN)."""
+        out = {}
+        for name, column in self._values.items():
+            values = list(column[: self.rows_written])
+            if not isinstance(column, array) and name not in TEXT_COLUMNS:
+                try:
+                    values = [float(v) if v != "" else math.nan for v in values]
+                except ValueError:
+                    pass
+            out[name] = values
+        return out
 
     def close(self):
-        if self._fh is not None:
-            self._fh.close()
+        """Write what waits and close the file (raises OSError naming the file when the write fails)."""
+        if self._fd is None:
+            return
+        try:
+            self.flush()
+        finally:
+            os.close(self._fd)
+            self._fd = None
 
 
-def _finite(v: float) -> float:
-    return v if math.isfinite(v) else float("nan")
-
-
-def _fmt(v):
+def _fmt(v) -> str:
+    """A cell: floats with 9 significant digits, a value that is not finite as an empty cell."""
     if isinstance(v, float):
-        return "" if math.isnan(v) else f"{v:.9g}"
-    return v
+        return f"{v:.9g}" if math.isfinite(v) else ""
+    return "" if v is None else str(v)
 
 
 def read_log(path: Path) -> dict[str, list]:

@@ -1,7 +1,10 @@
 """The multi-rate closed loop: the plant at its own rate, the controller at its own, zero-order hold between.
 
 The runner only composes parts through their interfaces (taxitest.interfaces): it does not know which
-plant or controller it drives. Safety is judged on the plant's states at every plant step.
+plant or controller it drives. Safety is judged on the plant's states at every plant step; a state,
+command or barrier value that is not finite is a violation and stops the run ("non_finite"). An OS
+error (a full disk under the log) stops it as "io_error"; Ctrl-C and SIGTERM as "interrupted". Every
+way out keeps the rows logged so far.
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ from taxitest.safety_monitor import SafetyMonitor
 
 @dataclass
 class Outcome:
-    """How a run ended. status: reached_goal | timeout | plant_stopped | error | interrupted."""
+    """How a run ended. status: reached_goal | timeout | plant_stopped | non_finite | io_error | error |
+    interrupted."""
 
     status: str
     stopped_at: float  # simulated time [s]
@@ -34,9 +38,10 @@ class Outcome:
 class StepStats:
     """Safety over the plant steps of one control interval (the hold); each plant state counted once."""
 
-    h_ref_min: float = math.inf
-    h_obs_min: float = math.inf
-    violation_s: float = 0.0
+    h_ref_min: float = math.inf  # [m²]; NaN when a value was not finite
+    h_obs_min: float = math.inf  # [m²]; +inf when the scenario has no obstacles, NaN when a value was not finite
+    violation_s: float = 0.0  # [s] plant steps unsafe or not finite, times the plant step
+    finite: bool = True  # every position and barrier value of the hold was finite
 
 
 @dataclass
@@ -52,7 +57,7 @@ class Loop:
     sinks: Sequence[Sink] = ()
     on_step: Callable[[StepRecord, StepStats], None] | None = None  # the recorder
     pacer: object | None = None  # has wait_until(t_sim)
-    progress: Callable[[float], None] | None = None
+    progress: Callable[[float, float], None] | None = None  # called with t [s] and the route progress s [m]
     earliest_goal_time: float = 0.0  # [s] the goal counts only after this (a route may pass near its end)
     measure: Callable[[float, PlantState], np.ndarray] | None = None  # what the controller sees; None: the truth
     _t: float = field(default=0.0, init=False)
@@ -63,10 +68,13 @@ class Loop:
             sink.start(self.info)
         try:
             outcome = self._loop()
+        except OSError as exc:  # a full disk under the log, a vanished folder: a fault, not bad input
+            where = f"{exc.filename}: " if exc.filename else ""
+            outcome = Outcome("io_error", self._t, f"{where}{exc.strerror or exc}", traceback=traceback.format_exc())
         except Exception as exc:  # noqa: BLE001 - a failing part must not lose the log
             outcome = Outcome("error", self._t, f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
-        except KeyboardInterrupt:  # Ctrl-C: stop, and keep what was logged
-            outcome = Outcome("interrupted", self._t, "interrupted by the user")
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (taxitest.interrupts): stop, keep what was logged
+            outcome = Outcome("interrupted", self._t, str(exc) or "interrupted by the user")
         finally:
             for sink in self.sinks:
                 sink.close()
@@ -79,6 +87,8 @@ class Loop:
         state = plant.reset(self.start)
         if state.status:
             return Outcome("plant_stopped", state.t, state.status)
+        if not np.all(np.isfinite(state.x)):
+            return Outcome("non_finite", state.t, "the plant's initial state is not finite (NaN or inf)")
         n_steps = int(math.ceil(self.duration / plant.dt - 1e-9))
         pending: tuple | None = None
         held_t: list[float] = []  # the plant states of the current hold, judged together when it ends
@@ -96,42 +106,58 @@ class Loop:
                 held_t.append(t)
                 held_p.append(p)
             if final:
-                if pending is not None:
-                    self._emit(pending, held_t, held_p)
+                if pending is not None and not self._emit(pending, held_t, held_p):
+                    return self._non_finite(t)
                 if reached:
                     return Outcome("reached_goal", t, "", time_to_goal=t)
                 return Outcome("timeout", t, f"goal not reached within {self.duration:g} s")
             if control:
-                if pending is not None:
-                    self._emit(pending, held_t, held_p)
+                if pending is not None and not self._emit(pending, held_t, held_p):
+                    return self._non_finite(t)
                 seen = state.x if self.measure is None else self.measure(t, state)
+                if not np.all(np.isfinite(seen)):
+                    return Outcome("non_finite", t, "the state the controller sees (the estimate) is not finite")
                 u, cinfo = controller.make_step(t, seen.copy())
                 pending = (t, state, u, cinfo, seen)
                 held_t, held_p = [t], [p]
+                if not np.all(np.isfinite(u)):
+                    self._emit(pending, held_t, held_p)
+                    return Outcome("non_finite", t, f"the controller's command {list(map(float, u))} is not finite")
                 if self.pacer is not None:
                     self.pacer.wait_until(t)
-                if self.progress is not None:
-                    self.progress(t)
             state = plant.step(u)
             x = state.x
-            if state.status or not math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5]):
+            finite = math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])
+            if state.status or not finite:
                 self._t = state.t
+                held_t.append(state.t)  # the last state is judged too (a non-finite one is a violation)
+                held_p.append(state.x[:2])
                 self._emit(pending, held_t, held_p)
-                return Outcome("plant_stopped", state.t, state.status or "plant state is not finite (NaN or inf)")
+                if not finite:
+                    return Outcome("non_finite", state.t, "the plant's state is not finite (NaN or inf)")
+                return Outcome("plant_stopped", state.t, state.status)
         raise AssertionError("unreachable: the loop returns at its last step")
 
-    def _emit(self, pending, held_t: list[float], held_p: list[np.ndarray]):
+    def _non_finite(self, t: float) -> Outcome:
+        return Outcome("non_finite", t, "a barrier value is not finite (NaN or inf)")
+
+    def _emit(self, pending, held_t: list[float], held_p: list[np.ndarray]) -> bool:
+        """Judge the hold's plant states, log and stream its control step; False when a value was not finite."""
         t, state, u, cinfo, seen = pending
-        h_ref, h_obs, ref = self.monitor.evaluate(np.asarray(held_t), np.asarray(held_p))
-        unsafe = (h_ref < 0) | (h_obs < 0)
-        stats = StepStats(float(h_ref.min()), float(h_obs.min()), float(np.count_nonzero(unsafe)) * self.plant.dt)
-        _, cross = self.monitor.reference.project(state.x[:2])
+        judged = self.monitor.judge(np.asarray(held_t), np.asarray(held_p))
+        h_obs_min = judged.h_obs_min
+        stats = StepStats(judged.h_ref_min, math.inf if h_obs_min is None else h_obs_min,
+                          float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite)
+        s, cross = self.monitor.reference.project(state.x[:2])
         record = StepRecord(
-            t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=ref.p[0], theta_ref=float(ref.theta[0]),
-            h_ref=float(h_ref[0]), h_obs_min=float(h_obs[0]), cross_track=float(cross), info=cinfo, raw=state.raw,
-            x_est=seen,
+            t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=judged.ref.p[0], theta_ref=float(judged.ref.theta[0]),
+            h_ref=float(judged.h_ref[0]), h_obs_min=math.inf if judged.h_obs is None else float(judged.h_obs[0]),
+            cross_track=float(cross), info=cinfo, raw=state.raw, x_est=seen,
         )
         if self.on_step is not None:
             self.on_step(record, stats)
         for sink in self.sinks:
             sink.update(record)
+        if self.progress is not None:
+            self.progress(t, s)
+        return judged.finite

@@ -1,8 +1,11 @@
 """`taxitest batch SCENARIO... --out DIR`: run many scenario files headless, one results folder each,
 and write a summary table (summary.csv and summary.md) of their metrics.
 
-Bad input in one scenario is reported with its file and the batch goes on; the exit code is the worst
-of the runs (2 bad input, 1 a failed or unsafe run, 0 all reached their goal safely).
+Bad input in one scenario is reported with its file and the batch goes on; a failed run says why in
+one line; the exit code is the worst of the runs (2 bad input, 1 a failed or unsafe run, 0 all reached
+their goal safely). Ctrl-C or SIGTERM stops the batch after the run it interrupts (that run keeps its
+log and metrics) and writes the summary of the runs so far; exit 1. The batch holds the lock on its
+--out folder, and each run on its own out/<name>/ (taxitest.results_folder).
 """
 
 from __future__ import annotations
@@ -14,8 +17,9 @@ from pathlib import Path
 from taxitest.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, InputError
 
 SUMMARY_KEYS = (
-    "scenario", "plant", "controller", "aircraft", "status", "reached_goal", "time_to_goal_s",
-    "rms_cross_track_m", "max_cross_track_m", "min_h_ref", "min_h_obs", "time_in_violation_s",
+    "scenario", "plant", "controller", "aircraft", "status", "reached_goal", "safe", "time_to_goal_s",
+    "rms_cross_track_m", "max_cross_track_m", "min_h_ref", "obstacles", "min_h_obs", "nonfinite_barrier_steps",
+    "time_in_violation_s",
     "infeasible_steps", "cbf_active_steps", "control_effort_force", "control_effort_torque",
     "solve_ms_median", "solve_ms_p95", "real_time_factor",
 )
@@ -28,37 +32,50 @@ def add_parser(sub):
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override applied to every scenario (repeatable)")
     p.add_argument("--no-plots", action="store_true", help="skip the per-run plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=main)
 
 
 def main(args) -> int:
+    from taxitest.results_folder import ResultsFolder
+
+    with ResultsFolder(Path(args.out)) as folder:
+        return _batch(args, folder.path)
+
+
+def _batch(args, out: Path) -> int:
     from taxitest.commands.compare import table
     from taxitest.experiment import run_scenario
+    from taxitest.results_folder import folder_name
     from taxitest.scenario import load_scenario
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     worst = EXIT_OK
     rows: list[dict] = []
     seen: dict[str, str] = {}
-    for path in args.scenarios:
+    total = len(args.scenarios)
+    for i, path in enumerate(args.scenarios, 1):
         try:
             scenario = load_scenario(path, args.overrides)
-            if scenario.name in seen:
-                raise InputError(f"{path}: key name: {scenario.name!r} is also the name of {seen[scenario.name]}; "
+            folder = folder_name(scenario.name)
+            if folder in seen:
+                raise InputError(f"{path}: key name: {scenario.name!r} is also the name of {seen[folder]}; "
                                  f"expected a name of its own (each run gets out/<name>/)")
-            seen[scenario.name] = path
-            result = run_scenario(scenario, out / scenario.name, plots=False if args.no_plots else None)
+            seen[folder] = path
+            result = run_scenario(scenario, out / folder, plots=False if args.no_plots else None,
+                                  progress=False if args.quiet else None, label=f"run {i}/{total} {scenario.name}")
         except InputError as exc:
             print(f"taxitest: error: {exc}", file=sys.stderr)
             worst = EXIT_BAD_INPUT
             continue
         m = result.metrics
         rows.append({k: m.get(k) for k in SUMMARY_KEYS})
-        verdict = "ok" if result.ok else "FAILED"
-        print(f"{scenario.name}: {verdict} ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)")
+        print(f"{scenario.name}: {result.verdict()} ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)")
         if not result.ok and worst == EXIT_OK:
             worst = EXIT_RUN_FAILED
+        if result.outcome.status == "interrupted":
+            print(f"taxitest: batch stopped after run {i}/{total}: {result.outcome.reason}", file=sys.stderr)
+            worst = max(worst, EXIT_RUN_FAILED)
+            break
     if rows:
         with open(out / "summary.csv", "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=SUMMARY_KEYS)

@@ -24,14 +24,20 @@ def add_parser(sub):
 
 
 def main(args) -> int:
+    from taxitest.results_folder import ResultsFolder
+
+    with ResultsFolder(Path(args.out)) as claimed:  # the study's folder is its own while it runs
+        return _mismatch(args, claimed.path)
+
+
+def _mismatch(args, out: Path) -> int:
     from taxitest.commands.compare import table
     from taxitest.experiment import run_scenario
     from taxitest.plotting.run_plots import plot_comparison
     from taxitest.recorder import read_log
+    from taxitest.results_folder import folder_name
     from taxitest.scenario import load_scenario
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     worst = EXIT_OK
     rows = []
     for path in args.scenarios:
@@ -39,7 +45,7 @@ def main(args) -> int:
         for plant, overrides in PLANTS:
             try:
                 scenario = load_scenario(path, list(args.overrides) + overrides)
-                result = run_scenario(scenario, out / scenario.name / plant, plots=False)
+                result = run_scenario(scenario, out / folder_name(scenario.name) / plant, plots=False)
             except InputError as exc:
                 print(f"taxitest: error: {exc}", file=sys.stderr)
                 worst = EXIT_BAD_INPUT
@@ -53,7 +59,7 @@ def main(args) -> int:
         if len(runs) == len(PLANTS) and all((r.out_dir / "log.csv").exists() for _, r in runs):
             parts = runs[0][1].parts
             logs = [(plant, read_log(r.out_dir / "log.csv")) for plant, r in runs]
-            figure = plot_comparison(out / scenario.name / "mismatch.png", logs, parts.reference, parts.obstacles,
+            figure = plot_comparison(out / folder_name(scenario.name) / "mismatch.png", logs, parts.reference, parts.obstacles,
                                      parts.scenario.controller.w, parts.airport)
             print(f"  figure: {figure}")
     if rows:

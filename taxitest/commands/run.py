@@ -1,13 +1,14 @@
 """`taxitest run SCENARIO.toml`: run a scenario headless and write its results folder.
 
-Exit codes: 0 reached the goal safely; 1 finished but violated a safety condition, missed the goal or
-stopped early; 2 bad input.
+Exit codes: 0 reached the goal safely; 1 finished but violated a safety condition, missed the goal,
+stopped early (a value not finite, a full disk: status io_error, Ctrl-C or SIGTERM); 2 bad input.
+`--check` reads and builds everything (airport, route, reference, obstacles, plant, controller) and
+writes nothing: exit 0 when the scenario would run.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from taxitest.errors import EXIT_OK, EXIT_RUN_FAILED
 
@@ -15,10 +16,13 @@ from taxitest.errors import EXIT_OK, EXIT_RUN_FAILED
 def add_parser(sub):
     p = sub.add_parser("run", help="run a scenario file headless and write results/<name>/")
     p.add_argument("scenario", help="scenario file (TOML)")
-    p.add_argument("--out", help="results folder (default results/<scenario name>)")
+    p.add_argument("--out", help="results folder (default results/<scenario name>, made safe as one folder name)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario value, e.g. --set controller.horizon=30 (repeatable)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
+    p.add_argument("--check", action="store_true",
+                   help="read and build the scenario (airport, route, plant, controller) without running it; writes nothing")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     try:
         from taxitest.mavlink.cli_options import add_stream_arguments
     except ModuleNotFoundError:
@@ -29,31 +33,49 @@ def add_parser(sub):
 
 
 def main(args) -> int:
-    from taxitest.experiment import run_scenario
+    from pathlib import Path
+
+    from taxitest.experiment import check_scenario, run_scenario
+    from taxitest.results_folder import default_out_dir
     from taxitest.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
-    out_dir = Path(args.out) if args.out else Path("results") / scenario.name
+    if args.check:
+        print(check_scenario(scenario))
+        return EXIT_OK
+    out_dir = Path(args.out) if args.out else default_out_dir(scenario.name)
     sinks, pacer = _streams(args)
     try:
-        result = run_scenario(scenario, out_dir, sinks=sinks, pacer=pacer, plots=False if args.no_plots else None)
+        result = run_scenario(scenario, out_dir, sinks=sinks, pacer=pacer, plots=False if args.no_plots else None,
+                              progress=False if args.quiet else None)
     except BaseException:
         for sink in sinks:  # started sinks were closed by the run; these never started
             sink.close()
         raise
+    code = EXIT_OK if result.ok else EXIT_RUN_FAILED
+    try:
+        _report(scenario, result, out_dir)
+    except BrokenPipeError:  # the reader went away: the verdict still decides the exit code
+        pass
+    return code
+
+
+def _report(scenario, result, out_dir):
     m, o = result.metrics, result.outcome
-    print(f"{scenario.name}: {o.status} at t = {o.stopped_at:.1f} s" + (f" ({o.reason})" if o.reason else ""))
+    reason = " ".join(o.reason.split())
+    print(f"{scenario.name}: {o.status} at t = {o.stopped_at:.1f} s" + (f" ({reason})" if reason else ""))
+    h_obs = _f(m["min_h_obs"]) if m["obstacles"] else "none (no obstacles)"
     print(
         f"  cross-track rms {_f(m['rms_cross_track_m'])} m, max {_f(m['max_cross_track_m'])} m; "
-        f"min h_ref {_f(m['min_h_ref'])}, min h_obs {_f(m['min_h_obs'])}; "
+        f"min h_ref {_f(m['min_h_ref'])}, min h_obs {h_obs}; "
         f"violation {m['time_in_violation_s']:.2f} s; solve median {_f(m['solve_ms_median'])} ms; "
         f"{_f(m['real_time_factor'], 1)}x real time"
     )
+    print(f"  verdict: {result.verdict()}")
     print(f"  results in {out_dir}/ (log.csv, metrics.json, scenario.toml, plots)")
-    if o.status == "error":
-        print(f"taxitest: the run stopped at t = {o.stopped_at:.2f} s: {o.reason} (details in {out_dir}/error.txt)",
-              file=sys.stderr)
-    return EXIT_OK if result.ok else EXIT_RUN_FAILED
+    if o.status in ("error", "io_error"):
+        details = f" (details in {out_dir}/error.txt)" if o.traceback and o.status == "error" else ""
+        print(f"taxitest: the run stopped at t = {o.stopped_at:.2f} s: {o.status}: {reason}{details}", file=sys.stderr)
 
 
 def _streams(args):
