@@ -71,6 +71,8 @@ def unsafe_text(m: dict) -> str:
         parts.append(f"{m['time_in_violation_s']:.2f} s in violation")
     if m.get("status") == "non_finite":
         parts.append("a value was not finite")
+    if m.get("status") == "io_error":
+        parts.append("the record is incomplete")
     return ", ".join(parts) or "not shown safe"
 
 
@@ -86,7 +88,7 @@ def check_scenario(scenario: Scenario) -> str:
     steps = math.ceil(parts.duration / controller.dt)
     route = f"{len(parts.route.names)} nodes, " if parts.route is not None else "a straight line, "
     return (f"{scenario.name}: ok: {route}{parts.reference.length:.0f} m, reference {parts.reference.duration:.1f} s, "
-            f"run at most {parts.duration:.1f} s ({steps} control steps), {len(parts.obstacles)} obstacles, "
+            f"run at most {parts.duration:.1f} s ({steps} control steps), obstacles: {len(parts.obstacles)}, "
             f"{scenario.controller.kind} on {scenario.plant.kind}")
 
 

@@ -2,7 +2,8 @@
 
 The verdict is strict: a run is safe only when every logged control step carries a finite h_ref (and,
 when the scenario has obstacles, a finite h_obs), every one of them is ≥ 0, no plant step was in
-violation, and the run did not stop on a value that is not finite. A missing or NaN barrier value is
+violation, and the run did not stop on a value that is not finite or with its record cut short by an
+OS error (io_error: the steps after the last written row are not in the record). A missing or NaN barrier value is
 unsafe, never skipped. "No obstacles" comes from the scenario (the `obstacles` count), never from an
 empty column: `min_h_obs` is None only when there were none.
 """
@@ -74,7 +75,8 @@ def compute_metrics(log: dict[str, list], outcome: dict, dt_control: float, *, o
 def is_safe(metrics: dict) -> bool:
     """Both safety conditions held at every plant step, and every value that says so is there and finite.
 
-    Anything missing (no h_ref, an unknown obstacle count, a NaN barrier value) is not safe."""
+    Anything missing (no h_ref, an unknown obstacle count, a NaN barrier value, a record cut short by an
+    OS error) is not safe."""
     h_ref, h_obs, obstacles = metrics.get("min_h_ref"), metrics.get("min_h_obs"), metrics.get("obstacles")
     if not _number(h_ref) or not h_ref >= 0:
         return False
@@ -82,7 +84,7 @@ def is_safe(metrics: dict) -> bool:
         return False
     if obstacles and (not _number(h_obs) or not h_obs >= 0):
         return False
-    if metrics.get("nonfinite_barrier_steps") != 0 or metrics.get("status") == "non_finite":
+    if metrics.get("nonfinite_barrier_steps") != 0 or metrics.get("status") in ("non_finite", "io_error"):
         return False
     violation = metrics.get("time_in_violation_s")
     return _number(violation) and violation == 0

@@ -178,12 +178,20 @@ def where(source, key: str) -> str:
     return source.of(key) if isinstance(source, Origin) else str(source)
 
 
+def _num(v) -> str:
+    """A bound as written: 0.01, 20000, 1e+12, 4294967295."""
+    if isinstance(v, int):
+        return str(v)
+    short = f"{v:g}"
+    return short if float(short) == v else repr(v)
+
+
 def _range_text(low, high) -> str:
     if low is not None and high is not None:
-        return f"a value from {low:g} to {high:g}"
+        return f"from {_num(low)} to {_num(high)}"
     if low is not None:
-        return f"≥ {low:g}"
-    return f"≤ {high:g}"
+        return f"≥ {_num(low)}"
+    return f"≤ {_num(high)}"
 
 
 def check_number(value, key_fail, kind=float, *, low=None, high=None, infinite: str | None = None) -> float | int:
@@ -191,8 +199,9 @@ def check_number(value, key_fail, kind=float, *, low=None, high=None, infinite: 
     and within [low, high]. key_fail(message) raises the error naming the key."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or (kind is int and isinstance(value, float)):
         key_fail(f"expected {_kind_name(kind)}, got {_kind(value)} {value!r}")
-    bounds = _range_text(low, high) if (low is not None or high is not None) else None
-    expected = f"a finite number{f', {bounds}' if bounds else ''}"
+    bounds = _range_text(low, high) if (low is not None or high is not None) else ""
+    noun = "an integer" if kind is int else "a number"
+    expected = f"a finite number {bounds}".strip()
     if kind is float:
         value = float(value)
         if math.isnan(value):
@@ -202,7 +211,7 @@ def check_number(value, key_fail, kind=float, *, low=None, high=None, infinite: 
                 key_fail(f"{value!r} is not finite; expected {expected}")
             return value  # the key documents what +inf means
     if low is not None and value < low or high is not None and value > high:
-        key_fail(f"{value!r} is out of range; expected {bounds}")
+        key_fail(f"{value!r} is out of range; expected {noun} {bounds}")
     return value
 
 

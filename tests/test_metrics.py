@@ -84,7 +84,7 @@ def test_an_empty_or_missing_record_is_not_safe():
     {"min_h_ref": None}, {"min_h_ref": math.nan}, {"min_h_ref": -0.1}, {"min_h_ref": True},
     {"obstacles": None}, {"min_h_obs": None}, {"min_h_obs": -1.0}, {"min_h_obs": math.nan},
     {"nonfinite_barrier_steps": 1}, {"nonfinite_barrier_steps": None}, {"time_in_violation_s": 0.01},
-    {"time_in_violation_s": math.nan}, {"status": "non_finite"},
+    {"time_in_violation_s": math.nan}, {"status": "non_finite"}, {"status": "io_error"},
 ])
 def test_is_safe_refuses_anything_missing_or_bad(change):
     good = {"min_h_ref": 1.0, "min_h_obs": 1.0, "obstacles": 1, "nonfinite_barrier_steps": 0,

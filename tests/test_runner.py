@@ -103,3 +103,72 @@ def test_recorder_removes_a_log_left_by_an_earlier_run(tmp_path):
     assert not old.exists()
     old.write_text("")
     assert read_log(old) == {}
+
+
+class NanPlant(ConstantVelocityPlant):
+    """Its state turns NaN at nan_at [s]."""
+
+    def __init__(self, nan_at, **kw):
+        super().__init__(**kw)
+        self.nan_at = nan_at
+
+    def _state(self, status):
+        state = super()._state(status)
+        if self.t >= self.nan_at:
+            state.x[0] = math.nan
+        return state
+
+
+class NanController(CountingController):
+    def make_step(self, t, x):
+        u, info = super().make_step(t, x)
+        return (np.array([math.nan, 0.0]) if t >= 1.0 else u), info
+
+
+def test_a_nan_obstacle_barrier_stops_the_run_as_a_violation():
+    ob = Obstacle("o", (10.0, 0.0), safe_distance=math.nan)
+    outcome, records = _loop(ConstantVelocityPlant(), CountingController(), [ob])
+    assert outcome.status == "non_finite" and "barrier" in outcome.reason
+    assert outcome.stopped_at < 0.2 and records and records[0][1].violation_s > 0
+    assert math.isnan(records[0][1].h_obs_min) and not records[0][1].finite
+
+
+def test_a_nan_plant_state_stops_the_run_and_counts_as_unsafe():
+    outcome, records = _loop(NanPlant(nan_at=2.0), CountingController())
+    assert outcome.status == "non_finite" and abs(outcome.stopped_at - 2.0) < 0.011
+    last = records[-1][1]
+    assert math.isnan(last.h_ref_min) and last.violation_s > 0 and not last.finite
+
+
+def test_a_nan_command_stops_the_run():
+    outcome, records = _loop(ConstantVelocityPlant(), NanController())
+    assert outcome.status == "non_finite" and "command" in outcome.reason and abs(outcome.stopped_at - 1.0) < 1e-9
+    assert len(records) == 11  # the step that produced it is logged
+
+
+def test_an_os_error_while_logging_is_io_error_naming_the_file():
+    def full_disk(record, stats):
+        if record.t >= 1.0:
+            raise OSError(28, "No space left on device", "results/x/log.csv")
+
+    ref = Reference.straight((0.0, 0.0), (20.0, 0.0), 2.0)
+    loop = Loop(plant=ConstantVelocityPlant(), controller=CountingController(), monitor=SafetyMonitor(ref, (), 8.0),
+                start=Pose(0.0, 0.0, 0.0), duration=20.0, goal=np.array([20.0, 0.0]), goal_tolerance=0.5,
+                info=RunInfo("t", LocalFrame(40.0, -86.0), 180.0, np.array([[0, 0], [20, 0]]), Pose(0, 0, 0)),
+                on_step=full_disk)
+    outcome = loop.run()
+    assert outcome.status == "io_error" and outcome.reason == "results/x/log.csv: No space left on device"
+
+
+def test_sigterm_and_ctrl_c_end_the_run_as_interrupted():
+    from taxitest.interrupts import Terminated
+
+    for exc, words in ((KeyboardInterrupt(), "interrupted by the user"), (Terminated(), "SIGTERM")):
+        class Stopping(CountingController):
+            def make_step(self, t, x, exc=exc):
+                if t >= 1.0:
+                    raise exc
+                return super().make_step(t, x)
+
+        outcome, records = _loop(ConstantVelocityPlant(), Stopping())
+        assert outcome.status == "interrupted" and words in outcome.reason and len(records) == 10

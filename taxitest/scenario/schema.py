@@ -153,6 +153,8 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
     data = copy.deepcopy(data)
     top = Table(data, origin)
     name = top.take("name", str, Path(source).stem, max_chars=MAX_NAME_CHARS)
+    if not name.strip():
+        top.fail("name", "is empty; expected the run's name (it names its results folder)")
     description = top.take("description", str, "")
     duration = top.take("duration", float, 0.0, low=0.0, high=MAX_DURATION_S)
     seed = top.take("seed", int, 0, low=0, high=2**32 - 1)

@@ -1,5 +1,7 @@
 """Scenario files are read strictly: every mistake is one line naming the file and the dotted key."""
 
+import copy
+import math
 import tomllib
 
 import pytest
@@ -45,7 +47,7 @@ def test_wrong_type():
 
 def test_out_of_range_value():
     message = _error({**MINIMAL, "controller": {"w": -1.0}})
-    assert "controller.w" in message and "out of range" in message and "0.01 to 100" in message
+    assert "controller.w" in message and "out of range" in message and "a number from 0.01 to 100" in message
 
 
 def test_bad_choice_lists_the_valid_ones():
@@ -93,3 +95,113 @@ def test_unreadable_and_invalid_toml(tmp_path):
     bad.write_text("[route\n")
     with pytest.raises(InputError, match="not valid TOML"):
         load_scenario(bad)
+
+
+# Every number a scenario can hold, each given a valid value: the checks below try nonsense in each.
+FULL = {
+    "name": "full", "airport": "KLAF", "duration": 100.0, "seed": 3, "goal_tolerance": 3.0,
+    "route": {"line": [[-1122.8, 174.5], [-1024.3, 157.2]], "speed": 3.0, "turn_radius": 5.0, "max_turn_deg": 90.0,
+              "max_lateral_accel": 0.5, "decel": 0.3, "sample_dt": 0.1},
+    "controller": {"rate_hz": 10.0, "w": 8.0, "alpha_ref": [10.0, 10.0], "alpha_obs": [10.0, 10.0], "horizon": 20,
+                   "q_diag": [1e3] * 6, "r_diag": [1e3] * 2, "gamma": 0.2, "slack_weight": 1e6, "observer_gain": 0.3,
+                   "obstacle_margin": 0.5,
+                   "pid": {k: 1.0 for k in ("k_s", "k_a", "k_pf", "k_if", "k_al", "k_t", "k_pt", "k_dt")}},
+    "plant": {"rate_hz": 100.0},
+    "disturbance": {"force": [-1.5, 0.0], "wind_speed": 0.0, "wind_from_deg": 90.0},
+    "obstacles": [{"at_sample": 10, "offset": 9.0, "velocity": [0.5, 0.0], "safe_distance": 10.0},
+                  {"at_distance": 20.0}, {"xy": [-1000.0, 150.0]}, {"latlon": [40.41, -86.93]}],
+    "model": {"mass": 1.0, "yaw_inertia": 1.0, "friction": 0.3, "force_min": -3.0, "force_max": 3.0,
+              "torque_min": -10.0, "torque_max": 10.0, "max_yaw_rate": 1.0, "max_speed": 10.0},
+}
+
+
+def _numeric_leaves(value, path=()):
+    if isinstance(value, dict):
+        for k, v in value.items():
+            yield from _numeric_leaves(v, path + (k,))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            yield from _numeric_leaves(v, path + (i,))
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        yield path
+
+
+def _with(path, new):
+    data = copy.deepcopy(FULL)
+    node = data
+    for p in path[:-1]:
+        node = node[p]
+    node[path[-1]] = new
+    return data
+
+
+def _dotted(path) -> str:
+    text = ""
+    for p in path:
+        text += f"[{p}]" if isinstance(p, int) else (f".{p}" if text else p)
+    return text
+
+
+LEAVES = list(_numeric_leaves(FULL))
+
+
+def test_the_full_scenario_is_valid():
+    s = parse_scenario(FULL, "s.toml")
+    assert len(s.obstacles) == 4 and s.controller.obstacle_margin == 0.5 and len(LEAVES) > 60
+
+
+@pytest.mark.parametrize("nonsense", [math.nan, math.inf, -math.inf, 1e30, -1e30, True])
+def test_every_number_refuses_nan_infinity_huge_values_and_booleans(nonsense):
+    for path in LEAVES:
+        message = _error(_with(path, nonsense))
+        key = _dotted(path)
+        # the error names the key itself, or (for a pair's element or bound order) its list or table
+        assert key in message or key.rsplit("[", 1)[0] in message, (key, message)
+
+
+def test_airport_is_required():
+    data = dict(MINIMAL)
+    del data["airport"]
+    assert "key airport: missing" in _error(data)
+
+
+@pytest.mark.parametrize("line, words", [
+    ([[0.0, 0.0], [0.01, 0.0]], "0.01 m long"),
+    ([[0.0, 0.0], [1e12, 0.0]], "route.line[1][0]"),
+    ([[True, 0.0], [100.0, 0.0]], "boolean"),
+    ([[0.0, 0.0]], "expected [[x0, y0], [x1, y1]]"),
+])
+def test_route_line_must_be_a_real_stretch_of_the_airport(line, words):
+    assert words in _error({**MINIMAL, "route": {"line": line}})
+
+
+def test_obstacle_count_speed_and_position_bounds():
+    many = [{"xy": [0.0, float(i)]} for i in range(51)]
+    assert "51 obstacles are too many" in _error({**MINIMAL, "obstacles": many})
+    assert "m/s; expected at most 100" in _error({**MINIMAL, "obstacles": [{"xy": [0.0, 0.0], "velocity": [80.0, 80.0]}]})
+    assert "|lat| ≤ 90" in _error({**MINIMAL, "obstacles": [{"latlon": [91.0, 0.0]}]})
+
+
+def test_a_run_too_long_for_its_log_is_refused():
+    message = _error({**MINIMAL, "duration": 14000.0, "controller": {"rate_hz": 100.0}, "plant": {"rate_hz": 100.0}})
+    assert "key duration" in message and "control steps" in message
+
+
+def test_names_must_be_printable_text():
+    assert "control character" in _error({**MINIMAL, "name": "a\x00b"})
+    assert "is empty" in _error({**MINIMAL, "name": "  "})
+    assert "too long" in _error({**MINIMAL, "name": "x" * 201})
+
+
+def test_set_errors_name_the_flag_not_the_file(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('airport = "KLAF"\n[route]\nfrom = "A"\nto = "B"\n[[obstacles]]\nat_sample = 10\n')
+    for item, key in (("controller.horizon=abc", "controller.horizon"), ("obstacles[0].safe_distance=nan", "obstacles[0].safe_distance"),
+                      ("controller={horizon=0}", "controller.horizon"), ("plant.rate_hz=33", "plant.rate_hz")):
+        with pytest.raises(InputError) as info:
+            load_scenario(path, [item])
+        assert str(info.value).startswith(f"--set {item}: key {key}"), str(info.value)
+    with pytest.raises(InputError, match="nest 40 deep"):
+        load_scenario(path, ["controller.horizon=" + "[" * 40 + "]" * 40])
+    with pytest.raises(InputError, match="expected dotted.key=value"):
+        load_scenario(path, ["..=3"])

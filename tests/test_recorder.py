@@ -1,0 +1,95 @@
+"""log.csv is written in whole rows, kept in memory exactly as written, and survives a full disk."""
+
+import errno
+import math
+import os
+
+import numpy as np
+import pytest
+
+from taxitest import recorder as recorder_module
+from taxitest.interfaces import ControlInfo, StepRecord
+from taxitest.recorder import CsvRecorder, read_log
+from taxitest.runner import StepStats
+
+
+def _record(i: int, h_obs=math.inf):
+    x = np.array([0.1 * i, 1.0 / 3.0, 1.0, 0.0, 0.2, 0.0])
+    info = ControlInfo(status="optimal", solve_ms=1.25, active=("ref",) if i % 2 else ())
+    return StepRecord(t=0.1 * i, x=x, u=np.array([1.0, -0.5]), p_ref=np.array([0.1 * i, 0.0]), theta_ref=0.2,
+                      h_ref=31.9, h_obs_min=h_obs, cross_track=1 / 3, info=info, raw={"throttle": 0.25, "gear": "down"})
+
+
+def _stats(i: int):
+    return StepStats(h_ref_min=31.9 - i, h_obs_min=math.inf, violation_s=0.0)
+
+
+def test_the_rows_in_memory_are_the_rows_in_the_file(tmp_path):
+    rec = CsvRecorder(tmp_path / "log.csv", flush_interval=0.0)
+    for i in range(50):
+        rec(_record(i), _stats(i))
+    rec.close()
+    on_disk, in_memory = read_log(tmp_path / "log.csv"), rec.columns()
+    assert rec.rows == rec.rows_written == 50
+    for name, values in on_disk.items():
+        if name == "active":
+            assert [v for v in in_memory[name] if v] == [v for v in values if v]
+            continue
+        if isinstance(values[0], str):
+            assert values == in_memory[name], name
+        else:
+            assert np.array_equal(values, in_memory[name], equal_nan=True), name
+    assert in_memory["raw_gear"][0] == "down" and math.isnan(in_memory["h_obs_min_hold"][0])
+
+
+def test_rows_wait_in_memory_until_the_flush_interval(tmp_path):
+    path = tmp_path / "log.csv"
+    rec = CsvRecorder(path, flush_interval=3600.0)
+    for i in range(5):
+        rec(_record(i), _stats(i))
+    assert rec.rows == 5 and rec.rows_written == 0 and len(path.read_text().splitlines()) == 1  # the header
+    rec.flush()
+    assert len(path.read_text().splitlines()) == 6
+    rec.close()
+
+
+class FullDisk:
+    """os.write that takes `room` more bytes and then fails like a full disk (a short write first)."""
+
+    def __init__(self, room: int):
+        self.room = room
+        self.real = os.write
+
+    def __call__(self, fd, data):
+        if self.room <= 0:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        n = self.real(fd, bytes(data[: self.room]))
+        self.room -= n
+        return n
+
+
+@pytest.mark.parametrize("room", [0, 10, 500, 1234, 5000])
+def test_a_full_disk_keeps_every_whole_row_and_names_the_file(tmp_path, monkeypatch, room):
+    path = tmp_path / "log.csv"
+    rec = CsvRecorder(path, flush_interval=0.0)
+    rec(_record(0), _stats(0))  # header and first row go through
+    monkeypatch.setattr(recorder_module.os, "write", FullDisk(room))
+    with pytest.raises(OSError) as info:
+        for i in range(1, 1000):
+            rec(_record(i), _stats(i))
+    assert info.value.filename == str(path) and info.value.errno == errno.ENOSPC
+    monkeypatch.undo()
+    rec.close()
+    text = path.read_bytes()
+    assert text.endswith(b"\n")  # no partial row
+    log = read_log(path)
+    assert len(log["t"]) == rec.rows_written and rec.rows_written >= 1
+    assert np.allclose(log["t"], 0.1 * np.arange(rec.rows_written))
+    assert len(rec.columns()["t"]) == rec.rows_written  # metrics see exactly the rows on disk
+
+
+def test_an_old_log_is_removed_even_when_no_row_comes(tmp_path):
+    old = tmp_path / "log.csv"
+    old.write_text("t,x\n1,2\n")
+    CsvRecorder(old).close()
+    assert not old.exists()

@@ -1,0 +1,47 @@
+"""The safety monitor: known barrier values, and values that are not finite count as violations."""
+
+import math
+
+import numpy as np
+
+from taxitest.obstacles import Obstacle
+from taxitest.reference import Reference
+from taxitest.safety_monitor import SafetyMonitor
+
+REF = Reference.straight((0.0, 0.0), (20.0, 0.0), 2.0)
+
+
+def test_known_values_and_no_obstacles_stated_as_none():
+    monitor = SafetyMonitor(REF, (), 8.0)
+    j = monitor.judge([0.0, 1.0], [[0.0, 3.0], [2.0, 9.0]])
+    assert np.allclose(j.h_ref, [0.5 * (64 - 9), 0.5 * (64 - 81)])
+    assert j.h_obs is None and j.h_obs_min is None and j.finite
+    assert list(j.unsafe) == [False, True]
+
+
+def test_smallest_over_obstacles():
+    obs = (Obstacle("a", (10.0, 3.0), safe_distance=2.0), Obstacle("b", (0.0, 5.0), safe_distance=1.0))
+    j = SafetyMonitor(REF, obs, 8.0).judge([0.0], [[0.0, 0.0]])
+    assert math.isclose(j.h_obs_min, min(0.5 * (109 - 4), 0.5 * (25 - 1)))
+
+
+def test_a_nan_safe_distance_is_a_violation_not_a_pass():
+    # the issue's repro: Δ = NaN made every h_obs NaN, which `h < 0` let through as safe
+    obs = (Obstacle("o", (10.0, 0.0), safe_distance=math.nan),)
+    j = SafetyMonitor(REF, obs, 8.0).judge([0.0, 5.0], [[0.0, 0.0], [10.0, 0.09]])
+    assert not j.finite and j.unsafe.all() and math.isnan(j.h_obs_min)
+
+
+def test_a_nan_or_infinite_position_is_a_violation():
+    j = SafetyMonitor(REF, (), 8.0).judge([0.0, 0.1, 0.2], [[0.0, 0.0], [math.nan, 0.0], [math.inf, 0.0]])
+    assert not j.finite and list(j.unsafe) == [False, True, True]
+
+
+def test_a_nan_corridor_width_is_a_violation():
+    j = SafetyMonitor(REF, (), math.nan).judge([0.0], [[0.0, 0.0]])
+    assert not j.finite and j.unsafe.all()
+
+
+def test_evaluate_keeps_its_contract():
+    h_ref, h_obs, ref = SafetyMonitor(REF, (), 8.0).evaluate([0.0], [[0.0, 1.0]])
+    assert h_obs[0] == math.inf and math.isclose(h_ref[0], 31.5)
