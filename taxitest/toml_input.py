@@ -290,6 +290,10 @@ def check_text(value: str, fail, max_chars: int = MAX_STRING_CHARS) -> str:
     bad = _CONTROL.search(value)
     if bad:
         fail(f"contains the control character {bad.group()!r}; expected printable text")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError as exc:  # a lone surrogate, from bytes that were not UTF-8 on the command line
+        fail(f"character {exc.start + 1} is not valid Unicode text ({value[exc.start]!r}); expected UTF-8 text")
     return value
 
 

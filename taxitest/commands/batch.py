@@ -69,7 +69,8 @@ def _batch(args, out: Path) -> int:
             continue
         m = result.metrics
         rows.append({k: m.get(k) for k in SUMMARY_KEYS})
-        print(f"{scenario.name}: {result.verdict()} ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)")
+        when = f" ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)" if result.ok else ""
+        print(f"{scenario.name}: {result.verdict()}{when}")
         if not result.ok and worst == EXIT_OK:
             worst = EXIT_RUN_FAILED
         if result.outcome.status == "interrupted":
