@@ -1,7 +1,7 @@
 """A local fuzz campaign: `python tests/fuzz/campaign.py --cases 1500 [--seed 1]` prints its figures.
 
 Mutants are drawn as in the CI suite (tests/fuzz/test_fuzz.py): scenario files and --set values,
-command-line arguments, and the airport file, in the proportions 60 / 20 / 20.
+command-line arguments, and the airport file, and short real runs of plausible mutants, in the proportions 12 / 4 / 4 / 1.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from mutator import Mutator  # noqa: E402
 
 
 def draw(mutator: Mutator, n: int):
-    kinds = ["scenario"] * 6 + ["cli"] * 2 + ["airport_file"] * 2
+    kinds = ["scenario"] * 12 + ["cli"] * 4 + ["airport_file"] * 4 + ["short_run"]
     for i in range(n):
         yield kinds[i % len(kinds)], getattr(mutator, kinds[i % len(kinds)])()
 

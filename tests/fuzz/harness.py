@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import signal
 import time
@@ -75,6 +76,8 @@ def run_case(mutant: Mutant, folder: Path, limit_s: float = CASE_LIMIT_S) -> Cas
     stdout, stderr = out.getvalue(), err.getvalue()
     if problem is None:
         problem = judge(mutant, code, stderr)
+    if problem is None and mutant.results and code in (0, 1):
+        problem = judge_verdict(Path(mutant.results.replace("{dir}", str(folder))), code)
     return Case(mutant, code, stdout, stderr, seconds, problem)
 
 
@@ -88,6 +91,17 @@ def judge(mutant: Mutant, code, stderr: str) -> str | None:
         return f"exit 2 with {len(lines)} lines of error: {stderr[:300]!r}"
     if code == 0 and mutant.nonsense:
         return "exit 0 on nonsense"
+    return None
+
+
+def judge_verdict(out: Path, code: int) -> str | None:
+    """A run's exit code must be its metrics' verdict: 0 exactly when it reached the goal safely."""
+    try:
+        metrics = json.loads((out / "metrics.json").read_text())
+    except (OSError, ValueError) as exc:
+        return f"exit {code} without a readable metrics.json: {exc}"
+    if (code == 0) != (metrics.get("reached_goal") is True and metrics.get("safe") is True):
+        return f"exit {code} but metrics say reached_goal={metrics.get('reached_goal')}, safe={metrics.get('safe')}"
     return None
 
 

@@ -42,6 +42,7 @@ class Mutant:
     files: dict[str, bytes] = field(default_factory=dict)  # written into the case's folder first
     nonsense: bool = False  # True: exit 0 would be a false verdict
     special: str | None = None  # "fifo": files[...] names a FIFO to make instead of a file
+    results: str | None = None  # a run's results folder ("{dir}/out"): its verdict must match its exit code
 
 
 def toml_text(data: dict) -> str:
@@ -201,6 +202,18 @@ class Mutator:
             i = self.rng.randrange(len(lines))
             return Mutant(f"{path.name}: line {i + 1} twice", self._argv(), {"s.toml": b"".join(lines[: i + 1] + lines[i:])})
         return Mutant(f"{path.name}: 2 MB", self._argv(), {"s.toml": raw + b"#" * (2 << 20) + b"\n"}, True)
+
+    def short_run(self) -> Mutant:
+        """A plausible change to a shipped scenario, really run for 2 s of simulated time."""
+        path, data = self.rng.choice(self.scenarios)
+        data = copy.deepcopy(data)
+        numbers = [(p, v) for p, v in leaves(data) if _is_number(v) and p[0] != "duration"]
+        where, old = self.rng.choice(numbers)
+        new = old * self.rng.choice((0.5, 0.9, 1.1, 2.0)) if isinstance(old, float) else old + self.rng.choice((-1, 1))
+        _set(data, where, new)
+        argv = ["run", "{dir}/s.toml", "--out", "{dir}/out", "--set", "duration=2.0", "--no-plots", "--quiet"]
+        return Mutant(f"{path.name}: {dotted(where)} = {new!r}, run 2 s", argv, {"s.toml": toml_text(data).encode()},
+                      results="{dir}/out")
 
     # -- command-line arguments -----------------------------------------------------------------
     def cli(self) -> Mutant:

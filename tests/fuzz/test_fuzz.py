@@ -4,8 +4,9 @@
     python tests/fuzz/campaign.py --cases 1500                             # the same, with figures
 
 Every mutant (tests/fuzz/mutator.py) goes through the real command line (`run --check`, `plan`,
-`airport show`, `compare`) in this process: exit 0, 1 or 2 only, never a traceback or a hang, never
-exit 0 on nonsense, and bad input as one line (tests/fuzz/harness.py).
+`airport show`, `compare`, and short real runs) in this process: exit 0, 1 or 2 only, never a
+traceback or a hang, never exit 0 on nonsense, bad input as one line, and a run's exit code equal to
+its metrics' verdict (tests/fuzz/harness.py).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from mutator import Mutator
 SCALE = int(os.environ.get("TAXITEST_FUZZ_CASES", "0")) or None  # total cases; default: the CI figures below
 SEED = int(os.environ.get("TAXITEST_FUZZ_SEED", "20240"))
 STRICT = os.environ.get("TAXITEST_FUZZ_STRICT") == "1"
-CI_CASES = {"scenario": 200, "cli": 60, "airport_file": 60}
+CI_CASES = {"scenario": 200, "cli": 60, "airport_file": 60, "short_run": 10}
 
 # Findings in the airport reader and the plan command, which the airportdata branch owns (issue 8:
 # "one validation layer ... airport files", "degenerate geometry", the plot path, --allow-runway). They
@@ -70,4 +71,7 @@ def test_fuzzed_inputs_never_crash_hang_or_pass_nonsense(kind, tmp_path, capsys)
             example = next(c for c, o in known if o == owner)
             print(f"  open in airportdata: {owner}: {n} cases, e.g. {example.mutant.label}")
     assert not failed, "\n".join(f"{c.problem}: {c.mutant.label}\n  {c.stderr[-500:]}" for c, _ in failed)
-    assert sum(c.mutant.nonsense for c in cases) >= len(cases) // 3  # the mutator does try nonsense
+    if kind == "short_run":  # real runs: each verdict was checked against its exit code
+        assert sum(c.code == 1 for c in cases) >= len(cases) // 2
+    else:  # the mutator does try nonsense
+        assert sum(c.mutant.nonsense for c in cases) >= len(cases) // 3
