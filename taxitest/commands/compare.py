@@ -73,11 +73,23 @@ def table(rows: list[tuple[str, dict]], markdown: bool) -> str:
     return "\n".join(fmt.format(*r) for r in [header] + body)
 
 
+def _check_figure_path(path: str):
+    """--out must name a figure format matplotlib writes (checked before any work is done)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if suffix not in formats:
+        raise InputError(f"--out {path}: {('.' + suffix) if suffix else 'no extension'} is not a figure format; "
+                         f"expected one of {', '.join('.' + f for f in sorted(formats))}")
+
+
 def main(args) -> int:
     from taxitest.plotting.run_plots import plot_comparison
     from taxitest.scenario import load_scenario
     from taxitest.scenario.build import build_parts
 
+    _check_figure_path(args.out)
     folders = [Path(r) for r in args.results]
     labels = args.labels.split(",") if args.labels else [f.name for f in folders]
     if len(labels) != len(folders):
