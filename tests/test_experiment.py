@@ -1,6 +1,8 @@
 """A whole scenario run, end to end, on a straight stretch of KLAF runway 10/28."""
 
+import dataclasses
 import json
+import math
 import tomllib
 
 import numpy as np
@@ -67,3 +69,26 @@ def test_logged_barrier_matches_its_definition(straight_run):
     err2 = (np.asarray(log["x"]) - log["x_ref"]) ** 2 + (np.asarray(log["y"]) - log["y_ref"]) ** 2
     assert np.allclose(log["h_ref"], 0.5 * (8.0**2 - err2), atol=1e-6)
     assert np.all(np.asarray(log["h_ref_min_hold"]) <= np.asarray(log["h_ref"]) + 1e-9)
+
+
+def test_a_nan_that_slipped_past_validation_is_still_unsafe(tmp_path):
+    # defence in depth: were a NaN safe distance ever to reach the run (the issue's repro, with the
+    # obstacle CBF off), the monitor calls it a violation and the run can never look safe
+    scenario = load_scenario(write_scenario(tmp_path, "obstacle_cbf = false\n[[obstacles]]\nat_distance = 60.0\n"))
+    bad = dataclasses.replace(scenario.obstacles[0], safe_distance=math.nan)
+    scenario = dataclasses.replace(scenario, obstacles=(bad,))
+    result = run_scenario(scenario, tmp_path / "out", progress=False, plots=False)
+    m = result.metrics
+    assert result.outcome.status == "non_finite" and not result.ok and m["safe"] is False
+    assert m["obstacles"] == 1 and m["nonfinite_barrier_steps"] >= 1 and "not finite" in result.verdict()
+    on_disk = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert on_disk["safe"] is False and on_disk["status"] == "non_finite"
+
+
+def test_metrics_are_those_of_the_log_on_disk(straight_run):
+    from taxitest.metrics import compute_metrics
+
+    again = compute_metrics(read_log(straight_run.out_dir / "log.csv"), dataclasses.asdict(straight_run.outcome), 0.1,
+                            obstacles=0)
+    for key, value in again.items():
+        assert straight_run.metrics[key] == value, key

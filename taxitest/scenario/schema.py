@@ -40,6 +40,7 @@ MAX_GOAL_TOLERANCE_M = 25.0  # [m] a goal is a point on a taxiway, not a region 
 MAX_OBSTACLE_SPEED = 100.0  # [m/s] ground vehicles and aircraft rolling; a take-off is about 80 m/s
 MAX_NAME_CHARS = 200
 MAX_PATH_CHARS = 4_096
+MAX_SET_CHARS = 100_000  # one --set KEY=VALUE (a list of obstacles fits)
 
 
 @dataclass(frozen=True)
@@ -471,9 +472,9 @@ def _apply_override(data: dict, item: str, source: str) -> tuple[str, str]:
     if not sep or not all(p.strip() for p in parts):
         raise InputError(f"--set {item!r}: expected dotted.key=value")
     flag = f"--set {item}"
-    check_text(item, lambda m: _fail_flag(flag, m), MAX_PATH_CHARS)
+    check_text(item, lambda m: _fail_flag(flag, m), MAX_SET_CHARS)
     if "\n" in text or "\r" in text:
-        raise InputError(f"{flag!r}: the value spans lines; expected one line")
+        _fail_flag(flag, "the value spans lines; expected one line")
     try:
         value = loads_toml(f"v = {text}", flag)["v"]
     except InputError as exc:
@@ -505,4 +506,5 @@ def _apply_override(data: dict, item: str, source: str) -> tuple[str, str]:
 
 
 def _fail_flag(flag: str, message: str):
-    raise InputError(f"{flag[:200]!r}: {message}")
+    shown = flag if len(flag) <= 80 else flag[:77] + "..."
+    raise InputError(f"{shown.encode('utf-8', 'backslashreplace').decode()}: {message}")

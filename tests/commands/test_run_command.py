@@ -1,5 +1,6 @@
 """`taxitest run` as a user meets it: one line for bad input, exit codes, where the results are."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -78,3 +79,50 @@ def test_results_folder_that_cannot_be_made_is_one_line(tmp_path, capsys):
     assert main(["run", str(path), "--out", str(blocker / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(blocker) in err[0]
+
+
+LINE_SCENARIO = ('name = "line"\nairport = "KLAF"\n[route]\nline = [[-1122.8, 174.5], [-1024.3, 157.2]]\n'
+                 '[controller]\nobstacle_cbf = false\n[[obstacles]]\nat_distance = 50.0\nsafe_distance = 10.0\n')
+
+ISSUE_8_SETS = [  # the issue's repros that exited 0 or with a traceback; each is now one line, exit 2
+    ("obstacles[0].safe_distance=nan", "nan is not a number"), ("controller.w=nan", "nan is not a number"),
+    ("goal_tolerance=inf", "not finite"), ("route.line=[[-1122.8, 174.5], [1e12, 0.0]]", "out of range"),
+    ("route.decel=inf", "not finite"), ("route.max_lateral_accel=inf", "not finite"),
+    ("controller.gamma=nan", "nan"), ("route.line=[[-1122.8, 174.5], [-1122.79, 174.5]]", "0.01 m long"),
+    ("route.line=[[true, 174.5], [-1024.3, 157.2]]", "boolean"), ("obstacles[0].velocity=[1e6, 0.0]", "out of range"),
+    ("controller.rate_hz=nan", "nan"), ("controller.alpha_ref=[nan, 10.0]", "nan"),
+    ("controller.q_diag=[nan, 1, 1, 1, 1, 1]", "nan"), ("controller.r_diag=[1, nan]", "nan"),
+    ("controller.observer_gain=nan", "nan"), ("controller.horizon=" + "[" * 600 + "]" * 600, "nest 600 deep"),
+    ("controller.horizon=abc", "expected an integer"),
+    ("obstacles=[" + ", ".join("{xy = [0.0, %d.0]}" % i for i in range(1000)) + "]", "1000 obstacles are too many"),
+]
+
+
+@pytest.mark.parametrize("item, words", ISSUE_8_SETS, ids=[i[:40] for i, _ in ISSUE_8_SETS])
+def test_issue_8_repros_are_one_line_naming_the_set_flag(tmp_path, capsys, item, words):
+    path = tmp_path / "s.toml"
+    path.write_text(LINE_SCENARIO)
+    assert main(["run", str(path), "--check", "--set", item]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"taxitest: error: --set {item[:30]}") and words in err[0], err
+
+
+@pytest.mark.parametrize("content, words", [
+    (b'airport = "KLAF"\nname = "\xff"\n', "not UTF-8"),
+    (b"v = " + b"[" * 5000 + b"]" * 5000 + b"\n", "nest 5000 deep"),
+    (b"[route]\nline = [[-1122.8, 174.5], [-1024.3, 157.2]]\n", "key airport: missing"),
+])
+def test_bad_files_are_one_line(tmp_path, capsys, content, words):
+    path = tmp_path / "s.toml"
+    path.write_bytes(content)
+    assert main(["run", str(path), "--check"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+def test_a_fifo_or_device_is_refused_at_once(tmp_path, capsys):
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    for target in (fifo, "/dev/zero"):
+        assert main(["run", str(target)]) == 2
+        assert "not a regular file" in capsys.readouterr().err
