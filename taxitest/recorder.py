@@ -139,7 +139,7 @@ class CsvRecorder:
 
     def _drop_unwritten(self):
         """After a failed write, the kept values are cut to the rows that are in the file."""
-        for name, column in self._values.items():
+        for column in self._values.values():
             del column[self.rows_written:]
         self._pending, self._pending_bytes = [], 0
 

@@ -7,7 +7,15 @@ import pytest
 
 from taxitest.errors import InputError
 from taxitest.toml_input import (
-    MAX_NESTING, Origin, Table, check_depth, decode_utf8, loads_toml, nesting_depth, read_input_bytes, read_toml,
+    MAX_NESTING,
+    Origin,
+    Table,
+    check_depth,
+    decode_utf8,
+    loads_toml,
+    nesting_depth,
+    read_input_bytes,
+    read_toml,
 )
 
 
@@ -105,4 +113,5 @@ def test_errors_blame_the_set_flag_that_gave_the_key():
     assert origin.of("obstacles[0].xy") == "--set obstacles=[1]"
     assert origin.of("controller.w") == "s.toml"
     table = Table({"horizon": "abc"}, origin, "controller")
-    assert _message(lambda: table.take("horizon", int)).startswith("--set controller.horizon=abc: key controller.horizon")
+    message = _message(lambda: table.take("horizon", int))
+    assert message.startswith("--set controller.horizon=abc: key controller.horizon")

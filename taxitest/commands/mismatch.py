@@ -59,7 +59,8 @@ def _mismatch(args, out: Path) -> int:
         if len(runs) == len(PLANTS) and all((r.out_dir / "log.csv").exists() for _, r in runs):
             parts = runs[0][1].parts
             logs = [(plant, read_log(r.out_dir / "log.csv")) for plant, r in runs]
-            figure = plot_comparison(out / folder_name(scenario.name) / "mismatch.png", logs, parts.reference, parts.obstacles,
+            figure = plot_comparison(out / folder_name(scenario.name) / "mismatch.png", logs, parts.reference,
+                                     parts.obstacles,
                                      parts.scenario.controller.w, parts.airport)
             print(f"  figure: {figure}")
     if rows:

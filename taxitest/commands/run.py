@@ -21,7 +21,8 @@ def add_parser(sub):
                    help="override a scenario value, e.g. --set controller.horizon=30 (repeatable)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
     p.add_argument("--check", action="store_true",
-                   help="read and build the scenario (airport, route, plant, controller) without running it; writes nothing")
+                   help="read and build the scenario (airport, route, plant, controller) without running it; "
+                        "writes nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     try:
         from taxitest.mavlink.cli_options import add_stream_arguments

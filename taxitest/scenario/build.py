@@ -85,9 +85,9 @@ def build_parts(scenario: Scenario) -> RunParts:
 
     if not reference.length > 2 * scenario.goal_tolerance:
         raise InputError(
-            f"{scenario.where('goal_tolerance')}: key goal_tolerance: {scenario.goal_tolerance:g} m is not below half the "
-            f"route's length ({reference.length:.3g} m): the run would arrive where it starts; expected a longer "
-            f"route or a smaller goal_tolerance"
+            f"{scenario.where('goal_tolerance')}: key goal_tolerance: {scenario.goal_tolerance:g} m is not below "
+            f"half the route's length ({reference.length:.3g} m): the run would arrive where it starts; "
+            "expected a longer route or a smaller goal_tolerance"
         )
     ref0 = reference.sample(0.0)
     start = Pose(float(ref0.p[0]), float(ref0.p[1]), float(ref0.theta), 0.0)
@@ -96,7 +96,8 @@ def build_parts(scenario: Scenario) -> RunParts:
         gap = float(np.linalg.norm(ob.position(0.0) - np.array([start.x, start.y])))
         if gap < ob.safe_distance:
             raise InputError(
-                f"{scenario.where(spec.key)}: key {spec.key}: obstacle {ob.name!r} is {gap:.1f} m from the start, inside its "
+                f"{scenario.where(spec.key)}: key {spec.key}: obstacle {ob.name!r} is {gap:.1f} m from the start, "
+                f"inside its "
                 f"safe distance {ob.safe_distance:g} m; expected the start to be at least that far away"
             )
     duration = scenario.duration or (1.3 * reference.duration + 30.0)
@@ -136,7 +137,8 @@ def _explicit_route(scenario: Scenario, airport, q: float, max_turn: float):
     problems = route_violations(directed_edges(airport), ids, q, max_turn, names={n.id: n.name for n in nodes})
     if problems:
         raise InputError(
-            f"{scenario.where('route.nodes')}: key route.nodes: not a route this aircraft can taxi at radius {q:g} m and "
+            f"{scenario.where('route.nodes')}: key route.nodes: not a route this aircraft can taxi at radius "
+            f"{q:g} m and "
             f"{max_turn:g}° max turn: {'; '.join(problems)}"
         )
     xy = np.array([airport.xy(i) for i in ids])
@@ -156,7 +158,8 @@ def _check_on_airport(scenario: Scenario, airport, point: np.ndarray, which: str
         best = min(best, float(np.linalg.norm(point - (a + f * ab))))
     if best > START_OFF_AIRPORT_M:
         raise InputError(
-            f"{scenario.where('route.line')}: key route.line: the {which} ({point[0]:.0f}, {point[1]:.0f}) m is off the "
+            f"{scenario.where('route.line')}: key route.line: the {which} ({point[0]:.0f}, {point[1]:.0f}) m "
+            f"is off the "
             f"airport, {best:.0f} m from the nearest taxiway of {airport.icao}; expected a {which} on the airport "
             f"(within {START_OFF_AIRPORT_M:g} m)"
         )
@@ -179,7 +182,8 @@ def _place(scenario: Scenario, spec, airport, reference) -> Obstacle:
             if t > reference.duration:
                 n = int(reference.duration / scenario.route.sample_dt)
                 raise InputError(
-                    f"{scenario.where(spec.key + '.at_sample')}: key {spec.key}.at_sample: {spec.at_sample} is past the end of the reference; "
+                    f"{scenario.where(spec.key + '.at_sample')}: key {spec.key}.at_sample: {spec.at_sample} is past "
+                    f"the end of the reference; "
                     f"expected 0 to {n} (samples every {scenario.route.sample_dt:g} s)"
                 )
             smp = reference.sample(t)
@@ -187,7 +191,8 @@ def _place(scenario: Scenario, spec, airport, reference) -> Obstacle:
         else:
             if spec.at_distance > reference.length:
                 raise InputError(
-                    f"{scenario.where(spec.key + '.at_distance')}: key {spec.key}.at_distance: {spec.at_distance:g} m is past the end of the "
+                    f"{scenario.where(spec.key + '.at_distance')}: key {spec.key}.at_distance: {spec.at_distance:g} m "
+                    f"is past the end of the "
                     f"route; expected 0 to {reference.length:.0f} m"
                 )
             base, theta, _ = reference.at_length(spec.at_distance)

@@ -30,7 +30,8 @@ PAPER_Q = [1e3, 1e3, 1e3, 1e3, 1e3, 1e3]
 PAPER_R = [1e3, 1e3]
 
 # Bounds on what a scenario may ask for; each is far beyond any real taxi run and keeps a run finite.
-LOCAL_EXTENT_M = 20_000.0  # [m] local coordinates (route.line, obstacles xy) lie within this of the airport's reference point
+# [m] local coordinates (route.line, obstacles xy) lie within this of the airport's reference point
+LOCAL_EXTENT_M = 20_000.0
 MIN_LINE_M = 10.0  # [m] the shortest straight route.line (a shorter one "arrives" at its start)
 MAX_DURATION_S = 4 * 3600.0  # [s] the longest run, given or derived from the reference
 MAX_CONTROL_STEPS = 1_000_000  # rows of log.csv (duration x controller.rate_hz); about 300 MB
@@ -283,7 +284,8 @@ def _line(t: Table, line: list):
     if len(line) != 2 or not all(isinstance(p, list) and len(p) == 2 for p in line):
         t.fail("line", f"expected [[x0, y0], [x1, y1]] in local metres, got {_short(line)}")
     points = tuple(
-        tuple(check_number(c, lambda m, i=i, j=j: t.fail(f"line[{i}][{j}]", m), low=-LOCAL_EXTENT_M, high=LOCAL_EXTENT_M)
+        tuple(check_number(c, lambda m, i=i, j=j: t.fail(f"line[{i}][{j}]", m),
+                           low=-LOCAL_EXTENT_M, high=LOCAL_EXTENT_M)
               for j, c in enumerate(p))
         for i, p in enumerate(line)
     )
@@ -376,10 +378,13 @@ def _obstacles(top: Table, source: Origin) -> tuple[ObstacleSpec, ...]:
         xy = _pair(t, "xy", None, low=-LOCAL_EXTENT_M, high=LOCAL_EXTENT_M)
         latlon = _pair(t, "latlon", None)
         if latlon is not None and not (abs(latlon[0]) <= 90.0 and abs(latlon[1]) <= 180.0):
-            t.fail("latlon", f"{list(latlon)} is not a position; expected [lat, lon] in degrees, |lat| ≤ 90, |lon| ≤ 180")
-        placements = [k for k, v in (("at_sample", at_sample), ("at_distance", at_distance), ("xy", xy), ("latlon", latlon)) if v is not None]
+            t.fail("latlon", f"{list(latlon)} is not a position; expected [lat, lon] in degrees, |lat| ≤ 90, "
+                             "|lon| ≤ 180")
+        given = (("at_sample", at_sample), ("at_distance", at_distance), ("xy", xy), ("latlon", latlon))
+        placements = [k for k, v in given if v is not None]
         if len(placements) != 1:
-            t.fail("at_sample", f"place the obstacle with exactly one of at_sample, at_distance, xy, latlon; got {', '.join(placements) or 'none'}")
+            t.fail("at_sample", "place the obstacle with exactly one of at_sample, at_distance, xy, latlon; "
+                   f"got {', '.join(placements) or 'none'}")
         offset = t.take("offset", float, 0.0, low=-1000.0, high=1000.0)
         if offset and xy is not None or offset and latlon is not None:
             t.fail("offset", "offset applies to at_sample / at_distance placements only")

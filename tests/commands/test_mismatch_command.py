@@ -29,7 +29,10 @@ def test_mismatch_runs_both_plants_and_writes_table_and_figure(tmp_path, capsys)
 def test_batch_refuses_two_scenarios_with_one_name(tmp_path, capsys):
     for folder in ("a", "b"):
         (tmp_path / folder).mkdir()
-        (tmp_path / folder / "same.toml").write_text('airport = "KLAF"\n[route]\nline = [[-1122.8, 174.5], [-1100.0, 170.5]]\n[output]\nplots = false\n')
-    code = main(["batch", str(tmp_path / "a" / "same.toml"), str(tmp_path / "b" / "same.toml"), "--out", str(tmp_path / "out")])
+        (tmp_path / folder / "same.toml").write_text(
+            'airport = "KLAF"\n[route]\nline = [[-1122.8, 174.5], [-1100.0, 170.5]]\n[output]\nplots = false\n'
+        )
+    same = [str(tmp_path / folder / "same.toml") for folder in ("a", "b")]
+    code = main(["batch", *same, "--out", str(tmp_path / "out")])
     assert code == 2
     assert "key name: 'same' is also the name of" in capsys.readouterr().err

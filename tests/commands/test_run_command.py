@@ -27,11 +27,14 @@ def _run(tmp_path, text: str, *args):
         (HANGAR_ROUTE + "sped = 3.0\n", ["route.sped", "'speed'"]),
         (HANGAR_ROUTE + "[controller]\nhorizon = 2.5\n", ["controller.horizon", "integer"]),
         (HANGAR_ROUTE + "[controller]\nw = -3.0\n", ["controller.w", "out of range"]),
-        ('airport = "KLAF"\n[route]\nfrom = "Purdue University Hangar 99"\nto = "RWY 28"\n', ["route", "Hangar 99", "did you mean"]),
-        (HANGAR_ROUTE + "[[obstacles]]\nat_sample = 0\noffset = 2.0\n", ["obstacles[0]", "from the start", "safe distance"]),
+        ('airport = "KLAF"\n[route]\nfrom = "Purdue University Hangar 99"\nto = "RWY 28"\n',
+         ["route", "Hangar 99", "did you mean"]),
+        (HANGAR_ROUTE + "[[obstacles]]\nat_sample = 0\noffset = 2.0\n",
+         ["obstacles[0]", "from the start", "safe distance"]),
         ('aircraft = "cessna"\n' + HANGAR_ROUTE, ["aircraft", "cessna", "known aircraft"]),
         (HANGAR_ROUTE.replace("KLAF", "KXYZ"), ["airport", "KXYZ"]),
-        ('airport = "KLAF"\n[route]\nline = [[9000.0, 0.0], [9100.0, 0.0]]\n', ["route.line", "off", "nearest taxiway"]),
+        ('airport = "KLAF"\n[route]\nline = [[9000.0, 0.0], [9100.0, 0.0]]\n',
+         ["route.line", "off", "nearest taxiway"]),
         (HANGAR_ROUTE + "[model]\nmass = 0.0\n", ["model.mass", "out of range"]),
         (HANGAR_ROUTE + "[model]\nforce_min = 9.0\n", ["model", "force_min", "below"]),
         (HANGAR_ROUTE + "[controller]\nr_diag = [0.0, 1000.0]\n", ["controller.r_diag", "positive"]),
@@ -63,7 +66,8 @@ def test_jsbsim_model_that_fails_to_load_is_bad_input(tmp_path):
     c172p = (Path(__file__).resolve().parents[2] / "aircraft" / "c172p.toml").read_text()
     descriptor = tmp_path / "ghost.toml"
     descriptor.write_text(c172p.replace('jsbsim_model = "c172p"', 'jsbsim_model = "no_such_model"'))
-    text = f'airport = "KLAF"\naircraft = "{descriptor}"\n[route]\nline = [[-1122.8, 174.5], [-1063.7, 164.1]]\n[plant]\ntype = "jsbsim"\n'
+    text = (f'airport = "KLAF"\naircraft = "{descriptor}"\n[route]\nline = [[-1122.8, 174.5], [-1063.7, 164.1]]\n'
+            '[plant]\ntype = "jsbsim"\n')
     result = _run(tmp_path, text)
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()

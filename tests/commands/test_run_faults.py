@@ -122,7 +122,8 @@ def test_a_full_disk_is_an_io_error_that_keeps_whole_rows(tmp_path):
     assert "io_error" in stderr and str(out / "log.csv") in stderr and "Traceback" not in stderr
     assert len(stderr.strip().splitlines()) == 1, stderr
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["status"] == "io_error" and "log.csv" in metrics["reason"] and metrics["safe"] is False  # an incomplete record proves nothing
+    assert metrics["status"] == "io_error" and "log.csv" in metrics["reason"]
+    assert metrics["safe"] is False  # an incomplete record proves nothing
     rows = _assert_whole_rows(out / "log.csv")
     assert 0 < rows == metrics["control_steps"] and (out / "log.csv").stat().st_size <= 40_000
 

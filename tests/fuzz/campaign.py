@@ -1,7 +1,8 @@
 """A local fuzz campaign: `python tests/fuzz/campaign.py --cases 1500 [--seed 1]` prints its figures.
 
 Mutants are drawn as in the CI suite (tests/fuzz/test_fuzz.py): scenario files and --set values,
-command-line arguments, and the airport file, and short real runs of plausible mutants, in the proportions 12 / 4 / 4 / 1.
+command-line arguments, and the airport file, and short real runs of plausible mutants, in the
+proportions 12 / 4 / 4 / 1.
 """
 
 from __future__ import annotations

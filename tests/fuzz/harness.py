@@ -17,9 +17,9 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
-from mutator import Mutant
-
 from taxitest.cli import main
+
+from mutator import Mutant
 
 CASE_LIMIT_S = 60.0  # [s] a case taking longer is a hang (a --check of the slowest scenario takes ~1 s)
 

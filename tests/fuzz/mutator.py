@@ -134,16 +134,18 @@ class Mutator:
             elif r < 0.55:
                 new, nonsense = self.rng.choice((True, False, "3", [old], {"v": old})), True
             else:
-                new, nonsense = (old * self.rng.choice((0.0, -1.0, 0.5, 2.0, 10.0, 1e3)), False) if isinstance(old, float) \
-                    else (old + self.rng.choice((-1000, -1, 1, 1000)), False)
+                nonsense = False
+                if isinstance(old, float):
+                    new = old * self.rng.choice((0.0, -1.0, 0.5, 2.0, 10.0, 1e3))
+                else:
+                    new = old + self.rng.choice((-1000, -1, 1, 1000))
         elif isinstance(old, bool):
             new, nonsense = (self.rng.choice((1, 0.0, "true", math.nan)), True) if r < 0.5 else (not old, False)
         else:  # a string
             new, nonsense = (self.rng.choice((1.5, math.nan, True, ["x"])), True) if r < 0.4 else \
                 (self.rng.choice(ODD_STRINGS), False)
         _set(data, where, new)
-        return Mutant(label + repr(new)[:60], self._argv(), {"s.toml": toml_text(data).encode("utf-8", "surrogatepass")},
-                      nonsense)
+        return Mutant(label + repr(new)[:60], self._argv(), {"s.toml": toml_text(data).encode()}, nonsense)
 
     def _scenario_set(self, path, data) -> Mutant:
         where, old = self.rng.choice(list(leaves(data)))
@@ -192,7 +194,8 @@ class Mutator:
         at = self.rng.randrange(len(raw))
         if r < 0.3:
             bad = self.rng.choice((b"\xff", b"\xc3", b"\xed\xa0\x80", b"\x80\x80"))
-            return Mutant(f"{path.name}: byte {bad!r} at {at}", self._argv(), {"s.toml": raw[:at] + bad + raw[at:]}, True)
+            return Mutant(f"{path.name}: byte {bad!r} at {at}", self._argv(), {"s.toml": raw[:at] + bad + raw[at:]},
+                          True)
         if r < 0.4:
             return Mutant(f"{path.name}: NUL at {at}", self._argv(), {"s.toml": raw[:at] + b"\x00" + raw[at:]}, True)
         if r < 0.7:
@@ -200,7 +203,8 @@ class Mutator:
         if r < 0.85:
             lines = raw.splitlines(keepends=True)
             i = self.rng.randrange(len(lines))
-            return Mutant(f"{path.name}: line {i + 1} twice", self._argv(), {"s.toml": b"".join(lines[: i + 1] + lines[i:])})
+            twice = b"".join(lines[: i + 1] + lines[i:])
+            return Mutant(f"{path.name}: line {i + 1} twice", self._argv(), {"s.toml": twice})
         return Mutant(f"{path.name}: 2 MB", self._argv(), {"s.toml": raw + b"#" * (2 << 20) + b"\n"}, True)
 
     def short_run(self) -> Mutant:
@@ -240,7 +244,8 @@ class Mutator:
         return Mutant(f"{path.name}: {' '.join(argv[3:])[:100]}", argv, {"s.toml": path.read_bytes()}, nonsense)
 
     def _cli_plan(self) -> Mutant:
-        airport = self.rng.choice(("KLAF",) * 6 + ("klaf", "KXYZ", "", "{dir}/nope.geojson", "/dev/zero", "/", "\udcff"))
+        odd = ("klaf", "KXYZ", "", "{dir}/nope.geojson", "/dev/zero", "/", "\udcff")
+        airport = self.rng.choice(("KLAF",) * 6 + odd)
         nonsense = airport not in ("KLAF", "klaf")
         valid = ("Purdue University Hangar 1", "RWY 28", "RWY 10", "Main_Term", "Main_Trem_GA", "28")
         start, goal = (self.rng.choice(valid if self.rng.random() < 0.7 else ODD_STRINGS) for _ in range(2))
@@ -352,8 +357,10 @@ class Mutator:
 
     def _airport_mutant(self, label: str, data: bytes, nonsense: bool) -> Mutant:
         if self.rng.random() < 0.5:
-            scenario = toml_text({"name": "a", "airport": "{dir}/KLAF.geojson", "route": {"from": ROUTE[0], "to": ROUTE[1]}})
+            route = {"from": ROUTE[0], "to": ROUTE[1]}
+            scenario = toml_text({"name": "a", "airport": "{dir}/KLAF.geojson", "route": route})
             return Mutant(f"KLAF.geojson via run: {label}", ["run", "{dir}/s.toml", "--check"],
                           {"KLAF.geojson": data, "s.toml": scenario.encode()}, nonsense)
         return Mutant(f"KLAF.geojson via plan: {label}",
-                      ["plan", "{dir}/KLAF.geojson", "--from", ROUTE[0], "--to", ROUTE[1]], {"KLAF.geojson": data}, nonsense)
+                      ["plan", "{dir}/KLAF.geojson", "--from", ROUTE[0], "--to", ROUTE[1]], {"KLAF.geojson": data},
+                      nonsense)

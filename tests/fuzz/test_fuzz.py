@@ -16,6 +16,7 @@ import re
 from collections import Counter
 
 import pytest
+
 from harness import run_case, summary
 from mutator import Mutator
 
@@ -33,8 +34,8 @@ AIRPORTDATA_OPEN = [  # (the mutant's label, the problem seen, what it is)
      "edge LineString coordinates are not checked (NaN, inf, 1e300 pass)"),
     (r"KLAF\.geojson via .*: features\[\d+\]\.properties\.(heading_deg|width_m|ends\[\d+\]\.\w+) = ",
      r"exit 0 on nonsense", "a huge stand or runway heading, width or runway-end number passes"),
-    (r"KLAF\.geojson via .*: (same_place|zero_edge|width0|width_neg|ref_lon|dup_id|runway_zero)$", r"exit 0 on nonsense",
-     "degenerate geometry is accepted"),
+    (r"KLAF\.geojson via .*: (same_place|zero_edge|width0|width_neg|ref_lon|dup_id|runway_zero)$",
+     r"exit 0 on nonsense", "degenerate geometry is accepted"),
     (r"KLAF\.geojson via .*: ref_lat$", r"CRSError|exit 0 on nonsense", "ref_lat beyond ±90° reaches pyproj"),
     (r"KLAF\.geojson via .*: all edges one-way$", r"NetworkXError", "an all-one-way network crashes the planner"),
     (r"^plan .*--plot \{dir\}/route\.xyz", r"ValueError", "plan --plot with an unknown extension"),

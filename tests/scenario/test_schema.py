@@ -178,7 +178,8 @@ def test_route_line_must_be_a_real_stretch_of_the_airport(line, words):
 def test_obstacle_count_speed_and_position_bounds():
     many = [{"xy": [0.0, float(i)]} for i in range(51)]
     assert "51 obstacles are too many" in _error({**MINIMAL, "obstacles": many})
-    assert "m/s; expected at most 100" in _error({**MINIMAL, "obstacles": [{"xy": [0.0, 0.0], "velocity": [80.0, 80.0]}]})
+    fast = [{"xy": [0.0, 0.0], "velocity": [80.0, 80.0]}]
+    assert "m/s; expected at most 100" in _error({**MINIMAL, "obstacles": fast})
     assert "|lat| ≤ 90" in _error({**MINIMAL, "obstacles": [{"latlon": [91.0, 0.0]}]})
 
 
@@ -196,7 +197,8 @@ def test_names_must_be_printable_text():
 def test_set_errors_name_the_flag_not_the_file(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('airport = "KLAF"\n[route]\nfrom = "A"\nto = "B"\n[[obstacles]]\nat_sample = 10\n')
-    for item, key in (("controller.horizon=abc", "controller.horizon"), ("obstacles[0].safe_distance=nan", "obstacles[0].safe_distance"),
+    for item, key in (("controller.horizon=abc", "controller.horizon"),
+                      ("obstacles[0].safe_distance=nan", "obstacles[0].safe_distance"),
                       ("controller={horizon=0}", "controller.horizon"), ("plant.rate_hz=33", "plant.rate_hz")):
         with pytest.raises(InputError) as info:
             load_scenario(path, [item])
