@@ -40,6 +40,8 @@ AIRPORTDATA_OPEN = [  # (the mutant's label, the problem seen, what it is)
     (r"KLAF\.geojson via .*: all edges one-way$", r"NetworkXError", "an all-one-way network crashes the planner"),
     (r"^plan .*--plot \{dir\}/route\.xyz", r"ValueError", "plan --plot with an unknown extension"),
     (r"^plan .*--allow-runway (99/99)?( |$)", r"exit 0 on nonsense", "plan --allow-runway of no runway is ignored"),
+    (r"^plan .*--turn-radius (inf|1e300) ", r"exit 2 with|exit 0 on nonsense",
+     "plan --turn-radius accepts infinity and 1e300 (numpy overflow warnings on stderr)"),
 ]
 
 
