@@ -9,7 +9,7 @@ from taxitest.errors import InputError
 from taxitest.scenario.schema import parse_scenario
 from taxitest.scenario.toml_writer import dumps
 
-BASE = {"route": {"line": [[0.0, 0.0], [100.0, 0.0]]}}
+BASE = {"airport": "KLAF", "route": {"line": [[0.0, 0.0], [100.0, 0.0]]}}
 
 
 def _parse(**tables):
