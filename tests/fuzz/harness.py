@@ -2,7 +2,8 @@
 
 A case fails when: the command raises (a traceback), exits with a code other than 0, 1 or 2, takes
 longer than its limit (a hang), exits 0 on a nonsense mutant, prints "Traceback", or exits 2 with an
-error of more than one line (argparse's usage line plus its error is the one allowed form).
+error of more than one line (argparse's usage line plus its error is the one allowed form; one-line
+warnings may precede it).
 """
 
 from __future__ import annotations
@@ -86,7 +87,8 @@ def judge(mutant: Mutant, code, stderr: str) -> str | None:
         return f"exit code {code!r}"
     if "Traceback" in stderr:
         return "a traceback on stderr"
-    lines = [line for line in stderr.splitlines() if line.strip()]
+    # one-line warnings (`taxitest: warning: ...`, a choice the user should know about) may come first
+    lines = [line for line in stderr.splitlines() if line.strip() and not line.startswith("taxitest: warning: ")]
     if code == 2 and not (len(lines) == 1 or lines and lines[0].startswith("usage:") and "error:" in lines[-1]):
         return f"exit 2 with {len(lines)} lines of error: {stderr[:300]!r}"
     if code == 0 and mutant.nonsense:

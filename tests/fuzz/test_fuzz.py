@@ -25,21 +25,12 @@ SEED = int(os.environ.get("TAXITEST_FUZZ_SEED", "20240"))
 STRICT = os.environ.get("TAXITEST_FUZZ_STRICT") == "1"
 CI_CASES = {"scenario": 200, "cli": 60, "airport_file": 60, "short_run": 10}
 
-# Findings in the airport reader and the plan command, which the airportdata branch owns (issue 8:
-# "one validation layer ... airport files", "degenerate geometry", the plot path, --allow-runway). They
-# are printed, not failed, until that branch lands; TAXITEST_FUZZ_STRICT=1 fails them too.
+# Findings in the airport reader and the plan command (the airportdata branch's), still open after it
+# landed. They are printed, not failed; TAXITEST_FUZZ_STRICT=1 fails them too.
 AIRPORTDATA_OPEN = [  # (the mutant's label, the problem seen, what it is)
-    (r"KLAF\.geojson via .*: nesting \d+ deep$", r"RecursionError", "the GeoJSON reader has no nesting limit"),
     (r"KLAF\.geojson via .*: features\[\d+\]\.geometry\.coordinates\[\d+\]\[\d+\] = ", r"exit 0 on nonsense",
-     "edge LineString coordinates are not checked (NaN, inf, 1e300 pass)"),
-    (r"KLAF\.geojson via .*: features\[\d+\]\.properties\.(heading_deg|width_m|ends\[\d+\]\.\w+) = ",
-     r"exit 0 on nonsense", "a huge stand or runway heading, width or runway-end number passes"),
-    (r"KLAF\.geojson via .*: (same_place|zero_edge|width0|width_neg|ref_lon|dup_id|runway_zero)$",
-     r"exit 0 on nonsense", "degenerate geometry is accepted"),
-    (r"KLAF\.geojson via .*: ref_lat$", r"CRSError|exit 0 on nonsense", "ref_lat beyond ±90° reaches pyproj"),
-    (r"KLAF\.geojson via .*: all edges one-way$", r"NetworkXError", "an all-one-way network crashes the planner"),
-    (r"^plan .*--plot \{dir\}/route\.xyz", r"ValueError", "plan --plot with an unknown extension"),
-    (r"^plan .*--allow-runway (99/99)?( |$)", r"exit 0 on nonsense", "plan --allow-runway of no runway is ignored"),
+     "an edge's LineString coordinates are not read (the edge runs between its nodes): NaN or 1e300 there passes"),
+    (r"KLAF\.geojson via .*: runway_zero$", r"exit 0 on nonsense", "a runway whose two ends have one ident passes"),
     (r"^plan .*--turn-radius (inf|1e300) ", r"exit 2 with|exit 0 on nonsense",
      "plan --turn-radius accepts infinity and 1e300 (numpy overflow warnings on stderr)"),
 ]
