@@ -3,7 +3,8 @@ and the plant need.
 
 Sections:
   [aircraft]  name, description, wingspan_m, jsbsim_model ("" for the pure unicycle)
-  [routing]   turn_radius_m q [m] of the reference fillets, max_turn_deg: largest heading change at a node
+  [routing]   turn_radius_m q [m] of the reference fillets, max_turn_deg: largest heading change at a node,
+              pushback_radius_m: the tightest radius a tug turns it through on a pushback [m] (default q)
   [model]     the paper's unicycle parameters the controller designs on: mass m [kg], yaw_inertia I [kg m²],
               friction f0 [N s/m] (linear drag), force_min/max u_F [N], torque_min/max u_τ [N m],
               max_yaw_rate [rad/s], max_speed [m/s]
@@ -24,6 +25,7 @@ from taxitest.toml_input import Table, read_toml
 class Routing:
     turn_radius_m: float
     max_turn_deg: float
+    pushback_radius_m: float | None = None  # [m]; None: turn_radius_m
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,16 @@ class Aircraft:
     model: ModelParams
     jsbsim: dict = field(default_factory=dict)
     path: Path | None = None
+
+    @property
+    def input_units(self) -> tuple[str, str]:
+        """Units of u_F and u_τ on this descriptor's model. An aircraft (jsbsim_model set) whose [model]
+        has m = I = 1 is calibrated per unit mass (as `taxitest calibrate` writes it): u_F is a force
+        per unit mass [m/s²] and u_τ a torque per unit inertia [rad/s²]. Otherwise (the paper's
+        unicycle with m in kg, or an aircraft with its real mass) they are [N] and [N m]."""
+        if self.jsbsim_model and self.model.mass == 1.0 and self.model.yaw_inertia == 1.0:
+            return "m/s²", "rad/s²"
+        return "N", "N m"
 
 
 # Bounds of the [model] values, shared with scenario [model] overrides: far beyond any aircraft (an A380
@@ -120,6 +132,7 @@ def load_aircraft(name_or_path: str) -> Aircraft:
     routing = Routing(
         turn_radius_m=rt.take("turn_radius_m", float, low=0.1),
         max_turn_deg=rt.take("max_turn_deg", float, low=0.0, high=179.0),
+        pushback_radius_m=rt.take("pushback_radius_m", float, None, low=0.1),
     )
     rt.finish()
 

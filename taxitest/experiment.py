@@ -164,7 +164,8 @@ def _plot(out: Path, log: dict, parts: RunParts, scenario: Scenario, metrics: di
     kept = f"{out}/log.csv and metrics.json are complete (status {metrics['status']}, safe: {metrics['safe']})"
     try:
         plot_run(out, log, parts.reference, parts.obstacles, scenario.controller.w, parts.airport,
-                 title=f"{scenario.controller.kind} on {scenario.plant.kind}")
+                 title=f"{scenario.controller.kind} on {scenario.plant.kind}", model=parts.aircraft.model,
+                 units=parts.aircraft.input_units)
     except KeyboardInterrupt as exc:
         raise type(exc)(f"{str(exc) or 'interrupted'} while plotting; {kept}") from None
     except OSError as exc:

@@ -24,9 +24,9 @@ from taxitest.interfaces import StepRecord
 BASE_COLUMNS = (
     "t", "x", "y", "vx", "vy", "theta", "omega", "speed", "x_est", "y_est", "theta_est", "speed_est", "u_F", "u_tau",
     "x_ref", "y_ref", "theta_ref", "h_ref", "h_obs_min", "h_ref_min_hold", "h_obs_min_hold", "violation_s",
-    "cross_track", "tracking_error", "solve_ms", "status", "feasible", "slack", "correction", "active",
+    "cross_track", "tracking_error", "solve_ms", "status", "feasible", "slack", "correction", "active", "phase",
 )
-TEXT_COLUMNS = ("status", "active")
+TEXT_COLUMNS = ("status", "active", "phase")
 FLUSH_INTERVAL_S = 0.5  # [s] wall time a logged row may wait in memory before it is written
 FLUSH_BYTES = 1 << 16  # rows are written at the latest when this many bytes wait
 
@@ -64,6 +64,7 @@ class CsvRecorder:
             stats.h_ref_min, stats.h_obs_min, stats.violation_s,
             record.cross_track, math.hypot(x[0] - record.p_ref[0], x[1] - record.p_ref[1]),
             info.solve_ms, info.status, int(info.feasible), info.slack, info.correction, " ".join(info.active),
+            record.raw.get("phase", "taxi"),  # pushback | hold | taxi (taxitest.pushback)
         ]
         row += [record.raw.get(k, "") for k in self._raw_keys]
         cells = [_fmt(v) for v in row]
@@ -80,7 +81,8 @@ class CsvRecorder:
             self.flush()
 
     def _open(self, record: StepRecord):
-        self._raw_keys = sorted(k for k, v in record.raw.items() if isinstance(v, (int, float, str, bool)))
+        self._raw_keys = sorted(k for k, v in record.raw.items()
+                                if isinstance(v, (int, float, str, bool)) and k != "phase")
         self._header = list(BASE_COLUMNS) + [f"raw_{k}" for k in self._raw_keys]
         for name in self._header:
             numeric = name not in TEXT_COLUMNS and not isinstance(record.raw.get(name[4:]), str)

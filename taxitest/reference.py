@@ -164,6 +164,11 @@ class Reference:
                 best = found
         return best[1], best[2]
 
+    def project_at(self, t: float, point) -> tuple[float, float]:
+        """project(point) for the path followed at time t [s] (one path here, so t does not matter;
+        taxitest.pushback.PhasedReference picks the phase's path by t)."""
+        return self.project(point)
+
     @staticmethod
     def _py_foot(g, qx: float, qy: float) -> tuple[float, float, float]:
         """(distance, s, signed cross-track) of the nearest point of one segment, in plain floats."""

@@ -148,7 +148,7 @@ class Loop:
         h_obs_min = judged.h_obs_min
         stats = StepStats(judged.h_ref_min, math.inf if h_obs_min is None else h_obs_min,
                           float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite)
-        s, cross = self.monitor.reference.project(state.x[:2])
+        s, cross = self.monitor.reference.project_at(t, state.x[:2])  # the phase's path at t
         record = StepRecord(
             t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=judged.ref.p[0], theta_ref=float(judged.ref.theta[0]),
             h_ref=float(judged.h_ref[0]), h_obs_min=math.inf if judged.h_obs is None else float(judged.h_obs[0]),

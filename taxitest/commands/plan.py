@@ -54,6 +54,15 @@ def limits(args) -> tuple[float, float, str]:
     return r.turn_radius_m, r.max_turn_deg, f"{aircraft.name} (q = {r.turn_radius_m:g} m, max turn {r.max_turn_deg:g}°)"
 
 
+def pushback_radius(args) -> float | None:
+    """The aircraft's [routing] pushback_radius_m (None with --turn-radius/--max-turn: the turn radius)."""
+    from taxitest.aircraft import load_aircraft
+
+    if args.turn_radius is not None or args.max_turn is not None:
+        return None
+    return load_aircraft(args.aircraft or "c172p").routing.pushback_radius_m
+
+
 def summary(route, vehicle: str) -> str:
     lines = [
         f"route {route.start} → {route.goal} for {vehicle}: {route.length_m:.0f} m, {len(route.nodes)} nodes, "
@@ -81,7 +90,7 @@ def run(args) -> int:
         raise InputError(f"--plot-graphs {args.plot_graphs}: is a file; expected a folder for the graph figures")
     q, max_turn, vehicle = limits(args)
     airport = load_airport(args.airport)
-    planner = RoutePlanner(airport, q, max_turn)
+    planner = RoutePlanner(airport, q, max_turn, pushback_radius_m=pushback_radius(args))
     route = planner.plan(args.start, args.goal, allow_runways=set(args.allow_runway))
     if args.json:
         doc = {"airport": airport.icao, "vehicle": vehicle, **route.to_dict()}

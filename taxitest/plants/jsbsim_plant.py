@@ -41,6 +41,7 @@ KT = 0.514444  # [m/s per kt]
 LB_KG = 0.45359237  # [kg per lb] (weight in lbf on standard gravity = mass in lb)
 MAX_GROUND_SPEED = 60 * KT  # [m/s]
 MAX_START_SPEED = 30.0  # [m/s]
+TOW_MIN_STEER_SPEED = 0.3  # [m/s] speed floor of the towbar's steering law (it steers from rest)
 
 
 @dataclass(frozen=True)
@@ -230,9 +231,14 @@ class JsbsimPlant:
             limits = (actuation.throttle_rate, actuation.brake_rate,
                       actuation.steer_rate_deg_s / math.degrees(self.config.max_steer))
             self._actuation = Actuation.for_plant(actuation, dt, limits)
+        self._mass_kg = 0.0
+        self._towed = False  # started by start_tow: the log carries the tug's force
+        self._tug_force = 0.0  # [N] the tug's force this step (0: no tug attached)
 
     # -- set-up -----------------------------------------------------------------------------------
-    def reset(self, pose: Pose) -> PlantState:
+    def reset(self, pose: Pose, *, start_throttle: float | None = None) -> PlantState:
+        """Place the aircraft at pose and settle it on its brakes (throttle start_throttle, default the
+        descriptor's, during the start hold); plant time starts after that."""
         values = (pose.x, pose.y, pose.theta, pose.speed)
         if not all(math.isfinite(v) for v in values):
             raise InputError(f"start pose {pose} has a non-finite value")
@@ -269,8 +275,10 @@ class JsbsimPlant:
         if self._actuation is not None:
             held = (self.config.start_throttle, 1.0, 0.0) if pose.speed == 0.0 else (0.0, 0.0, 0.0)
             self._actuation.reset(held)
+        self._mass_kg = mass_kg
+        self._towed = False
         if pose.speed == 0.0:
-            self._actuate(self.config.start_throttle, 1.0, 0.0)
+            self._actuate(self.config.start_throttle if start_throttle is None else start_throttle, 1.0, 0.0)
             for _ in range(int(round(self.config.start_hold_s / self.dt))):
                 fdm.run()
         self._t = 0.0
@@ -302,8 +310,53 @@ class JsbsimPlant:
             count += 1
         return count
 
+    # -- the pushback tug (taxitest.plants.tug) -----------------------------------------------------
+    def start_tow(self, pose: Pose) -> PlantState:
+        """Reset for a towed start: engines at idle at the stand (no break-away thrust at the gate)."""
+        self.reset(pose, start_throttle=0.0)
+        self._towed = True
+        return self._state(None)
+
+    def tow(self, cmd) -> PlantState:
+        """One step pushed by the tug: brakes released, engines idle, the nosewheel turned by the towbar to
+        the angle whose rolling path gives the towing law's yaw rate (δ = atan(ω L / v') backwards), and
+        the tug's force at the nose gear along the nosewheel: per unit mass, the law's acceleration plus
+        what cancels idle thrust and rolling resistance (the descriptor's maps), as the tug driver does."""
+        n, cfg = self._nodes, self.config
+        backwards = max(-self._last_speed, TOW_MIN_STEER_SPEED)
+        delta = math.atan(cmd.yaw_rate * cfg.wheelbase / backwards)  # right-positive, as JSBSim steers
+        self._actuate(0.0, 0.0, min(max(delta / cfg.max_steer, -1.0), 1.0))
+        r0, r2 = cfg.resistance
+        speed = self._last_speed
+        per_mass = cmd.accel - cfg.thrust(0.0) - (r0 + r2 * speed * speed)
+        force = per_mass * self._mass_kg  # [N] along the nosewheel, negative: pushing tail first
+        wheel = math.radians(n.steer_deg())
+        self._tug_force = force
+        self._set_tug(force * math.cos(wheel), force * math.sin(wheel))
+        return self._advance(None)
+
+    def hold(self) -> PlantState:
+        """One step braked after the tug left, the engines at the start hold's break-away throttle."""
+        self._set_tug(0.0, 0.0)
+        self._tug_force = 0.0
+        self._actuate(self.config.start_throttle, self.config.gains["hold_brake"], 0.0)
+        return self._advance(None)
+
+    def _set_tug(self, fx: float, fy: float) -> None:
+        """The tug's force [N] in body axes (x forward, y right) at the nose gear."""
+        magnitude = math.hypot(fx, fy)
+        fdm = self.fdm
+        fdm["external_reactions/tug/magnitude"] = magnitude / 4.4482216
+        if magnitude > 0.0:
+            fdm["external_reactions/tug/x"] = fx / magnitude
+            fdm["external_reactions/tug/y"] = fy / magnitude
+            fdm["external_reactions/tug/z"] = 0.0
+
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, u: np.ndarray) -> PlantState:
+        if self._tug_force:
+            self._set_tug(0.0, 0.0)
+            self._tug_force = 0.0
         n = self._nodes
         speed = self._last_speed
         omega = -n.r()
@@ -316,6 +369,12 @@ class JsbsimPlant:
             if self._actuation is not None:
                 throttle, brake, steer = self._actuation.apply((throttle, brake, steer))
         self._actuate(throttle, brake, steer)
+        return self._advance(info)
+
+    def _advance(self, info) -> PlantState:
+        """Apply this step's wind load, run JSBSim one step, and report the new state."""
+        n = self._nodes
+        speed = self._last_speed
         theta = math.pi / 2 - math.radians(n.psi())
         self._winds.update(self.fdm, theta, (n.v_east() * FT, n.v_north() * FT))  # CG velocity [m/s]
         self.fdm.run()
@@ -378,6 +437,8 @@ class JsbsimPlant:
             "wow_1": wow[1],
             "wow_2": wow[2],
         }
+        if self._towed:
+            raw["tug_force_n"] = self._tug_force
         return PlantState(self._t, x, raw, self._health(values, wow, raw["ground_speed"]))
 
     def _health(self, x: tuple[float, ...], wow: list[float], ground_speed: float) -> str | None:

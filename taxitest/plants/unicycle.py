@@ -9,6 +9,9 @@ from taxitest.aircraft import ModelParams
 from taxitest.dynamics import rk4_step, state_from_pose
 from taxitest.interfaces import PlantState, Pose
 
+TUG_YAW_TIME_S = 0.2  # [s] time constant with which the tug brings the yaw rate to the towing law's
+TUG_SIDE_GRIP = 2.0  # [1/s] rate at which the tug damps the model's sideways velocity
+
 
 class UnicyclePlant:
     """Integrates taxitest.dynamics with RK4 every dt [s], holding the command and a constant force d [N].
@@ -28,8 +31,10 @@ class UnicyclePlant:
         # transport delay and rate limits on (u_F, u_τ) after the bound clip (taxitest/actuation.py)
         self._actuation = None if actuation is None else Actuation.for_plant(
             actuation, self.dt, (actuation.force_rate, actuation.torque_rate))
+        self._towed = False  # started by start_tow: the log carries the tug's force and torque
 
     def reset(self, pose: Pose) -> PlantState:
+        self._towed = False
         self._steps = 0
         self._x = state_from_pose(pose.x, pose.y, pose.theta, pose.speed)
         if self._actuation is not None:
@@ -47,6 +52,37 @@ class UnicyclePlant:
         status = None if np.isfinite(self._x).all() else "unicycle state is not finite"
         return self._state(applied, status)
 
+    # -- the pushback tug (taxitest.plants.tug) -----------------------------------------------------
+    def start_tow(self, pose: Pose) -> PlantState:
+        """Reset for a towed start (the unicycle has no engines to keep at idle)."""
+        self.reset(pose)
+        self._towed = True
+        return self._state(np.zeros(2))
+
+    def tow(self, cmd) -> PlantState:
+        """One step pushed by the tug, through the same dynamics (the tug is not the aircraft's actuator,
+        so the model's force and torque bounds do not apply): along the heading, the towing law's
+        acceleration plus what cancels the model's drag there (as the JSBSim tug's feedforward cancels
+        rolling resistance); across it, a force that damps sideways velocity at TUG_SIDE_GRIP (the
+        towbar holds the nose where the path goes; the model's tyres have no side grip but f0); a
+        torque that brings ω to the law's yaw rate in TUG_YAW_TIME_S. The disturbance keeps acting."""
+        p, x = self.params, self._x
+        c, s = float(np.cos(x[4])), float(np.sin(x[4]))
+        along, side = c * x[2] + s * x[3], -s * x[2] + c * x[3]
+        force = p.mass * cmd.accel + p.friction * along
+        lateral = -p.mass * TUG_SIDE_GRIP * side
+        torque = p.yaw_inertia * (cmd.yaw_rate - float(x[5])) / TUG_YAW_TIME_S
+        push = self.disturbance + lateral * np.array([-s, c])
+        self._x = rk4_step(self._x, np.array([force, torque]), self.dt, p, push)
+        self._steps += 1
+        state = self._state(np.zeros(2), None if np.isfinite(self._x).all() else "unicycle state is not finite")
+        state.raw.update(tug_force=float(np.hypot(force, lateral)), tug_torque=torque)
+        return state
+
+    def hold(self) -> PlantState:
+        """One step at rest after the tug left (no brakes on the unicycle: the model with u = 0)."""
+        return self.step(np.zeros(2))
+
     def _state(self, applied, status=None) -> PlantState:
         raw = {
             "u_F_applied": float(applied[0]),
@@ -54,4 +90,6 @@ class UnicyclePlant:
             "d_x": float(self.disturbance[0]),
             "d_y": float(self.disturbance[1]),
         }
+        if self._towed:
+            raw.update(tug_force=0.0, tug_torque=0.0)
         return PlantState(t=self._steps * self.dt, x=self._x.copy(), raw=raw, status=status)

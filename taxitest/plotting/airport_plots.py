@@ -170,12 +170,9 @@ def save_route_plot(airport: Airport, route, path: Path, *, speed: float = 3.0, 
             label=f"reference, q = {route.turn_radius_m:g} m "
                   f"({ref.length:.0f} m, {ref.duration:.0f} s at {speed:g} m/s)")
     if route.manoeuvres:
-        m = np.array([route.xy[: route.taxi_span[0] + 1], route.xy[route.taxi_span[1] - 1:]], dtype=object)
-        for part in m:
-            if len(part) > 1:
-                part = np.array(part, dtype=float)
-                ax.plot(part[:, 0], part[:, 1], color="tab:green", lw=2, ls=":", zorder=7)
-        ax.plot([], [], color="tab:green", lw=2, ls=":", label="stand manoeuvre: " + "; ".join(route.manoeuvres))
+        for m in route.manoeuvres:
+            ax.plot(m.xy[:, 0], m.xy[:, 1], color="tab:green", lw=2, ls=":", zorder=7)
+        ax.plot([], [], color="tab:green", lw=2, ls=":", label="stand manoeuvre: " + "; ".join(map(str, route.manoeuvres)))
     ax.scatter(*route.xy[0], s=60, c="tab:green", marker="^", zorder=8, label=f"start {route.names[0]}")
     ax.scatter(*route.xy[-1], s=60, c="tab:red", marker="v", zorder=8, label=f"goal {route.names[-1]}")
     pad = 80.0

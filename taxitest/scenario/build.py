@@ -35,6 +35,8 @@ class RunParts:
     duration: float
     monitor: SafetyMonitor
     info: RunInfo
+    pushback: object | None = None  # taxitest.pushback.Pushback when the route starts with one
+    control_reference: object | None = None  # what the controller tracks (None: reference)
 
 
 def _keyed(scenario: Scenario, key: str, exc: InputError) -> InputError:
@@ -73,7 +75,8 @@ def build_parts(scenario: Scenario) -> RunParts:
         _check_on_airport(scenario, airport, waypoints[0], "start")
         _check_on_airport(scenario, airport, waypoints[1], "end")
     else:
-        route = _plan(scenario, airport, q, max_turn)
+        push = aircraft.routing.pushback_radius_m
+        route = _plan(scenario, airport, q, max_turn, None if push is None else min(push, q))
         waypoints = np.asarray(route.taxi_xy, dtype=float)  # stand manoeuvres (pushback, pivot) are not tracked
     try:
         reference = build_reference(
@@ -91,6 +94,8 @@ def build_parts(scenario: Scenario) -> RunParts:
         )
     ref0 = reference.sample(0.0)
     start = Pose(float(ref0.p[0]), float(ref0.p[1]), float(ref0.theta), 0.0)
+    if route is not None and route.start_theta is not None:  # a stand: its position and parked heading
+        start = Pose(float(route.xy[0][0]), float(route.xy[0][1]), float(route.start_theta), 0.0)
     obstacles = [_place(scenario, spec, airport, reference) for spec in scenario.obstacles]
     for spec, ob in zip(scenario.obstacles, obstacles):
         gap = float(np.linalg.norm(ob.position(0.0) - np.array([start.x, start.y])))
@@ -100,6 +105,13 @@ def build_parts(scenario: Scenario) -> RunParts:
                 f"inside its "
                 f"safe distance {ob.safe_distance:g} m; expected the start to be at least that far away"
             )
+    pushback, control_reference = None, None
+    if route is not None and route.pushback is not None:
+        from taxitest.pushback import PhasedReference, ShiftedReference, plan_pushback
+
+        pushback = plan_pushback(route.pushback, _handover_hold_s(scenario, aircraft))
+        control_reference = ShiftedReference(reference, pushback.t_taxi)
+        reference = PhasedReference(pushback, reference)
     duration = scenario.duration or (1.3 * reference.duration + 30.0)
     check_run_length(scenario.origin or scenario.source, duration, scenario.controller.rate_hz,
                      "duration" if scenario.duration else "route.speed")
@@ -109,10 +121,24 @@ def build_parts(scenario: Scenario) -> RunParts:
     scenario.resolved["route"]["turn_radius"] = q
     scenario.resolved["route"]["max_turn_deg"] = max_turn
     scenario.resolved["duration"] = duration
-    return RunParts(scenario, airport, aircraft, route, reference, obstacles, start, goal, duration, monitor, info)
+    return RunParts(scenario, airport, aircraft, route, reference, obstacles, start, goal, duration, monitor, info,
+                    pushback, control_reference)
 
 
-def _plan(scenario: Scenario, airport, q: float, max_turn: float):
+def _handover_hold_s(scenario: Scenario, aircraft: Aircraft) -> float:
+    """How long the aircraft stands braked after the tug leaves [s]: on JSBSim the plant's start hold
+    (engines brought to break-away thrust, as at any start), none on the unicycle."""
+    if scenario.plant.kind != "jsbsim":
+        return 0.0
+    from taxitest.plants.jsbsim_plant import JsbsimConfig
+
+    try:
+        return JsbsimConfig.from_dict(dict(aircraft.jsbsim), str(aircraft.path or aircraft.name)).start_hold_s
+    except InputError as exc:
+        raise InputError(f"{scenario.source}: {exc}") from None
+
+
+def _plan(scenario: Scenario, airport, q: float, max_turn: float, pushback_radius: float | None):
     """The route: planned from/to with Dijkstra on the turn graph, or an explicit node list checked
     against the same turn rules."""
     from taxitest.routing import plan_route
@@ -121,7 +147,7 @@ def _plan(scenario: Scenario, airport, q: float, max_turn: float):
     if r.nodes:
         return _explicit_route(scenario, airport, q, max_turn)
     try:
-        return plan_route(airport, r.start, r.goal, (q, max_turn), allow_runways=set(r.allow_runways))
+        return plan_route(airport, r.start, r.goal, (q, max_turn, pushback_radius), allow_runways=set(r.allow_runways))
     except InputError as exc:
         raise _keyed(scenario, "route", exc) from None
 
@@ -215,7 +241,8 @@ def build_plant(parts: RunParts):
                 f"the unicycle plant takes disturbance.force only"
             )
         _check_jsbsim_only(s)
-        return UnicyclePlant(model, dt=1.0 / s.plant.rate_hz, disturbance=np.array(d.force), actuation=s.actuation)
+        return _towed(parts, UnicyclePlant(model, dt=1.0 / s.plant.rate_hz, disturbance=np.array(d.force),
+                                           actuation=s.actuation))
     from taxitest.plants.crosswind import WindSpec
     from taxitest.plants.jsbsim_plant import JsbsimPlant
 
@@ -230,11 +257,21 @@ def build_plant(parts: RunParts):
             wind = WindSpec("constant_force", accel_xy=tuple(f / model.mass for f in d.force))
         else:
             wind = WindSpec(d.wind_model, speed=d.wind_speed, from_deg=d.wind_from_deg)
-        return JsbsimPlant(parts.aircraft, parts.airport.frame, parts.airport.elevation_m, wind=wind,
-                           dt=1.0 / s.plant.rate_hz, surface=s.surface.in_frame(parts.airport.frame),
-                           loading=s.loading, actuation=s.actuation)
+        plant = JsbsimPlant(parts.aircraft, parts.airport.frame, parts.airport.elevation_m, wind=wind,
+                            dt=1.0 / s.plant.rate_hz, surface=s.surface.in_frame(parts.airport.frame),
+                            loading=s.loading, actuation=s.actuation)
     except InputError as exc:
         raise InputError(f"{s.source}: {exc}") from None
+    return _towed(parts, plant)
+
+
+def _towed(parts: RunParts, plant):
+    """The plant, towed through the route's pushback first when it starts with one."""
+    if parts.pushback is None:
+        return plant
+    from taxitest.plants.tug import TowedPlant
+
+    return TowedPlant(plant, parts.pushback)
 
 
 def _check_jsbsim_only(s: Scenario) -> None:
@@ -268,6 +305,16 @@ def build_sensing(parts: RunParts, plant):
 
 
 def build_controller(parts: RunParts):
+    """The scenario's controller on the taxi reference; after a pushback, idle until the tug hands over."""
+    controller = _controller(parts)
+    if parts.pushback is None:
+        return controller
+    from taxitest.pushback import HandoverController
+
+    return HandoverController(controller, parts.pushback)
+
+
+def _controller(parts: RunParts):
     s = parts.scenario
     c = s.controller
     model = parts.aircraft.model
@@ -275,12 +322,13 @@ def build_controller(parts: RunParts):
     # monitor keeps judging with Δ itself.
     obstacles = [dataclasses.replace(o, safe_distance=o.safe_distance + c.obstacle_margin) for o in parts.obstacles]
     obstacles = obstacles if c.obstacle_cbf else []
+    reference = parts.reference if parts.control_reference is None else parts.control_reference
     dt = 1.0 / c.rate_hz
     if c.kind == "mpc_cbf":
         from taxitest.control.mpc_cbf import MpcCbf
 
         return MpcCbf(
-            model, parts.reference, obstacles, horizon=c.horizon, dt=dt, Q=c.q_diag, R=c.r_diag,
+            model, reference, obstacles, horizon=c.horizon, dt=dt, Q=c.q_diag, R=c.r_diag,
             w=c.w, alpha_ref=c.alpha_ref, alpha_obs=c.alpha_obs, reference_cbf=c.reference_cbf,
             discrete_cbf=c.discrete_cbf, gamma=c.gamma, slack_weight=c.slack_weight,
             observer_gain=c.observer_gain, input_reference=c.input_reference,
@@ -292,5 +340,5 @@ def build_controller(parts: RunParts):
         k_s=g["k_s"], k_a=g["k_a"], k_pf=g["k_pf"], k_if=g["k_if"], k_al=g["k_al"], k_t=g["k_t"],
         k_pt=g["k_pt"], k_dt=g["k_dt"],
     )
-    return PidCbf(model, parts.reference, obstacles, dt=dt, gains=gains, w=c.w, alpha_ref=c.alpha_ref,
+    return PidCbf(model, reference, obstacles, dt=dt, gains=gains, w=c.w, alpha_ref=c.alpha_ref,
                   alpha_obs=c.alpha_obs, reference_cbf=c.reference_cbf)

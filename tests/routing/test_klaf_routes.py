@@ -9,9 +9,15 @@ from taxitest.routing import RoutePlanner, route_violations
 
 pytestmark = pytest.mark.slow
 
-# Stands whose spur joins the network where no turn sequence within 120° at q = 12 m continues
-# (measured; see the routing report). A change here means the data or the rules changed.
-C172P_UNREACHABLE = {"Ship_Rmp", "School_Pad", "FBO Purdue Aviation 02", "FBO Purdue Aviation 03"}
+# Stands a route cannot leave or reach (measured; a change here means the data or the rules changed).
+# Hangars 18 and 19 (apt.dat ramp starts, parked facing 189°) hang off node T_Hgr_Pkg pushback on
+# importer-made spurs 97° and 117° off that heading: they cannot roll out forward, and a pushback
+# along the spur arrives moving west where the only taxi leg leads west, a 180° tail swing. The
+# c172p (q = 12 m) also cannot leave Hangar 01, and its spurs at Ship_Rmp, School_Pad and the FBO
+# ramp join the network where no turn sequence within 120° continues.
+UNICYCLE_UNREACHABLE = {"Hangar 18", "Hangar 19"}
+C172P_UNREACHABLE = UNICYCLE_UNREACHABLE | {"Hangar 01", "Ship_Rmp", "School_Pad", "FBO Purdue Aviation 02",
+                                            "FBO Purdue Aviation 03"}
 
 
 def _all_routes(aircraft_name):
@@ -42,7 +48,7 @@ def _check(planner, route):
     assert ref.length <= route.length_m + 1e-6
 
 
-@pytest.mark.parametrize("name,unreachable", [("unicycle", set()), ("c172p", C172P_UNREACHABLE)])
+@pytest.mark.parametrize("name,unreachable", [("unicycle", UNICYCLE_UNREACHABLE), ("c172p", C172P_UNREACHABLE)])
 def test_every_stand_reaches_every_runway_end_and_back(name, unreachable):
     planner, routes, failed = _all_routes(name)
     assert failed == unreachable

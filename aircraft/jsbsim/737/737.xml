@@ -147,6 +147,23 @@
                 <z> 0 </z>
             </direction>
         </force>
+        <!-- taxitest: the pushback tug (taxitest/plants/tug.py). A towbar pushes or pulls at the nose
+             gear along the nosewheel, which it turns: the force at the nose gear's contact point gives
+             the tug's push and, through its lever arm about the CG, its yaw moment. The plant sets the
+             magnitude [lbf] and the body-frame direction (external_reactions/tug/x|y|z) each step;
+             magnitude 0 when no tug is attached. -->
+        <force name="tug" frame="BODY">
+            <location unit="IN">
+                <x> 158 </x>
+                <y> 0 </y>
+                <z> -84 </z>
+            </location>
+            <direction>
+                <x> -1 </x>
+                <y> 0 </y>
+                <z> 0 </z>
+            </direction>
+        </force>
     </external_reactions>
     <propulsion>
         <engine file="CFM56">
