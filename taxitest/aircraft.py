@@ -13,6 +13,7 @@ Sections:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -134,6 +135,10 @@ def load_aircraft(name_or_path: str) -> Aircraft:
         max_turn_deg=rt.take("max_turn_deg", float, low=0.0, high=179.0),
         pushback_radius_m=rt.take("pushback_radius_m", float, None, low=0.1),
     )
+    push = routing.pushback_radius_m
+    if push is not None and not (math.isfinite(push) and push <= routing.turn_radius_m):
+        rt.fail("pushback_radius_m", f"{push!r} m; expected a radius from 0.1 m to turn_radius_m "
+                                     f"({routing.turn_radius_m:g} m): a tug turns the aircraft at least as tightly as it taxis")
     rt.finish()
 
     model = read_model(top.table("model", required=True), ModelParams(), str(path))

@@ -1,7 +1,8 @@
 """One scenario run end to end: build the parts, run the loop, write the results folder.
 
 results/<run>/ holds scenario.toml (resolved, every default filled in; it runs again as it is),
-log.csv (one row per control step), metrics.json, and the plots. A run that stops early keeps
+log.csv (one row per control step) with columns.csv beside it (each column's unit and meaning),
+metrics.json, and the plots. A run that stops early keeps
 what it logged and says where it stopped.
 
 The verdict comes from this run alone: the run holds an exclusive lock on its folder while it writes
@@ -20,6 +21,7 @@ from pathlib import Path
 
 from taxitest.errors import RunFault
 from taxitest.interrupts import deferred
+from taxitest.log_columns import columns_text
 from taxitest.metrics import compute_metrics, is_safe
 from taxitest.progress import ProgressBar
 from taxitest.recorder import CsvRecorder
@@ -125,6 +127,8 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
             _write(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n", what)
             if outcome.traceback:
                 _write(out / "error.txt", outcome.traceback, what)
+            if recorder.rows_written:
+                _write(out / "columns.csv", columns_text(list(recorder.columns()), parts.aircraft.input_units), what)
         if (scenario.plots if plots is None else plots) and recorder.rows_written and outcome.status != "interrupted":
             _plot(out, recorder.columns(), parts, scenario, metrics)
     return RunResult(out, outcome, metrics, parts)

@@ -13,7 +13,11 @@ while the reference leaves at v_ref at once, so the 737 fell 8 m behind and out 
 moved. Holding break-away thrust against the brakes (as crews do) removes that dead time; the brakes
 hold it easily (737 at 0.5: 1.0 m/s² of thrust against 6.5 m/s² of brake). Aircraft are loaded from the
 project's copies (aircraft/jsbsim: the 737 without its network <input> ports, both with an external "wind"
-force) or, for other models, from JSBSim's own aircraft folder.
+force and a "tug" force at the nose gear) or, for other models, from JSBSim's own aircraft folder.
+
+Pushback (taxitest.plants.tug drives these): start_tow() places the aircraft with the engines at idle;
+tow() releases the brakes, keeps idle, turns the nosewheel as the towbar does and pushes at the nose
+gear along it; hold() sets the brakes and the start hold's throttle once the tug has gone.
 """
 
 from __future__ import annotations

@@ -304,7 +304,7 @@ class RoutePlanner:
             push_nodes, push_xy, end_theta = self.graph.edges[path[0], path[1]]["pushback"]
             nodes = list(push_nodes) + heads
             first = len(push_nodes) - 1
-            start_theta = _direction(push_xy[0], push_xy[1]) + math.pi if start_theta is None else start_theta
+            start_theta = math.remainder(_direction(push_xy[0], push_xy[1]) + math.pi, 2 * math.pi) if start_theta is None else start_theta
             reason = ("the source marks its pushback route" if self._marked_pushback(a.node)
                       else "it is parked facing away from its exits" if self._stand_theta(a.node) is not None
                       else "no forward route keeps the turn rules")
@@ -397,7 +397,7 @@ class RoutePlanner:
         node = self.airport.nodes[node_id]
         if not node.kind.is_stand or node.heading_deg is None or not math.isfinite(node.heading_deg):
             return None
-        return float(heading_to_theta(node.heading_deg))
+        return math.remainder(float(heading_to_theta(node.heading_deg % 360.0)), 2 * math.pi)
 
     def _marked_pushback(self, node_id: str) -> bool:
         return any(e.pushback for _, e in self._links.get(node_id, ()))

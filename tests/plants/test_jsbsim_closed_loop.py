@@ -62,7 +62,8 @@ def test_a_diverging_plant_stops_the_run_with_its_status_and_keeps_the_log(tmp_p
         recorder.close()
     assert outcome.status == "plant_stopped"
     assert outcome.reason.startswith("overspeed")
-    assert 5.0 < outcome.stopped_at < 60.0
+    handover = parts.pushback.t_taxi if parts.pushback is not None else 0.0  # Main_Term: towed out first
+    assert 5.0 < outcome.stopped_at - handover < 60.0
     log = read_log(tmp_path / "log.csv")
     assert recorder.rows == len(log["t"]) >= int(outcome.stopped_at / FullThrottle.dt)
     assert float(log["t"][-1]) == pytest.approx(outcome.stopped_at, abs=0.11)
