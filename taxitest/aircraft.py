@@ -138,7 +138,7 @@ def load_aircraft(name_or_path: str) -> Aircraft:
     push = routing.pushback_radius_m
     if push is not None and not (math.isfinite(push) and push <= routing.turn_radius_m):
         rt.fail("pushback_radius_m", f"{push!r} m; expected a radius from 0.1 m to turn_radius_m "
-                                     f"({routing.turn_radius_m:g} m): a tug turns the aircraft at least as tightly as it taxis")
+                f"({routing.turn_radius_m:g} m): a tug turns the aircraft at least as tightly as it taxis")
     rt.finish()
 
     model = read_model(top.table("model", required=True), ModelParams(), str(path))

@@ -56,7 +56,8 @@ class Pushback:
         return "pushback" if t < self.t_tow else "hold" if t < self.t_taxi else "taxi"
 
 
-def plan_pushback(manoeuvre, hold_s: float, *, speed: float = PUSHBACK_SPEED, accel: float = PUSHBACK_ACCEL) -> Pushback:
+def plan_pushback(manoeuvre, hold_s: float, *, speed: float = PUSHBACK_SPEED,
+                  accel: float = PUSHBACK_ACCEL) -> Pushback:
     """The Pushback of a route's pushback manoeuvre: its waypoints with fillets of the manoeuvre's
     radius, travelled from rest to rest at speed [m/s], changing speed at accel [m/s²]."""
     path = build_reference(manoeuvre.xy, manoeuvre.turn_radius_m, speed, accel=accel, decel=accel,

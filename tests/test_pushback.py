@@ -56,7 +56,8 @@ def test_p_ref_follows_the_tug_then_holds_then_the_taxi_reference():
     after = ref.sample(pushback.t_taxi + 10.0)
     np.testing.assert_allclose(after.p, taxi.sample(10.0).p)
     assert ref.duration == pytest.approx(pushback.t_taxi + taxi.duration)
-    assert [pushback.phase(t) for t in (0.0, t_tow - 1e-6, t_tow, pushback.t_taxi)] == ["pushback", "pushback", "hold", "taxi"]
+    phases = [pushback.phase(t) for t in (0.0, t_tow - 1e-6, t_tow, pushback.t_taxi)]
+    assert phases == ["pushback", "pushback", "hold", "taxi"]
     assert ref.cross_track(5.0, np.array([2.0, 10.0])) == pytest.approx(-2.0)  # right of the northbound tug path
     assert ref.cross_track(pushback.t_taxi + 1.0, np.array([50.0, 32.0])) == pytest.approx(2.0)
     shifted = ShiftedReference(taxi, pushback.t_taxi)

@@ -174,7 +174,8 @@ def save_route_plot(airport: Airport, route, path: Path, *, speed: float = 3.0, 
         for m in route.manoeuvres:
             towed = build_reference(m.xy, m.turn_radius_m, 1.0).samples(0.5).p
             ax.plot(towed[:, 0], towed[:, 1], color="tab:green", lw=2, ls=":", zorder=7)
-        ax.plot([], [], color="tab:green", lw=2, ls=":", label="stand manoeuvre: " + "; ".join(map(str, route.manoeuvres)))
+        ax.plot([], [], color="tab:green", lw=2, ls=":",
+                label="stand manoeuvre: " + "; ".join(map(str, route.manoeuvres)))
     ax.scatter(*route.xy[0], s=60, c="tab:green", marker="^", zorder=8, label=f"start {route.names[0]}")
     ax.scatter(*route.xy[-1], s=60, c="tab:red", marker="v", zorder=8, label=f"goal {route.names[-1]}")
     pad = 80.0

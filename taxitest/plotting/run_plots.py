@@ -148,7 +148,8 @@ def inputs_figure(log, reference=None, title: str = "", *, model=None, units: tu
     fig, axes = plt.subplots(rows, 1, figsize=(10, 2.4 * rows), sharex=True)
     t = _column(log, "t")
     force_unit, torque_unit = units
-    bounds = (None, None) if model is None else ((model.force_min, model.force_max), (model.torque_min, model.torque_max))
+    bounds = (None, None) if model is None else ((model.force_min, model.force_max),
+                                                 (model.torque_min, model.torque_max))
     for ax, column, unit, color, bound in ((axes[0], "u_F", force_unit, "tab:blue", bounds[0]),
                                            (axes[1], "u_tau", torque_unit, "tab:green", bounds[1])):
         ax.plot(t, _column(log, column), lw=1.0, color=color, label=column.replace("tau", "τ"))

@@ -36,8 +36,8 @@ import numpy as np
 
 from taxitest.airport.lookup import find_place, runway_end_node
 from taxitest.airport.model import Airport, Edge, RunwayEnd
-from taxitest.frames import heading_to_theta, theta_to_heading
 from taxitest.errors import InputError
+from taxitest.frames import heading_to_theta, theta_to_heading
 from taxitest.reference import Reference, build_reference
 from taxitest.routing.route_check import route_violations, turn_angles
 from taxitest.routing.turn_graph import DirectedEdges, build_turn_graph, directed_edges
@@ -304,7 +304,8 @@ class RoutePlanner:
             push_nodes, push_xy, end_theta = self.graph.edges[path[0], path[1]]["pushback"]
             nodes = list(push_nodes) + heads
             first = len(push_nodes) - 1
-            start_theta = math.remainder(_direction(push_xy[0], push_xy[1]) + math.pi, 2 * math.pi) if start_theta is None else start_theta
+            if start_theta is None:  # no heading in the data: parked nose-in, facing away from its route
+                start_theta = math.remainder(_direction(push_xy[0], push_xy[1]) + math.pi, 2 * math.pi)
             reason = ("the source marks its pushback route" if self._marked_pushback(a.node)
                       else "it is parked facing away from its exits" if self._stand_theta(a.node) is not None
                       else "no forward route keeps the turn rules")
@@ -322,7 +323,8 @@ class RoutePlanner:
             j = nodes[-2]
             arrive = _direction(self.airport.xy(nodes[-3]), self.airport.xy(j)) if len(nodes) > 2 else start_theta
             goal_theta = self._stand_theta(b.node)
-            end_theta = goal_theta if goal_theta is not None else _direction(self.airport.xy(j), self.airport.xy(b.node))
+            end_theta = (goal_theta if goal_theta is not None
+                         else _direction(self.airport.xy(j), self.airport.xy(b.node)))
             manoeuvres.append(Manoeuvre(
                 "tow_in", (j, b.node), (self._label(j), self._label(b.node)),
                 np.array([self.airport.xy(j), self.airport.xy(b.node)]), self.turn_radius_m,

@@ -7,14 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("jsbsim")
-
-from taxitest.aircraft import load_aircraft  # noqa: E402
-from taxitest.experiment import run_scenario  # noqa: E402
-from taxitest.plants.jsbsim_plant import PROJECT_AIRCRAFT_ROOT, open_fdm  # noqa: E402
-from taxitest.plants.tug import SPEED_LIMIT  # noqa: E402
-from taxitest.recorder import read_log  # noqa: E402
-from taxitest.scenario import load_scenario  # noqa: E402
+from taxitest.aircraft import load_aircraft
+from taxitest.experiment import run_scenario
+from taxitest.plants.jsbsim_plant import PROJECT_AIRCRAFT_ROOT, open_fdm
+from taxitest.plants.tug import SPEED_LIMIT
+from taxitest.recorder import read_log
+from taxitest.scenario import load_scenario
 
 pytestmark = pytest.mark.jsbsim
 FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "pushback_apron.geojson"

@@ -10,7 +10,12 @@ import pytest
 from taxitest.aircraft import ModelParams, load_aircraft
 from taxitest.obstacles import Obstacle
 from taxitest.plotting.run_plots import (
-    clearance_figure, inputs_figure, obstacle_clearance, plot_run, trajectory_figure, worst_distance,
+    clearance_figure,
+    inputs_figure,
+    obstacle_clearance,
+    plot_run,
+    trajectory_figure,
+    worst_distance,
 )
 from taxitest.reference import build_reference
 

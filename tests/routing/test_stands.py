@@ -77,7 +77,8 @@ def test_a_goal_stand_is_parked_nose_in_or_towed_in(apron):
     assert nose_in.goal_theta == pytest.approx(heading_to_theta(180.0))
     assert [m.kind for m in nose_in.manoeuvres] == []
     ref = nose_in.reference(3.0)
-    assert float(ref.sample(ref.duration).theta) % (2 * math.pi) == pytest.approx(heading_to_theta(180.0) % (2 * math.pi))
+    end = float(ref.sample(ref.duration).theta)
+    assert end % (2 * math.pi) == pytest.approx(heading_to_theta(180.0) % (2 * math.pi))
     # Gate 3 faces north, towards its only entry: taxiing in would park it tail to the wall
     towed = planner.plan("Gate 2", "Gate 3")
     assert [m.kind for m in towed.manoeuvres] == ["pushback", "tow_in"]

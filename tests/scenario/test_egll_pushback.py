@@ -4,8 +4,6 @@ the terminal) and its pushback route runs north to the pushback point on taxiway
 pushed back tail first and then taxis to gate 105 nose-in, on JSBSim and on its own unicycle model."""
 
 import json
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,19 +15,16 @@ from taxitest.experiment import run_scenario
 from taxitest.recorder import read_log
 from taxitest.scenario import load_scenario
 
+from prerequisites import shared_path
+
 pytestmark = pytest.mark.shared
-EGLL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "airports" / "large" / \
-    "EGLL.groundnet.FGMEMBERS-SCENERY-Airports.xml"
 
 
 @pytest.fixture(scope="module")
 def egll(tmp_path_factory):
     """(GeoJSON path, id of gate 103, id of gate 105)."""
-    if not EGLL.is_file():
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{EGLL} is missing under CI")
-        pytest.skip("no ../shared/data/airports/large beside the repository")
-    airport = import_airport([EGLL])
+    groundnet = shared_path("data", "airports", "large", "EGLL.groundnet.FGMEMBERS-SCENERY-Airports.xml")
+    airport = import_airport([groundnet])
     path = tmp_path_factory.mktemp("egll") / "EGLL.geojson"
     write_geojson(airport, path)
     by_name = {n.name.split("#")[0]: n.id for n in airport.stands()}
@@ -51,8 +46,6 @@ def test_plan_json_lists_the_pushback_of_gate_103(egll, capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("plant", ["jsbsim", "unicycle"])
 def test_the_737_is_pushed_back_from_gate_103_and_taxis_to_gate_105(egll, tmp_path, plant):
-    if plant == "jsbsim":
-        pytest.importorskip("jsbsim")
     path, g103, g105 = egll
     rate = 120.0 if plant == "jsbsim" else 100.0
     scenario_path = tmp_path / "egll.toml"
