@@ -57,7 +57,7 @@ def plot_comparison(path: Path, runs: Sequence[tuple[str, dict]], reference, obs
     _draw_cross_track(ax_cross, runs, w)
     _draw_corridor_margin(ax_ref, runs, w)
     _draw_obstacle_clearance(ax_obs, runs, obstacles)
-    _draw_verdict_note(ax_note, runs, w)
+    _draw_verdict_note(ax_note, runs, w, obstacles)
     return _save(fig, Path(path))
 
 
@@ -280,31 +280,53 @@ def _draw_corridor_margin(ax, runs, w):
     ax.grid(alpha=0.3)
 
 
+def worst_clearance(log: dict, safe_distance: float) -> np.ndarray:
+    """Smallest ‖p − p_o‖ − Δ [m] over each control hold, from h_obs_min_hold = ½(d² − Δ²) (exact when
+    every obstacle has this Δ)."""
+    h = _column(log, "h_obs_min_hold")
+    with np.errstate(invalid="ignore"):
+        return np.sqrt(np.maximum(2.0 * h + safe_distance**2, 0.0)) - safe_distance
+
+
 def _draw_obstacle_clearance(ax, runs, obstacles):
     if not obstacles:
         ax.text(0.5, 0.5, "no obstacles", transform=ax.transAxes, ha="center", color="0.5")
+    lowest = 0.0
+    deltas = {ob.safe_distance for ob in obstacles}
     for i, (name, log) in enumerate(runs):
+        t, color = _column(log, "t"), COLORS[i % len(COLORS)]
         for j, ob in enumerate(obstacles):
-            ax.plot(_column(log, "t"), obstacle_clearance(log, ob), color=COLORS[i % len(COLORS)], lw=1.1,
-                    ls=("-", "--", ":", "-.")[j % 4], label=f"{name}: {ob.name} (Δ = {ob.safe_distance:g} m)")
+            clearance = obstacle_clearance(log, ob)
+            lowest = min(lowest, float(np.nanmin(clearance, initial=0.0)))
+            ax.plot(t, clearance, color=color, lw=1.1, ls=("-", "--", "-.")[j % 3],
+                    label=f"{name}: {ob.name} (Δ = {ob.safe_distance:g} m)")
+        if len(deltas) == 1:  # one Δ: the hold's worst clearance follows from its smallest barrier value
+            worst = worst_clearance(log, next(iter(deltas)))
+            lowest = min(lowest, float(np.nanmin(worst, initial=0.0)))
+            ax.plot(t, worst, color=color, lw=0.8, ls=":", label=f"{name}: nearest, worst over each hold")
     ax.axhline(0.0, color="tab:red", lw=1.0)
     _shade(ax, runs, label=False)
+    if obstacles:  # far away does not matter: show the range where a violation would be seen
+        ax.set_ylim(min(-1.0, 1.2 * lowest), 3.0 * max(deltas))
+        ax.legend(fontsize=7, loc="upper right")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("‖p − p_o(t)‖ − Δ [m]")
-    ax.set_title("clearance to each obstacle at the control steps", fontsize=9)
-    if obstacles:
-        ax.legend(fontsize=7, loc="upper right")
+    ax.set_title("clearance to each obstacle (at the control steps; dotted: worst over each hold)", fontsize=9)
     ax.grid(alpha=0.3)
 
 
-def _draw_verdict_note(ax, runs, w):
+def _draw_verdict_note(ax, runs, w, obstacles=()):
     """The numbers the verdict rests on, per run, in metres and seconds."""
     ax.axis("off")
     lines = []
+    deltas = {ob.safe_distance for ob in obstacles}
     for name, log in runs:
         worst = worst_distance(log, w)
         viol = float(np.nansum(_column(log, "violation_s")))
         h = _column(log, "h_ref_min_hold")
         lines.append(f"{name}: largest ‖p − p_ref(t)‖ {np.nanmax(worst, initial=0.0):.2f} m (w = {w:g} m), "
                      f"min h_ref {np.nanmin(h, initial=np.inf):.2f} m², {viol:.2f} s in violation")
+        if len(deltas) == 1:
+            clear = float(np.nanmin(worst_clearance(log, next(iter(deltas))), initial=np.inf))
+            lines.append(f"    nearest obstacle: {clear:.2f} m beyond Δ = {next(iter(deltas)):g} m")
     ax.text(0.0, 1.0, "\n".join(lines), va="top", fontsize=8, family="monospace", wrap=True)

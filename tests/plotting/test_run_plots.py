@@ -109,3 +109,10 @@ def test_plot_run_writes_the_three_figures(tmp_path):
     paths = plot_run(tmp_path, lagging_log(), ref, [], W, model=ModelParams(), units=("N", "N m"))
     assert [p.name for p in paths] == ["trajectory.png", "barriers.png", "inputs.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_worst_clearance_inverts_the_obstacle_barrier():
+    log = {"t": [0.0, 1.0], "h_obs_min_hold": [0.5 * (15.0**2 - 10.0**2), 0.5 * (9.0**2 - 10.0**2)]}
+    from taxitest.plotting.run_plots import worst_clearance
+
+    np.testing.assert_allclose(worst_clearance(log, 10.0), [5.0, -1.0])
