@@ -79,11 +79,13 @@ def test_exact_sensors_no_delay_and_a_dry_runway_reproduce_the_perfect_run_on_js
 @pytest.mark.slow
 @pytest.mark.jsbsim
 def test_on_the_c172p_with_realistic_gnss_the_ekf_keeps_both_conditions_where_raw_measurements_do_not(tmp_path):
-    """GNSS 0.5 m, 5 Hz, 100 ms late (seed 0), the paper's MPC-CBF, two obstacles (README numbers)."""
+    """GNSS 0.5 m, 5 Hz, 100 ms late (seed 0), wet runway, 200 ms command delay, the paper's MPC-CBF, two
+    obstacles (README numbers). From Hangar 1's parked heading (270°) raw GNSS alone keeps both conditions
+    with seed 0 (min h_ref 2.7 against the EKF's 13.6); with the wet runway and the delay it breaks both."""
     pytest.importorskip("jsbsim")
-    raw, _ = _run(tmp_path, SCENARIOS / "sensing" / "klaf_c172p_gnss_raw.toml", [], "raw")
-    ekf, log = _run(tmp_path, SCENARIOS / "sensing" / "klaf_c172p_gnss_ekf.toml", [], "ekf")
+    raw, _ = _run(tmp_path, SCENARIOS / "sensing" / "klaf_c172p_gnss_wet_delay_raw.toml", [], "raw")
+    ekf, log = _run(tmp_path, SCENARIOS / "sensing" / "klaf_c172p_gnss_wet_delay_ekf.toml", [], "ekf")
     assert ekf.metrics["reached_goal"] and ekf.metrics["min_h_ref"] > 0.0 and ekf.metrics["min_h_obs"] > 0.0
-    assert raw.metrics["min_h_ref"] < 0.0  # the corridor breaks first
+    assert raw.metrics["min_h_ref"] < 0.0 and raw.metrics["min_h_obs"] < 0.0
     error = np.hypot(np.subtract(log["x_est"], log["x"]), np.subtract(log["y_est"], log["y"]))
     assert 0.05 < float(np.sqrt(np.mean(error ** 2))) < 0.5  # the estimate is noisy, and better than 0.5 m per axis
