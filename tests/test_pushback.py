@@ -165,10 +165,10 @@ def test_the_start_pose_is_the_stands_parked_heading(tmp_path):
 
 @pytest.mark.parametrize("value", ["nan", "inf", "1e9", "-3.0", '"wide"'])
 def test_a_bad_pushback_radius_names_the_descriptor_key(tmp_path, value):
-    from taxitest.aircraft import AIRCRAFT_DIR, load_aircraft
+    from taxitest.aircraft import load_aircraft, resolve_path
     from taxitest.errors import InputError
 
-    text = (AIRCRAFT_DIR / "737.toml").read_text()
+    text = resolve_path("737").read_text()
     bad = tmp_path / "bad737.toml"
     bad.write_text(text.replace("pushback_radius_m = 22.0", f"pushback_radius_m = {value}", 1))
     with pytest.raises(InputError, match=r"bad737.toml: key routing.pushback_radius_m: "):

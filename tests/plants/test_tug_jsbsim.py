@@ -9,7 +9,7 @@ import pytest
 
 from taxitest.aircraft import load_aircraft
 from taxitest.experiment import run_scenario
-from taxitest.plants.jsbsim_plant import PROJECT_AIRCRAFT_ROOT, open_fdm
+from taxitest.plants.jsbsim_plant import open_fdm
 from taxitest.plants.tug import SPEED_LIMIT
 from taxitest.recorder import read_log
 from taxitest.scenario import load_scenario
@@ -20,7 +20,7 @@ FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "pushback_apron.geo
 
 @pytest.mark.parametrize("model", ["c172p", "737"])
 def test_the_aircraft_copies_have_a_tug_force_at_the_nose_gear(model):
-    fdm = open_fdm(model, 1.0 / 120.0, PROJECT_AIRCRAFT_ROOT)
+    fdm = open_fdm(model, 1.0 / 120.0)  # the project's copy, found as taxitest.aircraft.jsbsim_model_root says
     pm = fdm.get_property_manager()
     for axis in ("magnitude", "x", "y", "z"):
         assert pm.hasNode(f"external_reactions/tug/{axis}")
