@@ -170,6 +170,6 @@ def test_a_bad_pushback_radius_names_the_descriptor_key(tmp_path, value):
 
     text = resolve_path("737").read_text()
     bad = tmp_path / "bad737.toml"
-    bad.write_text(text.replace("pushback_radius_m = 22.0", f"pushback_radius_m = {value}", 1))
+    bad.write_text(text.replace("pushback_radius_m = 19.0", f"pushback_radius_m = {value}", 1))
     with pytest.raises(InputError, match=r"bad737.toml: key routing.pushback_radius_m: "):
         load_aircraft(str(bad))

@@ -171,7 +171,7 @@ def save_route_plot(airport: Airport, route, path: Path, *, speed: float = 3.0, 
             label=f"reference, q = {route.turn_radius_m:g} m "
                   f"({ref.length:.0f} m, {ref.duration:.0f} s at {speed:g} m/s)")
     if route.manoeuvres:
-        for m in route.manoeuvres:
+        for m in (m for m in route.manoeuvres if len(m.xy) > 1):  # a pivot turns in place
             towed = build_reference(m.xy, m.turn_radius_m, 1.0).samples(0.5).p
             ax.plot(towed[:, 0], towed[:, 1], color="tab:green", lw=2, ls=":", zorder=7)
         ax.plot([], [], color="tab:green", lw=2, ls=":",

@@ -65,7 +65,10 @@ class Manoeuvre:
     """A part of a route that a tug, not the aircraft's engines, moves it along.
 
     kind: "pushback" (tail first from the stand to the pushback point, then the tail swing onto the
-    first taxi leg) or "tow_in" (from the spur's junction into the stand; listed, not simulated).
+    first taxi leg), "tow_in" (from the spur's junction into the stand), and two last resorts when
+    neither a forward exit nor a pushback keeps the turn rules: "pivot" (turned in place at the stand to
+    face its spur) and "tow_out" (towed to the spur's junction and left facing the first taxi leg).
+    Only the pushback is simulated; a run after a pivot or tow-out starts where it leaves the aircraft.
     xy: the waypoints of the tug's path [m] (joined by fillets of radius turn_radius_m), in the
     direction the aircraft moves; start_theta, end_theta: the aircraft's heading there [rad].
     """
@@ -85,10 +88,14 @@ class Manoeuvre:
         return float(np.sum(np.linalg.norm(np.diff(self.xy, axis=0), axis=1)))
 
     def __str__(self) -> str:
-        verb = "pushback from" if self.kind == "pushback" else "tow-in from"
+        if self.kind == "pivot":
+            return (f"pivot at {self.names[0]} from heading {_heading_deg(self.start_theta):.0f}° to "
+                    f"{_heading_deg(self.end_theta):.0f}° ({self.reason}; not simulated)")
+        verb = {"pushback": "pushback from", "tow_in": "tow-in from", "tow_out": "tow-out from"}[self.kind]
         via = f" via {', '.join(self.names[1:-1])}" if len(self.names) > 2 else ""
+        late = "" if self.kind == "pushback" else "; not simulated"
         return (f"{verb} {self.names[0]}{via} to {self.names[-1]}, {self.length_m:.0f} m, heading "
-                f"{_heading_deg(self.start_theta):.0f}° → {_heading_deg(self.end_theta):.0f}° ({self.reason})")
+                f"{_heading_deg(self.start_theta):.0f}° → {_heading_deg(self.end_theta):.0f}° ({self.reason}{late})")
 
     def to_dict(self) -> dict:
         return {
@@ -267,11 +274,13 @@ class RoutePlanner:
         source = ("start", a.node)
         graph = self.graph
 
-        def weight(u, v, d):
-            if u == source and forward is not None and graph.nodes[v]["edge"][1] not in forward:
-                return None
-            r = d["runway"]
-            return d["weight"] if r is None or r in allowed else None
+        def weight_for(restricted: bool):
+            def weight(u, v, d):
+                if restricted and u == source and graph.nodes[v]["edge"][1] not in forward:
+                    return None
+                r = d["runway"]
+                return d["weight"] if r is None or r in allowed else None
+            return weight
 
         if b.runway_end is not None:
             sink = self._line_ups[b.runway_end.ident]
@@ -279,27 +288,52 @@ class RoutePlanner:
             sink = self._park_sink(b.node)
         else:
             sink = ("end", b.node)
-        tries = [(source, sink)]
+        sinks = [sink] + ([self._tow_in_sink(b.node)] if self._is_stand(b.node) else [])
+        # (source, restricted, what the start is), in order of preference; the first route found wins
+        starts = [(source, forward is not None, "")]
         if self._is_stand(a.node):
-            tries.append((self._pushback_source(a.node), sink))
-        if self._is_stand(b.node):
-            tow_in = self._tow_in_sink(b.node)
-            tries.append((source, tow_in))
-            if self._is_stand(a.node):
-                tries.append((self._pushback_source(a.node), tow_in))
-        found = next((r for src, dst in tries if (r := self._search(src, dst, weight))), None)
+            starts.append((self._pushback_source(a.node), False, ""))
+        tries = [(src, dst, restricted, mode) for src, restricted, mode in starts for dst in sinks]
+        tries.sort(key=lambda x: sinks.index(x[1]))  # arriving without a tow-in before any start manoeuvre
+        if self._is_stand(a.node):  # last resorts, listed and not simulated: the tug turns or tows it
+            if forward is not None:
+                tries += [(source, dst, False, "pivot") for dst in sinks]
+            tries += [(self._tow_out_source(a.node), dst, False, "") for dst in sinks]
+        found, mode = next(((r, m) for src, dst, restricted, m in tries
+                            if (r := self._search(src, dst, weight_for(restricted))) is not None), (None, ""))
         if found is None:
             raise InputError(
                 f"no feasible route from {start!r} to {goal!r}: no sequence of turns within "
                 f"{self.max_turn_deg:g}° at radius {self.turn_radius_m:g} m joins them"
             )
-        return self._route(start, goal, a, b, found[1], allowed)
+        return self._route(start, goal, a, b, found[1], allowed, pivot=mode == "pivot")
 
-    def _route(self, start: str, goal: str, a: Place, b: Place, path: list, allowed: set[str]) -> Route:
-        """The Route of a turn-graph path: nodes, manoeuvres and the waypoints the reference follows."""
+    def _route(self, start: str, goal: str, a: Place, b: Place, path: list, allowed: set[str], *,
+               pivot: bool = False) -> Route:
+        """The Route of a turn-graph path: nodes, manoeuvres and the waypoints the reference follows.
+        pivot: the path leaves the stand along a spur its parked heading cannot join (see plan)."""
         heads = [self.graph.nodes[n]["edge"][1] for n in path[1:-1]]
         manoeuvres = []
         start_theta = self._stand_theta(a.node)
+        if pivot:
+            here, there = self.airport.xy(a.node), self.airport.xy(heads[0])
+            parked = start_theta if start_theta is not None else _direction(here, there)
+            manoeuvres.append(Manoeuvre(
+                "pivot", (a.node,), (self._label(a.node),), np.array([here]), self.pushback_radius_m, parked,
+                _direction(here, there), "neither a forward exit nor a pushback keeps the turn rules",
+            ))
+            start_theta = None  # the run starts after the pivot, facing the spur
+        if path[0][0] == "tow_out":
+            j = self.graph.edges[path[0], path[1]]["tow_out"]
+            here, there = self.airport.xy(a.node), self.airport.xy(j)
+            parked = start_theta if start_theta is not None else _direction(here, there)
+            manoeuvres.append(Manoeuvre(
+                "tow_out", (a.node, j), (self._label(a.node), self._label(j)), np.array([here, there]),
+                self.pushback_radius_m, parked, _direction(there, self.airport.xy(heads[0])),
+                "neither a forward exit, a pushback nor a pivot keeps the turn rules",
+            ))
+            heads = [j] + heads
+            start_theta = None  # the run starts where the tug leaves it
         if path[0][0] == "pushback":
             push_nodes, push_xy, end_theta = self.graph.edges[path[0], path[1]]["pushback"]
             nodes = list(push_nodes) + heads
@@ -314,7 +348,7 @@ class RoutePlanner:
             taxi_head = [push_xy[-1]]
         else:
             nodes = [a.node] + heads
-            first = 0
+            first = 1 if path[0][0] == "tow_out" else 0
             taxi_head = []
         last = len(nodes)
         goal_theta = None
@@ -453,10 +487,16 @@ class RoutePlanner:
         best: dict = {}
         for nodes in self._pushback_paths(stand):
             pts = [self.airport.xy(i) for i in nodes]
-            if theta is not None:
+            off = None if theta is None else _angle(_direction(pts[0], pts[1]), theta + math.pi)
+            if off is not None and off >= _ALIGNED_RAD:
+                # the tug's path leaves along the parked heading reversed and turns onto the route; where
+                # that turn does not fit, the tug turns the aircraft as it starts (the towing law's heading
+                # term), but not towards a route ahead of the aircraft, away from which it would push
                 corner = _heading_corner(pts[0], theta + math.pi, pts[1], q)
                 if corner is not None and _fits(np.array([pts[0], corner] + pts[1:]), q):
                     pts = [pts[0], corner] + pts[1:]
+                elif off > math.pi / 2:
+                    continue
             p, arrive = pts[-1], _unit(pts[-1] - pts[-2])
             along = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
             starts = self.graph.successors(("start", nodes[-1])) if ("start", nodes[-1]) in self.graph else ()
@@ -480,6 +520,25 @@ class RoutePlanner:
         self.graph.add_node(key)
         self.graph.add_edges_from((key, first, data) for first, data in best.items())
         self._stand_sources[key] = key
+        return key
+
+    def _tow_out_source(self, stand: str):
+        """("tow_out", S) → each first taxi move out of a neighbour J of S (not back to S, not into a stand),
+        with J in the arc's "tow_out" attribute; weight: the spur's length plus the first edge's."""
+        key = ("tow_out", stand)
+        if key not in self._stand_sources:
+            arcs = []
+            for j, _ in self._links.get(stand, ()):
+                spur = float(np.linalg.norm(self.airport.xy(j) - self.airport.xy(stand)))
+                starts = self.graph.successors(("start", j)) if ("start", j) in self.graph else ()
+                for first in starts:
+                    n = self.graph.nodes[first]["edge"][1]
+                    if n != stand and not self._is_stand(n):
+                        d = self.graph.edges[("start", j), first]
+                        arcs.append((key, first, {**d, "weight": d["weight"] + spur, "tow_out": j}))
+            self.graph.add_node(key)
+            self.graph.add_edges_from(arcs)
+            self._stand_sources[key] = key
         return key
 
     def _park_sink(self, stand: str):

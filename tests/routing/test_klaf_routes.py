@@ -10,14 +10,12 @@ from taxitest.routing import RoutePlanner, route_violations
 pytestmark = pytest.mark.slow
 
 # Stands a route cannot leave or reach (measured; a change here means the data or the rules changed).
-# Hangars 18 and 19 (apt.dat ramp starts, parked facing 189°) hang off node T_Hgr_Pkg pushback on
-# importer-made spurs 97° and 117° off that heading: they cannot roll out forward, and a pushback
-# along the spur arrives moving west where the only taxi leg leads west, a 180° tail swing. The
-# c172p (q = 12 m) also cannot leave Hangar 01, and its spurs at Ship_Rmp, School_Pad and the FBO
-# ramp join the network where no turn sequence within 120° continues.
-UNICYCLE_UNREACHABLE = {"Hangar 18", "Hangar 19"}
-C172P_UNREACHABLE = UNICYCLE_UNREACHABLE | {"Hangar 01", "Ship_Rmp", "School_Pad", "FBO Purdue Aviation 02",
-                                            "FBO Purdue Aviation 03"}
+# The c172p's spurs at Ship_Rmp, School_Pad and the FBO ramp join the network where no turn sequence
+# within 120° at q = 12 m continues. Stands whose parked heading allows neither a forward exit nor a
+# pushback (e.g. Hangars 18 and 19, parked facing 189° on importer-made spurs 117° and 97° off it) are
+# left with a pivot or a tow-out, listed and not simulated.
+UNICYCLE_UNREACHABLE: set[str] = set()
+C172P_UNREACHABLE = {"Ship_Rmp", "School_Pad", "FBO Purdue Aviation 02", "FBO Purdue Aviation 03"}
 
 
 def _all_routes(aircraft_name):

@@ -19,7 +19,7 @@ def test_plan_json(capsys):
     (["--from", "Hangar 99", "--to", "10"], "no node named 'Hangar 99'"),
     (["--from", "Hangar 01", "--to", "10", "--aircraft", "a380"], "unknown aircraft 'a380'"),
     (["--from", "Hangar 01", "--to", "10", "--turn-radius", "12"], "go together"),
-    (["--from", "Hangar 18", "--to", "10"], "no feasible route from 'Hangar 18' to '10'"),
+    (["--from", "FBO Purdue Aviation 02", "--to", "10"], "no feasible route from 'FBO Purdue Aviation 02' to '10'"),
     (["--from", "Hangar 05", "--to", "28", "--plot", "route.xyz"], "--plot route.xyz: extension .xyz; expected one of"),
     (["--from", "Hangar 05", "--to", "28", "--plot", "route"], "--plot route: no extension; expected one of"),
     (["--from", "Hangar 05", "--to", "28", "--allow-runway", "99/99"],

@@ -133,3 +133,33 @@ def test_the_route_plot_draws_the_pushback(apron, tmp_path):
     route = RoutePlanner(apron, 25.0, 120.0, pushback_radius_m=22.0).plan("Gate 1", "Gate 2")
     out = save_route_plot(apron, route, tmp_path / "route.png")
     assert out.stat().st_size > 10_000
+
+
+def test_a_stand_that_can_neither_roll_out_nor_be_pushed_back_is_pivoted(make_airport):
+    # Parked facing west, its only spur to the south-east, and the taxiway leading on to the south: rolling
+    # out needs a 128° turn from rest, a pushback a 150° tail swing. The tug turns it where it stands.
+    ap = make_airport({"H": (-17.0, 78.0), "J": (0.0, 55.0), "K": (0.0, 0.0), "L": (0.0, -60.0)},
+                      [("H", "J"), ("J", "K"), ("K", "L")], kinds={"H": NodeKind.HANGAR})
+    ap.nodes["H"] = dataclasses.replace(ap.nodes["H"], heading_deg=270.0)
+    route = RoutePlanner(ap, 12.0, 120.0).plan("H", "L")
+    assert [m.kind for m in route.manoeuvres] == ["pivot"]
+    pivot = route.manoeuvres[0]
+    assert pivot.start_theta == pytest.approx(heading_to_theta(270.0))
+    assert pivot.end_theta == pytest.approx(math.atan2(55.0 - 78.0, 17.0))
+    assert route.start_theta is None and route.nodes == ["H", "J", "K", "L"]  # the run starts after the pivot
+    assert "not simulated" in str(pivot)
+    assert route.to_dict()["manoeuvres"][0]["kind"] == "pivot"
+
+
+def test_a_stand_facing_a_spur_too_short_for_its_turn_is_towed_out(make_airport):
+    # Parked facing south down an 11 m spur that ends in a 90° turn: q·tan(45°) = 12 m does not fit, a
+    # pushback would push away from the spur, a pivot changes nothing; a tug tows it to the junction.
+    ap = make_airport({"H": (0.0, 0.0), "J": (0.0, -11.0), "K": (100.0, -11.0)}, [("H", "J"), ("J", "K")],
+                      kinds={"H": NodeKind.HANGAR})
+    ap.nodes["H"] = dataclasses.replace(ap.nodes["H"], heading_deg=180.0)
+    route = RoutePlanner(ap, 12.0, 120.0).plan("H", "K")
+    assert [m.kind for m in route.manoeuvres] == ["tow_out"]
+    tow = route.manoeuvres[0]
+    assert tow.nodes == ("H", "J") and tow.end_theta == pytest.approx(0.0, abs=1e-6)
+    assert route.taxi_nodes == ["J", "K"] and route.start_theta is None
+    assert "not simulated" in str(tow)
