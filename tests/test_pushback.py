@@ -58,8 +58,8 @@ def test_p_ref_follows_the_tug_then_holds_then_the_taxi_reference():
     assert ref.duration == pytest.approx(pushback.t_taxi + taxi.duration)
     phases = [pushback.phase(t) for t in (0.0, t_tow - 1e-6, t_tow, pushback.t_taxi)]
     assert phases == ["pushback", "pushback", "hold", "taxi"]
-    assert ref.cross_track(5.0, np.array([2.0, 10.0])) == pytest.approx(-2.0)  # right of the northbound tug path
-    assert ref.cross_track(pushback.t_taxi + 1.0, np.array([50.0, 32.0])) == pytest.approx(2.0)
+    assert ref.project_at(5.0, np.array([2.0, 10.0])) == pytest.approx((10.0, -2.0))  # right of the tug's path
+    assert ref.project_at(pushback.t_taxi + 1.0, np.array([50.0, 32.0])) == pytest.approx((30.0 + 50.0, 2.0))
     shifted = ShiftedReference(taxi, pushback.t_taxi)
     np.testing.assert_allclose(shifted.sample(pushback.t_taxi + 3.0).p, taxi.sample(3.0).p)
 
