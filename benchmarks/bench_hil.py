@@ -31,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from taxitest.aircraft import ModelParams  # noqa: E402
+from taxitest.dynamics import ModelParams  # noqa: E402
 from taxitest.frames import LocalFrame  # noqa: E402
 from taxitest.interfaces import Pose  # noqa: E402
 from taxitest.mavlink.channels import ChannelMap  # noqa: E402

@@ -13,8 +13,8 @@ import platform
 
 import numpy as np
 
-from taxitest.aircraft import ModelParams
 from taxitest.control.mpc_cbf import MpcCbf
+from taxitest.dynamics import ModelParams
 from taxitest.interfaces import Pose
 from taxitest.obstacles import Obstacle
 from taxitest.plants.unicycle import UnicyclePlant

@@ -7,7 +7,8 @@ Sections:
               pushback_radius_m: the tightest radius a tug turns it through on a pushback [m] (default q)
   [model]     the paper's unicycle parameters the controller designs on: mass m [kg], yaw_inertia I [kg m²],
               friction f0 [N s/m] (linear drag), force_min/max u_F [N], torque_min/max u_τ [N m],
-              max_yaw_rate [rad/s], max_speed [m/s]
+              max_yaw_rate [rad/s], max_speed [m/s]; a key left out keeps taxitest.dynamics.ModelParams'
+              default (the paper's unicycle)
   [jsbsim]    plant-side data (wheelbase, steering limit, adapter maps and gains); read by the JSBSim plant
 """
 
@@ -17,6 +18,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from taxitest.dynamics import ModelParams, model_bounds
 from taxitest.errors import InputError, nearest_choice
 from taxitest.resources import find_named, known_names, search_folders, searched
 from taxitest.toml_input import Table, read_toml
@@ -27,21 +29,6 @@ class Routing:
     turn_radius_m: float
     max_turn_deg: float
     pushback_radius_m: float | None = None  # [m]; None: turn_radius_m
-
-
-@dataclass(frozen=True)
-class ModelParams:
-    """The unicycle model of the paper (eq. unicycle_dyn), in SI units."""
-
-    mass: float = 1.0  # m [kg]
-    yaw_inertia: float = 1.0  # I [kg m²]
-    friction: float = 0.3  # f0 [N s/m]
-    force_min: float = 0.0  # [N]
-    force_max: float = 4.0  # [N]
-    torque_min: float = -10.0  # [N m]
-    torque_max: float = 10.0  # [N m]
-    max_yaw_rate: float = 0.5  # [rad/s]
-    max_speed: float = 10.0  # [m/s]
 
 
 @dataclass(frozen=True)
@@ -66,21 +53,22 @@ class Aircraft:
         return "N", "N m"
 
 
-# Bounds of the [model] values, shared with scenario [model] overrides: far beyond any aircraft (an A380
-# is 575 t), they keep every number finite and physical.
-MODEL_LOWS = {"mass": 1e-6, "yaw_inertia": 1e-9, "friction": 0.0, "force_min": -1e7, "force_max": -1e7,
-              "torque_min": -1e10, "torque_max": -1e10, "max_yaw_rate": 0.0, "max_speed": 0.0}
-MODEL_HIGHS = {"mass": 1e6, "yaw_inertia": 1e10, "friction": 1e6, "force_min": 1e7, "force_max": 1e7,
-               "torque_min": 1e10, "torque_max": 1e10, "max_yaw_rate": 10.0, "max_speed": 100.0}
+def bounds_problem(model: ModelParams) -> str | None:
+    """Why a model's actuator bounds cannot be (None: they can)."""
+    if model.force_min >= model.force_max or model.torque_min >= model.torque_max:
+        return "force_min/torque_min must be below force_max/torque_max"
+    return None
 
 
 def read_model(table: Table, base: ModelParams, source: str) -> ModelParams:
-    """[model] values over base, each checked against MODEL_LOWS / MODEL_HIGHS, and the bounds' order."""
-    values = {k: table.take(k, float, getattr(base, k), low=low, high=MODEL_HIGHS[k]) for k, low in MODEL_LOWS.items()}
+    """[model] values over base, each within its ModelParams bounds (dynamics.model_bounds), and the bounds' order."""
+    bounds = model_bounds().items()
+    values = {k: table.take(k, float, getattr(base, k), low=low, high=high) for k, (low, high) in bounds}
     table.finish()
     model = ModelParams(**values)
-    if model.force_min >= model.force_max or model.torque_min >= model.torque_max:
-        raise InputError(f"{source}: key {table.prefix}: force_min/torque_min must be below force_max/torque_max")
+    problem = bounds_problem(model)
+    if problem:
+        raise InputError(f"{source}: key {table.prefix}: {problem}")
     return model
 
 

@@ -5,7 +5,8 @@ Both barriers are discs about a moving centre c(t) with r = p − c(t), q = v �
     obstacle (keep out, σ = +1, ρ = Δ):   h_o = ½(‖r‖² − Δ²)
     reference (keep in, σ = −1, ρ = w):   h_r = ½(w² − ‖r‖²)
 
-so with h = σ ½(‖r‖² − ρ²):  ḣ = σ rᵀq,  ḧ = σ(‖q‖² + rᵀ(v̇ − c̈)),  v̇ = −(f0/m) v + (u_F/m) e(θ) + d/m.
+so with h = σ ½(‖r‖² − ρ²):  ḣ = σ rᵀq,  ḧ = σ(‖q‖² + rᵀ(v̇ − c̈)), v̇ = −(f0/m) v + (u_F/m) e(θ) + d/m
+(taxitest.dynamics.acceleration).
 For the obstacle this is ḣ_o = (p − p_o)ᵀ(v − v_o), ḧ_o = ‖v − v_o‖² + (p − p_o)ᵀ(v̇ − a_o); for the
 reference ḣ_r = (p − p_ref)ᵀ(v_ref − v), ḧ_r = (p − p_ref)ᵀ(a_ref − v̇) − ‖v_ref − v‖².
 
@@ -21,8 +22,8 @@ from typing import Callable
 
 import numpy as np
 
-from taxitest.aircraft import ModelParams
-from taxitest.dynamics import heading_vector
+from taxitest.dynamics import ModelParams, acceleration, heading_vector
+from taxitest.interfaces import Reference
 
 CenterFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 _NORMAL_SIGN = np.array([-1.0, 1.0])  # (cos θ, sin θ) reversed times this = e⊥(θ) = (−sin θ, cos θ)
@@ -67,11 +68,9 @@ class DiscBarrier:
         """ḧ [m²/s²] under the model with input u and disturbance force d [N]."""
         x = np.asarray(x, dtype=float)
         r, q, c_ddot = self._relative(x, t)
-        accel = _acceleration(x, u, params, d)
+        accel = acceleration(x[..., 2:4], heading_vector(x[..., 4]), np.asarray(u, dtype=float)[..., 0:1], params,
+                             np.asarray(d, dtype=float))
         return self.sign * (_dot(q, q) + _dot(r, accel - c_ddot))
-
-    def psi0(self, x, t):
-        return self.h(x, t)
 
     def psi1(self, x, t):
         """ψ1 = ḣ + α0 h [m²/s]."""
@@ -81,13 +80,13 @@ class DiscBarrier:
         """(a (..., 2), b (...)) with ψ̇1 + α1 ψ1 = a·u + b; a[..., 1] = 0 (no u_τ)."""
         x = np.asarray(x, dtype=float)
         r, q, c_ddot = self._relative(x, t)
-        k = params.friction / params.mass
-        drift = -k * x[..., 2:4] + np.asarray(d, dtype=float) / params.mass - c_ddot
+        e = heading_vector(x[..., 4])
+        drift = acceleration(x[..., 2:4], e, 0.0, params, np.asarray(d, dtype=float)) - c_ddot  # v̇ − c̈ at u_F = 0
         h = self.sign * 0.5 * (_dot(r, r) - self.radius**2)
         h_dot = self.sign * _dot(r, q)
         b = self.sign * (_dot(q, q) + _dot(r, drift)) + (self.alpha0 + self.alpha1) * h_dot
         b = b + self.alpha0 * self.alpha1 * h
-        a_force = self.sign * _dot(r, heading_vector(x[..., 4])) / params.mass
+        a_force = self.sign * _dot(r, e) / params.mass  # ∂v̇/∂u_F = e/m
         a = np.stack([a_force, np.zeros_like(a_force)], axis=-1)
         return a, b
 
@@ -118,8 +117,8 @@ class DiscBarrier:
         rows[..., 3, 0] = np.cos(theta)
         rows[..., 3, 1] = np.sin(theta)
         rows[..., 4, :] = rows[..., 3, ::-1] * _NORMAL_SIGN
-        rows[..., 1, :] = (-k * x[..., 2:4] + force[..., None] * rows[..., 3, :] + np.asarray(d, dtype=float) / m
-                           - c_ddot)
+        v_dot = acceleration(x[..., 2:4], rows[..., 3, :], u[..., 0:1], params, np.asarray(d, dtype=float))
+        rows[..., 1, :] = v_dot - c_ddot
         rows[..., 2, :] = r
         r_dot = (rows @ r[..., :, None])[..., 0]  # r·q, r·(v̇ − c̈), r·r, r·e, r·e⊥
         q_q = q[..., 0] * q[..., 0] + q[..., 1] * q[..., 1]
@@ -141,16 +140,6 @@ class DiscBarrier:
         return self.sign * 0.5 * (_dot(r, r) - self.radius**2), grad
 
 
-def _acceleration(x, u, params: ModelParams, d):
-    u = np.asarray(u, dtype=float)
-    k = params.friction / params.mass
-    return (
-        -k * x[..., 2:4]
-        + (u[..., 0:1] / params.mass) * heading_vector(x[..., 4])
-        + np.asarray(d, dtype=float) / params.mass
-    )
-
-
 def obstacle_barrier(obstacle, alpha0: float = 10.0, alpha1: float = 10.0) -> DiscBarrier:
     """Keep at least obstacle.safe_distance Δ [m] from a taxitest.obstacles.Obstacle (static or moving)."""
 
@@ -160,8 +149,9 @@ def obstacle_barrier(obstacle, alpha0: float = 10.0, alpha1: float = 10.0) -> Di
     return DiscBarrier(obstacle.name, 1.0, float(obstacle.safe_distance), alpha0, alpha1, center)
 
 
-def reference_barrier(reference, width: float = 8.0, alpha0: float = 10.0, alpha1: float = 10.0) -> DiscBarrier:
-    """Stay within width w [m] of the time-stamped reference point p_ref(t) (a Reference with sample(t))."""
+def reference_barrier(reference: Reference, width: float = 8.0, alpha0: float = 10.0,
+                      alpha1: float = 10.0) -> DiscBarrier:
+    """Stay within width w [m] of the time-stamped reference point p_ref(t)."""
 
     def center(t):
         sample = reference.sample(t)

@@ -34,6 +34,7 @@ import numpy as np
 
 from taxitest.frames import LocalFrame
 from taxitest.interfaces import Pose
+from taxitest.units import LB
 
 V_TAXI = 3.0  # reference taxi speed for the bounds [m/s]
 GRIP_SHARE = 0.75  # share of the model's braking budget at V_TAXI spent on f0 V_TAXI (module docstring)
@@ -41,8 +42,6 @@ THROTTLES = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0)
 BRAKES = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 STEER_SPEEDS = (2.0, 3.0, 5.0)
 STEER_CMDS = (0.25, 0.5, 0.75, 1.0)
-KG_PER_LB = 0.45359237
-LBF = 4.4482216152605
 
 
 @dataclass
@@ -230,7 +229,7 @@ def calibrate(aircraft, surface=None) -> Calibration:
     plant = _plant(aircraft, surface)
     cal = Calibration(
         name=aircraft.name,
-        mass_kg=plant.fdm["inertia/weight-lbs"] * KG_PER_LB,
+        mass_kg=plant.fdm["inertia/weight-lbs"] * LB,
         izz_kgm2=plant.fdm["inertia/izz-slugs_ft2"] * 14.5939029 * 0.09290304,
         wheelbase=cfg.wheelbase,
         max_steer_deg=math.degrees(cfg.max_steer),

@@ -9,19 +9,64 @@ State x = [p_x, p_y, v_x, v_y, θ, ω] ([m], [m/s], [rad], [rad/s]); input u = [
 
 d [N] is the disturbance force (crosswind) that the plant applies and the controller does not know.
 Every function takes its parameters explicitly and works on one state or on a batch: x (..., 6),
-u (..., 2), so a whole MPC horizon is linearised in one call.
+u (..., 2), so a whole MPC horizon is linearised in one call. v̇ is written once, in acceleration();
+the barriers, the controllers, the plants and the JSBSim adapter call it.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from taxitest.aircraft import ModelParams
-
 STATE_SIZE = 6
 INPUT_SIZE = 2
+
+
+def _key(default: float, low: float, high: float):
+    """A ModelParams field with the range [low, high] a descriptor or scenario may give it: far beyond any
+    aircraft (an A380 is 575 t), it keeps every number finite and physical."""
+    return field(default=default, metadata={"low": low, "high": high})
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """The unicycle model of the paper (eq. unicycle_dyn), in SI units.
+
+    The defaults are the paper's unit-mass unicycle and are written only here: the bundled
+    aircraft/unicycle.toml takes them as they are; an aircraft descriptor's [model] and a scenario's
+    [model] override them key by key (taxitest.aircraft.read_model), each within its range (model_bounds).
+    "code" below is the authors' public code (only its numbers are used).
+    """
+
+    mass: float = _key(1.0, 1e-6, 1e6)  # m [kg]; paper: m = 1
+    yaw_inertia: float = _key(1.0, 1e-9, 1e10)  # I [kg m²]; paper: I0 = 1 (code: 0.2)
+    friction: float = _key(0.3, 0.0, 1e6)  # f0 [N s/m]; code: linear drag 0.3 (the paper gives none)
+    force_min: float = _key(0.0, -1e7, 1e7)  # [N]; paper: u_F in [0, 4] (code: [-3, 3])
+    force_max: float = _key(4.0, -1e7, 1e7)  # [N]
+    torque_min: float = _key(-10.0, -1e10, 1e10)  # [N m]; paper and code: u_τ in [-10, 10]
+    torque_max: float = _key(10.0, -1e10, 1e10)  # [N m]
+    # [rad/s]; ours: the paper has no limit, and the code's 0.5 cannot fly its own 5 m fillets at 3 m/s (0.6)
+    max_yaw_rate: float = _key(1.0, 0.0, 10.0)
+    max_speed: float = _key(10.0, 0.0, 100.0)  # [m/s]; ours
+
+
+def model_bounds() -> dict[str, tuple[float, float]]:
+    """Each ModelParams key with its range (low, high), in field order."""
+    return {f.name: (f.metadata["low"], f.metadata["high"]) for f in fields(ModelParams)}
+
+
+def acceleration(v, e, u_f, params: ModelParams, d=0.0):
+    """v̇ = −(f0/m) v + (u_F/m) e + d/m [m/s²]: the model's acceleration, written only here.
+
+    v [m/s] the velocity, e the heading's unit vector e(θ) = (cos θ, sin θ), u_F [N], d [N] the disturbance
+    force: arrays (..., 2) with u_F (..., 1), or one component of v, e and d at a time as plain floats
+    (the per-step scalar code). Along the heading (v = u e, e·e = 1) it is the model's longitudinal
+    acceleration (u_F − f0 u)/m with v = u, e = 1.
+    """
+    k = params.friction / params.mass
+    return -k * v + (u_f / params.mass) * e + d / params.mass
 
 
 def heading_vector(theta):
@@ -35,17 +80,14 @@ def derivative(x, u, params: ModelParams, d=(0.0, 0.0)):
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
     d = np.asarray(d, dtype=float)
-    m = params.mass
-    k = params.friction / m
-    force = u[..., 0] / m
     theta = x[..., 4]
     if x.ndim >= u.ndim and x.ndim >= d.ndim:
         out = np.empty_like(x)  # the common case; broadcast_shapes costs more than the arithmetic
     else:
         out = np.empty(np.broadcast_shapes(x.shape[:-1], u.shape[:-1], d.shape[:-1]) + (6,))
     out[..., 0:2] = x[..., 2:4]
-    out[..., 2] = -k * x[..., 2] + force * np.cos(theta) + d[..., 0] / m
-    out[..., 3] = -k * x[..., 3] + force * np.sin(theta) + d[..., 1] / m
+    out[..., 2] = acceleration(x[..., 2], np.cos(theta), u[..., 0], params, d[..., 0])
+    out[..., 3] = acceleration(x[..., 3], np.sin(theta), u[..., 0], params, d[..., 1])
     out[..., 4] = x[..., 5]
     out[..., 5] = u[..., 1] / params.yaw_inertia
     return out
@@ -87,14 +129,12 @@ def rk4_step(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
 
 def _rk4_step_single(x: np.ndarray, u, dt: float, params: ModelParams, d) -> np.ndarray:
     """rk4_step of one state in plain floats: the same stages, ~10x fewer numpy calls."""
-    m = params.mass
-    k = params.friction / m
-    force, torque = float(u[0]) / m, float(u[1]) / params.yaw_inertia
-    dx, dy = float(d[0]) / m, float(d[1]) / m
+    force, torque = float(u[0]), float(u[1]) / params.yaw_inertia
+    dx, dy = float(d[0]), float(d[1])
 
     def f(s):
-        return (s[2], s[3], -k * s[2] + force * math.cos(s[4]) + dx, -k * s[3] + force * math.sin(s[4]) + dy,
-                s[5], torque)
+        return (s[2], s[3], acceleration(s[2], math.cos(s[4]), force, params, dx),
+                acceleration(s[3], math.sin(s[4]), force, params, dy), s[5], torque)
 
     x0 = x.tolist()
     half = 0.5 * dt
@@ -147,14 +187,14 @@ def rk4_step_jacobians(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
     heading[..., 1] = np.sin(thetas)
     normal = heading[..., ::-1] * _NORMAL_SIGN  # ∂e/∂θ at θ_i
     # stages of (p, v): st[i] = (v_i, k^v_i), v_i = v + c_i h k^v_{i−1}
-    push = force[..., None] * heading + d / m  # (u_F/m) e_i + d/m
     v0 = x[..., 2:4]
+    u_f = u[..., 0:1]
     st = np.empty((4,) + batch + (4,))
     st[0, ..., 0:2] = v0
-    st[0, ..., 2:4] = push[0] - k * v0
+    st[0, ..., 2:4] = acceleration(v0, heading[0], u_f, params, d)
     for i in (1, 2, 3):
         st[i, ..., 0:2] = v0 + (c[i] * h) * st[i - 1, ..., 2:4]
-        st[i, ..., 2:4] = push[i] - k * st[i, ..., 0:2]
+        st[i, ..., 2:4] = acceleration(st[i, ..., 0:2], heading[i], u_f, params, d)
     x_next = np.empty(np.broadcast_shapes(batch, d.shape[:-1]) + (6,))
     x_next[..., 0:4] = x[..., 0:4] + (_STAGE_W_ARRAY @ st.reshape(4, -1)).reshape(st.shape[1:]) * (h / 6.0)
     x_next[..., 4] = theta + (h / 6.0) * (6.0 * omega + 3.0 * h * beta)
@@ -197,23 +237,21 @@ def rk4_steps(x, u, dt: float, n: int, params: ModelParams, d=(0.0, 0.0)) -> np.
     """n classical RK4 steps of length dt [s] of one state (6,) holding u and d: the same floats as n calls
     of rk4_step (the same operations in the same order), written out per component without a numpy round
     trip per step (the EKF predicts in the plant's own step)."""
-    m = params.mass
-    k = params.friction / m
-    force, torque = float(u[0]) / m, float(u[1]) / params.yaw_inertia
-    dx, dy = float(d[0]) / m, float(d[1]) / m
-    cos, sin = math.cos, math.sin
+    force, torque = float(u[0]), float(u[1]) / params.yaw_inertia
+    dx, dy = float(d[0]), float(d[1])
+    cos, sin, acc = math.cos, math.sin, acceleration
     px, py, vx, vy, th, om = (float(v) for v in x)
     half = 0.5 * dt
     w = dt / 6.0
     for _ in range(n):
-        # stage derivatives (ṗ, v̇, θ̇, ω̇) = (v, −k v + a e(θ) + d/m, ω, τ/I); ω̇ is constant
-        a1x, a1y = -k * vx + force * cos(th) + dx, -k * vy + force * sin(th) + dy
+        # stage derivatives (ṗ, v̇, θ̇, ω̇) = (v, acceleration, ω, τ/I); ω̇ is constant
+        a1x, a1y = acc(vx, cos(th), force, params, dx), acc(vy, sin(th), force, params, dy)
         v2x, v2y, th2, om2 = vx + half * a1x, vy + half * a1y, th + half * om, om + half * torque
-        a2x, a2y = -k * v2x + force * cos(th2) + dx, -k * v2y + force * sin(th2) + dy
+        a2x, a2y = acc(v2x, cos(th2), force, params, dx), acc(v2y, sin(th2), force, params, dy)
         v3x, v3y, th3, om3 = vx + half * a2x, vy + half * a2y, th + half * om2, om + half * torque
-        a3x, a3y = -k * v3x + force * cos(th3) + dx, -k * v3y + force * sin(th3) + dy
+        a3x, a3y = acc(v3x, cos(th3), force, params, dx), acc(v3y, sin(th3), force, params, dy)
         v4x, v4y, th4, om4 = vx + dt * a3x, vy + dt * a3y, th + dt * om3, om + dt * torque
-        a4x, a4y = -k * v4x + force * cos(th4) + dx, -k * v4y + force * sin(th4) + dy
+        a4x, a4y = acc(v4x, cos(th4), force, params, dx), acc(v4y, sin(th4), force, params, dy)
         px = px + w * (vx + 2.0 * v2x + 2.0 * v3x + v4x)
         py = py + w * (vy + 2.0 * v2y + 2.0 * v3y + v4y)
         vx = vx + w * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)

@@ -36,18 +36,14 @@ import math
 
 import numpy as np
 
-from taxitest.aircraft import ModelParams
-from taxitest.dynamics import derivative_jacobians, rk4_steps
+from taxitest.dynamics import ModelParams, derivative_jacobians, rk4_steps
+from taxitest.frames import wrap_angle
 from taxitest.sensors import Measurement, SensorSpec
 
 N = 10  # EKF state size
 I_BW, I_BS, I_BG = 6, 7, 8  # indices of the gyro bias, wheel-speed bias, GNSS bias (x; y at +1)
 MIN_VARIANCE = 1e-12  # floor on measurement variances: exact sensors still give an invertible S
 KEEP_S = 1.0  # [s] history kept beyond the largest latency
-
-
-def _wrap(a: float) -> float:
-    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
 
 
 class CommandLog:
@@ -220,7 +216,7 @@ class Ekf:
     def _update(self, z: np.ndarray, P: np.ndarray, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
         kind = m.sensor
         if kind == "heading":
-            return self._scalar_update(z, P, {4: 1.0}, _wrap(m.z[0] - z[4]), self._r_heading)
+            return self._scalar_update(z, P, {4: 1.0}, wrap_angle(m.z[0] - z[4]), self._r_heading)
         if kind == "gyro":
             return self._scalar_update(z, P, {5: 1.0, I_BW: 1.0}, m.z[0] - (z[5] + z[I_BW]), self._r_gyro)
         if kind == "wheel":

@@ -86,7 +86,7 @@ def check_scenario(scenario: Scenario) -> str:
     try:
         controller = build_controller(parts)
     finally:
-        _close_plant(plant)
+        plant.close()
     steps = math.ceil(parts.duration / controller.dt)
     route = f"{len(parts.route.names)} nodes, " if parts.route is not None else "a straight line, "
     return (f"{scenario.name}: ok: {route}{parts.reference.length:.0f} m, reference {parts.reference.duration:.1f} s, "
@@ -106,7 +106,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
             controller = build_controller(parts)
             _write(out / "scenario.toml", dumps(scenario.resolved), "the run did not start")
         except BaseException:
-            _close_plant(plant)
+            plant.close()
             raise
         recorder = CsvRecorder(out / "log.csv")
         wanted = ProgressBar.wanted() if progress is None else progress
@@ -143,7 +143,7 @@ def _finish(outcome: Outcome, recorder: CsvRecorder, plant, bar) -> Outcome:
             outcome = Outcome("io_error", outcome.stopped_at, f"{exc.filename}: {exc.strerror}",
                               wall_s=outcome.wall_s)
     finally:
-        _close_plant(plant)
+        plant.close()
         if bar is not None:
             bar.finish(outcome.status == "reached_goal")
     return outcome
@@ -181,9 +181,3 @@ def _write(path: Path, text: str, context: str):
         write_file(path, text)
     except OSError as exc:
         raise RunFault(f"{exc.filename}: cannot write: {exc.strerror}; {context}") from None
-
-
-def _close_plant(plant):
-    close = getattr(plant, "close", None)
-    if close is not None:
-        close()

@@ -51,9 +51,22 @@ def geodesic_distance(lat1, lon1, lat2, lon2) -> float:
     return float(dist)
 
 
+def yaw_to_theta(psi):
+    """Heading ψ [rad, clockwise from north] -> math angle θ = π/2 − ψ [rad, counter-clockwise from east]."""
+    return math.pi / 2 - psi
+
+
+def theta_to_yaw(theta: float) -> float:
+    """Math angle θ [rad] -> heading ψ = π/2 − θ [rad] wrapped to (−π, π] (MAVLink's yaw)."""
+    return math.atan2(math.cos(theta), math.sin(theta))
+
+
 def heading_to_theta(psi_deg):
-    """True heading ψ [deg, clockwise from north] -> math angle θ [rad, counter-clockwise from east]."""
-    return math.pi / 2 - np.radians(psi_deg)
+    """True heading ψ [deg, clockwise from north] -> math angle θ [rad, counter-clockwise from east];
+    a plain float in, a plain float out (a plant converts its heading every step)."""
+    if isinstance(psi_deg, (float, int)):
+        return yaw_to_theta(math.radians(psi_deg))
+    return yaw_to_theta(np.radians(psi_deg))
 
 
 def theta_to_heading(theta):
@@ -63,7 +76,15 @@ def theta_to_heading(theta):
 
 
 def wrap_angle(a):
-    """Wrap an angle [rad] to (−π, π]."""
+    """Wrap an angle [rad] to (−π, π]; a plain float in, a plain float out, arrays elementwise."""
+    if isinstance(a, float):
+        w = (a + math.pi) % (2 * math.pi) - math.pi  # the same floats as np.mod below, without numpy's cost
+        return math.pi if w == -math.pi else w
     w = np.mod(np.asarray(a) + math.pi, 2 * math.pi) - math.pi
     w = np.where(w == -math.pi, math.pi, w)
     return float(w) if np.ndim(w) == 0 else w
+
+
+def unwrap_near(a, near):
+    """The angle a + 2πk [rad] nearest to near [rad]: a heading kept continuous across ±π."""
+    return near + wrap_angle(a - near)

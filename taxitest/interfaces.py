@@ -1,19 +1,60 @@
-"""The contracts between the loop's parts: plant, controller, sinks, and what passes between them.
+"""The contracts between the loop's parts: reference, plant, controller, sinks, and what passes between them.
 
 The runner composes these; no part knows which concrete partner it talks to. All values are SI
 in the airport's local ENU frame. The state vector is the paper's unicycle state
 x = [p_x, p_y, v_x, v_y, θ, ω] ([m], [m/s], [rad], [rad/s]); a command is u = [u_F, u_τ]
 ([N] force along the heading, [N m] yaw torque, on the controller's model).
+
+Protocols: Reference (what the controllers, barriers, the safety monitor and the plots ask of the
+reference trajectory; taxitest.reference.Reference is the one in use), Plant, ActuatorPlant (a plant
+that also takes actuator positions, for the HIL server's "actuators" mode), Controller, Sink.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from taxitest.frames import LocalFrame
+
+
+@dataclass(frozen=True)
+class ReferenceSample:
+    """The reference at time t. Fields are arrays (leading shape of t) when t is an array."""
+
+    t: np.ndarray  # [s]
+    p: np.ndarray  # (..., 2) position [m]
+    theta: np.ndarray  # heading, unwrapped and continuous [rad]
+    velocity: np.ndarray  # (..., 2) [m/s]
+    acceleration: np.ndarray  # (..., 2) [m/s²]
+    curvature: np.ndarray  # κ, signed, left turn positive [1/m]
+    s: np.ndarray  # path length travelled [m]
+    speed: np.ndarray  # ṡ [m/s]
+
+
+class Reference(Protocol):
+    """A time-stamped path: where the aircraft should be at time t, and where a point is along it."""
+
+    length: float  # path length [m]
+    duration: float  # time from start to end [s]
+
+    def sample(self, t) -> ReferenceSample:
+        """The reference at time(s) t [s]; held still before 0 and after duration."""
+        ...
+
+    def samples(self, dt: float) -> ReferenceSample:
+        """The reference every dt [s] from 0 to duration (the last step may be shorter)."""
+        ...
+
+    def at_length(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position (..., 2) [m], heading [rad], curvature [1/m]) at path length(s) s [m]."""
+        ...
+
+    def project(self, point) -> tuple[float, float]:
+        """(s along the path [m], signed cross-track distance [m], left positive) of the path's nearest point."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -47,6 +88,34 @@ class Plant(Protocol):
 
     def step(self, u: np.ndarray) -> PlantState:
         """Advance one plant step dt holding the command u."""
+        ...
+
+    def close(self) -> None:
+        """Release what the plant holds (a simulator instance); reset() may start it again."""
+        ...
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """Actuator positions: throttle 0..1, brakes 0..1 per side, steering −1..1 (positive = nose right)."""
+
+    throttle: float
+    brake_left: float
+    brake_right: float
+    steering: float
+
+    @staticmethod
+    def clipped(throttle: float, brake_left: float, brake_right: float, steering: float) -> "Actuators":
+        return Actuators(float(np.clip(throttle, 0.0, 1.0)), float(np.clip(brake_left, 0.0, 1.0)),
+                         float(np.clip(brake_right, 0.0, 1.0)), float(np.clip(steering, -1.0, 1.0)))
+
+
+@runtime_checkable
+class ActuatorPlant(Plant, Protocol):
+    """A plant that can also be driven by actuator positions, bypassing its force/torque command."""
+
+    def hold_actuators(self, positions: Actuators | None) -> None:
+        """Drive the following steps by these positions (step's u is then not used); None: by u again."""
         ...
 
 

@@ -15,9 +15,9 @@ from collections import deque
 
 import numpy as np
 
-from taxitest.aircraft import ModelParams
+from taxitest.dynamics import ModelParams
 from taxitest.estimation import CommandLog, Ekf, RawHold
-from taxitest.interfaces import PlantState, Pose
+from taxitest.interfaces import Plant, PlantState, Pose
 from taxitest.sensors import SensorSpec, SensorSuite
 
 
@@ -83,9 +83,9 @@ class Perception:
 
 
 class ObservedPlant:
-    """A plant whose every state is also shown to a Perception; otherwise the plant itself."""
+    """A Plant whose every state is also shown to a Perception; otherwise it steps the plant it wraps."""
 
-    def __init__(self, plant, perception: Perception):
+    def __init__(self, plant: Plant, perception: Perception):
         self.plant = plant
         self.perception = perception
         self.dt = plant.dt
@@ -100,5 +100,5 @@ class ObservedPlant:
         self.perception.observe(u, state)
         return state
 
-    def __getattr__(self, name):
-        return getattr(self.plant, name)
+    def close(self) -> None:
+        self.plant.close()

@@ -15,23 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from taxitest.errors import InputError
+from taxitest.frames import wrap_angle
+from taxitest.interfaces import ReferenceSample
 
 _ANGLE_EPS = 1e-9  # [rad] heading changes below this are straight through (no arc)
-_LENGTH_EPS = 1e-9  # [m] slack when checking that fillets fit their legs
-
-
-@dataclass(frozen=True)
-class ReferenceSample:
-    """The reference at time t. Fields are arrays (leading shape of t) when t is an array."""
-
-    t: np.ndarray  # [s]
-    p: np.ndarray  # (..., 2) position [m]
-    theta: np.ndarray  # heading, unwrapped and continuous [rad]
-    velocity: np.ndarray  # (..., 2) [m/s]
-    acceleration: np.ndarray  # (..., 2) [m/s²]
-    curvature: np.ndarray  # κ, signed, left turn positive [1/m]
-    s: np.ndarray  # path length travelled [m]
-    speed: np.ndarray  # ṡ [m/s]
+LENGTH_EPS = 1e-9  # [m] slack when checking that fillets fit their legs (the route planner checks with it too)
 
 
 @dataclass(frozen=True)
@@ -58,7 +46,8 @@ class _Profile:
 
 
 class Reference:
-    """A time-parametrised path made of lines and arcs. Build it with build_reference()."""
+    """A time-parametrised path made of lines and arcs (taxitest.interfaces.Reference). Build it with
+    build_reference()."""
 
     def __init__(self, segments: _Segments, profile: _Profile, waypoints: np.ndarray, turn_radius: float):
         self._seg = segments
@@ -182,7 +171,7 @@ class Reference:
             # angle swept from the arc's start radius to q's radius, in the direction of travel
             sign = 1.0 if kappa > 0.0 else -1.0
             dphi = sign * (math.atan2(qy - cy, qx - cx) - phi0)
-            dphi = (dphi + math.pi) % (2.0 * math.pi) - math.pi
+            dphi = wrap_angle(dphi)
             if 0.0 <= dphi <= length * abs(kappa):
                 sigma = dphi / abs(kappa)
             else:  # outside the arc's angular range: the nearer of its two ends
@@ -252,7 +241,7 @@ def _build_segments(wp: np.ndarray, q: float) -> _Segments:
         i = int(bad[0])
         raise InputError(f"reference waypoints {i} and {i + 1} coincide; expected distinct consecutive waypoints")
     heading = np.arctan2(legs[:, 1], legs[:, 0])
-    turn = np.mod(np.diff(heading) + math.pi, 2 * math.pi) - math.pi  # signed Δψ at waypoints 1..n-2
+    turn = wrap_angle(np.diff(heading))  # signed Δψ at waypoints 1..n-2
     if np.any(np.abs(turn) > math.pi - 1e-9):
         i = int(np.flatnonzero(np.abs(turn) > math.pi - 1e-9)[0]) + 1
         raise InputError(f"reference waypoint {i} is a U-turn (180°); no fillet can join its legs")
@@ -263,7 +252,7 @@ def _build_segments(wp: np.ndarray, q: float) -> _Segments:
     need = np.zeros(len(leg_len))
     need[:-1] += tangent_len
     need[1:] += tangent_len
-    short = np.flatnonzero(need > leg_len + _LENGTH_EPS)
+    short = np.flatnonzero(need > leg_len + LENGTH_EPS)
     if short.size:
         i = int(short[0])
         corners = [j for j in (i, i + 1) if 0 < j < len(wp) - 1 and has_arc[j - 1]]

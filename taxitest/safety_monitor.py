@@ -12,6 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
+from taxitest.interfaces import Reference
 from taxitest.obstacles import Obstacle
 
 
@@ -38,7 +39,7 @@ class Judgement:
 
 @dataclass(frozen=True)
 class SafetyMonitor:
-    reference: object  # taxitest.reference.Reference
+    reference: Reference
     obstacles: Sequence[Obstacle]
     w: float  # corridor half-width [m]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from taxitest.actuation import Actuation, ActuationSpec
-from taxitest.aircraft import ModelParams
+from taxitest.dynamics import ModelParams
 from taxitest.interfaces import Pose
 from taxitest.plants.unicycle import UnicyclePlant
 

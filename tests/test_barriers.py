@@ -5,9 +5,8 @@ import functools
 import numpy as np
 import pytest
 
-from taxitest.aircraft import ModelParams
 from taxitest.barriers import obstacle_barrier, reference_barrier
-from taxitest.dynamics import rk4_step, state_from_pose
+from taxitest.dynamics import ModelParams, rk4_step, state_from_pose
 from taxitest.obstacles import Obstacle
 from taxitest.reference import build_reference
 

@@ -3,8 +3,14 @@
 import numpy as np
 import pytest
 
-from taxitest.aircraft import ModelParams
-from taxitest.dynamics import derivative, derivative_jacobians, rk4_step, rk4_step_jacobians, state_from_pose
+from taxitest.dynamics import (
+    ModelParams,
+    derivative,
+    derivative_jacobians,
+    rk4_step,
+    rk4_step_jacobians,
+    state_from_pose,
+)
 
 PARAMS = ModelParams(mass=2.0, yaw_inertia=0.5, friction=0.3)
 

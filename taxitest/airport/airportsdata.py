@@ -7,8 +7,8 @@ from pathlib import Path
 from taxitest.airport.checks import reference_problem
 from taxitest.airport.parts import AirportParts, file_digest, open_csv_table
 from taxitest.errors import InputError
+from taxitest.units import FT
 
-FEET = 0.3048  # [m/ft]
 REQUIRED = ("icao", "name", "elevation", "lat", "lon")
 
 
@@ -33,7 +33,7 @@ def read_airportsdata(path: str | Path, icao: str | None = None) -> AirportParts
             values[column] = float((row[column] or "").strip())
         except ValueError:
             raise InputError(f"{label}: line {line}: column {column} = {row[column]!r}; expected a number") from None
-    problem = reference_problem(values["lat"], values["lon"], values["elevation"] * FEET)
+    problem = reference_problem(values["lat"], values["lon"], values["elevation"] * FT)
     if problem:
         raise InputError(f"{label}: line {line}: {problem} (columns lat, lon, elevation [ft])")
     return AirportParts(
@@ -43,5 +43,5 @@ def read_airportsdata(path: str | Path, icao: str | None = None) -> AirportParts
         name=row["name"].strip(),
         ref_lat=values["lat"],
         ref_lon=values["lon"],
-        elevation_m=values["elevation"] * FEET,
+        elevation_m=values["elevation"] * FT,
     )

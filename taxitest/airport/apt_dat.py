@@ -16,8 +16,8 @@ from taxitest.airport.checks import runway_length_problem
 from taxitest.airport.model import Edge, Node, NodeKind, Runway, RunwayEnd
 from taxitest.airport.parts import AirportParts, file_digest, read_source_bytes
 from taxitest.errors import InputError
+from taxitest.units import FT
 
-FEET = 0.3048  # [m/ft]
 _RAMP_KINDS = {"gate": NodeKind.GATE, "hangar": NodeKind.HANGAR, "tie_down": NodeKind.PARKING, "misc": NodeKind.PARKING}
 _AIRPORT_HEADERS = {"1", "16", "17"}
 # 1202 taxiway_A..F: ICAO Annex 14 code letter; the minimum taxiway width for that letter [m].
@@ -91,7 +91,7 @@ def read_apt_dat(path: str | Path) -> AirportParts:
             header_seen = True
             if len(fields) < 6:
                 rows.fail(number, f"row {code} ends early; expected 'elevation_ft 0 0 ICAO name'")
-            parts.elevation_m = rows.number(number, fields, 1, "elevation [ft]") * FEET
+            parts.elevation_m = rows.number(number, fields, 1, "elevation [ft]") * FT
             parts.icao = fields[4].upper()
             parts.name = " ".join(fields[5:])
         elif code == "100":

@@ -20,7 +20,8 @@ from dataclasses import replace
 import numpy as np
 
 from taxitest.airport.checks import MIN_SEPARATION_M, check_airport, colocated_pairs, reference_problem
-from taxitest.airport.model import Airport, Edge, Node, NodeKind, Runway, fold_name as _fold
+from taxitest.airport.lookup import nearest_end_nodes
+from taxitest.airport.model import Airport, Edge, Node, NodeKind, Runway, fold_name as _fold, nodes_xy, runway_ends_xy
 from taxitest.airport.parts import AirportParts
 from taxitest.errors import InputError, warn_input
 from taxitest.frames import LocalFrame
@@ -68,9 +69,7 @@ def combine(parts: list[AirportParts], icao: str | None = None, name: str | None
     if problem:
         raise InputError(f"{label}: {problem}")
     frame = LocalFrame(ref_lat, ref_lon, elevation)
-    ids = list(nodes)
-    x, y = frame.to_local(np.array([nodes[i].lat for i in ids]), np.array([nodes[i].lon for i in ids]))
-    xy = {i: np.array([a, b]) for i, a, b in zip(ids, np.atleast_1d(x), np.atleast_1d(y))}
+    xy = nodes_xy(frame, nodes)
     net = _merge_colocated(net, nodes, xy, label)
     ids = list(nodes)
     lines = [_Centreline(r, frame) for r in runways]
@@ -90,10 +89,11 @@ def combine(parts: list[AirportParts], icao: str | None = None, name: str | None
     ramp_ids = [i for i in ids if i not in net.nodes]
     links = _join_ramp_starts(ramp_ids, nodes, xy)
     edges += links
-    end_nodes = _runway_end_nodes(members, lines, xy)
+    node_of_end = nearest_end_nodes(
+        [(end.ident, here, members[ln.runway.name]) for ln in lines for end, here in zip(ln.runway.ends, ln.ends)], xy)
+    end_nodes = {i: ident for ident, i in node_of_end.items()}
     names = name_nodes(nodes, edges, members, lines, xy, end_nodes)
     nodes = {i: replace(n, name=names[i]) for i, n in nodes.items()}
-    node_of_end = {ident: i for i, ident in end_nodes.items()}
     runways = [
         replace(rw, ends=tuple(replace(e, node=node_of_end.get(e.ident)) for e in rw.ends)) for rw in runways
     ]
@@ -204,9 +204,8 @@ class _Centreline:
 
     def __init__(self, runway: Runway, frame: LocalFrame):
         self.runway = runway
-        x, y = frame.to_local(np.array([e.lat for e in runway.ends]), np.array([e.lon for e in runway.ends]))
-        self.start = np.array([x[0], y[0]])
-        self.ends = np.column_stack([x, y])
+        self.ends = runway_ends_xy(frame, runway)
+        self.start = self.ends[0]
         self.length = float(np.linalg.norm(self.ends[1] - self.start))
         self.unit = (self.ends[1] - self.start) / self.length
         self.tolerance = (runway.width_m or DEFAULT_RUNWAY_WIDTH_M) / 2 + RUNWAY_MARGIN_M
@@ -290,7 +289,7 @@ def _join_ramp_starts(ramp_ids: list[str], nodes: dict[str, Node], xy) -> list[E
     return links
 
 
-def name_nodes(nodes: dict[str, Node], edges: list[Edge], members, lines, xy, end_nodes=None) -> dict[str, str]:
+def name_nodes(nodes: dict[str, Node], edges: list[Edge], members, lines, xy, end_nodes) -> dict[str, str]:
     """A unique, typeable name for every node.
 
     - a name the source gives (stands; apt.dat 1201 nodes) is kept unchanged when no other node's
@@ -303,7 +302,6 @@ def name_nodes(nodes: dict[str, Node], edges: list[Edge], members, lines, xy, en
     A made name that another node's name already has gets "#id" appended. Names may equal node ids:
     a place lookup takes the name first and reads "id:NNN" as an id (taxitest.airport.lookup).
     """
-    end_nodes = _runway_end_nodes(members, lines, xy) if end_nodes is None else end_nodes
     source_count: dict[str, int] = defaultdict(int)
     for n in nodes.values():
         if n.name:
@@ -364,19 +362,3 @@ def _made_names(nodes: dict[str, Node], edges: list[Edge], members, lines, xy, e
     for i, ident in end_nodes.items():
         base[i] = f"RWY {ident}"
     return base
-
-
-def _runway_end_nodes(members, lines, xy) -> dict[str, str]:
-    """Node id -> runway end ident: for each end, the nearest node of its runway not taken by a nearer end."""
-    wishes = []
-    for line in lines:
-        for k, end in enumerate(line.runway.ends):
-            for i in members[line.runway.name]:
-                wishes.append((float(np.linalg.norm(xy[i] - line.ends[k])), end.ident, i))
-    taken: dict[str, str] = {}
-    done = set()
-    for _, ident, i in sorted(wishes):
-        if ident not in done and i not in taken:
-            taken[i] = ident
-            done.add(ident)
-    return taken

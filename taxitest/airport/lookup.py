@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taxitest.airport.model import Airport, Node, NodeKind, RunwayEnd, fold_name
+from taxitest.airport.model import Airport, Node, NodeKind, RunwayEnd, fold_name, ident_key
 from taxitest.errors import InputError, nearest_choice, warn_input
 
 _DESIGNATOR = re.compile(r"^\s*(?P<prefix>(?:runway|rwy|rw)\s*)?(?P<ident>\d{1,2}[LRC]?)\s*$", re.IGNORECASE)
@@ -36,26 +36,37 @@ class PlaceMatch:
     runway_end: RunwayEnd | None = None
 
 
+def nearest_end_nodes(ends, xy) -> dict[str, str]:
+    """Runway end ident -> node id, the rule for where a departure from an end enters its runway: each end
+    (ident, position (2,) [m], ids of its runway's nodes) takes its nearest node that no nearer end took,
+    so the two ends of a runway never share one. xy: node id -> position [m]."""
+    wishes = sorted((float(np.linalg.norm(xy[i] - here)), ident, i) for ident, here, ids in ends for i in ids)
+    chosen: dict[str, str] = {}
+    taken = set()
+    for _, ident, i in wishes:
+        if ident not in chosen and i not in taken:
+            chosen[ident] = i
+            taken.add(i)
+    return chosen
+
+
 def runway_end_node(airport: Airport, end: RunwayEnd) -> str | None:
     """The node where a departure from a runway end enters the runway: the one the importer recorded,
-    else the node named "RWY <ident>", else the runway node nearest the end (None: no runway node)."""
+    else the node named "RWY <ident>", else nearest_end_nodes over the runway nodes (those of the
+    runway's edges and every node of kind runway); None: no runway node."""
     if end.node is not None and end.node in airport.nodes:
         return end.node
     wanted = fold_name(f"RWY {end.ident}")
     for n in airport.nodes.values():
         if fold_name(n.name) == wanted:
             return n.id
-    runway = next(rw for rw in airport.runways if end in rw.ends)
-    members = {i for e in airport.edges if e.runway == runway.name for i in (e.a, e.b)}
-    members |= {n.id for n in airport.nodes_of_kind(NodeKind.RUNWAY)}
-    if not members:
-        return None
-    here = airport.runway_xy(runway)[runway.ends.index(end)]
-    return min(sorted(members), key=lambda i: float(np.linalg.norm(airport.xy(i) - here)))
-
-
-def _ident_key(ident: str) -> str:
-    return ident.strip().upper().lstrip("0") or "0"
+    on_any = {n.id for n in airport.nodes_of_kind(NodeKind.RUNWAY)}
+    ends = []
+    for rw in airport.runways:
+        members = sorted({i for e in airport.edges if e.runway == rw.name for i in (e.a, e.b)} | on_any)
+        ends += [(e.ident, here, members) for e, here in zip(rw.ends, airport.runway_xy(rw))]
+    xy = {i: airport.xy(i) for _, _, ids in ends for i in ids}
+    return nearest_end_nodes(ends, xy).get(end.ident)
 
 
 def _runway_ends(airport: Airport, text: str) -> tuple[RunwayEnd | None, RunwayEnd | None]:
@@ -66,7 +77,7 @@ def _runway_ends(airport: Airport, text: str) -> tuple[RunwayEnd | None, RunwayE
     ident = m.group("ident").upper()
     ends = [e for rw in airport.runways for e in rw.ends]
     exact = next((e for e in ends if e.ident.upper() == ident), None)
-    loose = next((e for e in ends if _ident_key(e.ident) == _ident_key(ident)), None)
+    loose = next((e for e in ends if ident_key(e.ident) == ident_key(ident)), None)
     if exact is not None:
         return exact, None
     if m.group("prefix"):

@@ -95,11 +95,7 @@ class Airport:
 
     @cached_property
     def _xy(self) -> dict[str, np.ndarray]:
-        ids = list(self.nodes)
-        x, y = self.frame.to_local(
-            np.array([self.nodes[i].lat for i in ids]), np.array([self.nodes[i].lon for i in ids])
-        )
-        return {i: np.array([xi, yi]) for i, xi, yi in zip(ids, np.atleast_1d(x), np.atleast_1d(y))}
+        return nodes_xy(self.frame, self.nodes)
 
     def xy(self, node_id: str) -> np.ndarray:
         """Local position [m] of a node."""
@@ -124,28 +120,15 @@ class Airport:
 
     def runway_xy(self, runway: Runway) -> np.ndarray:
         """Local positions [m] of a runway's two ends, shape (2, 2): rows are ends[0], ends[1]."""
-        lat = np.array([e.lat for e in runway.ends])
-        lon = np.array([e.lon for e in runway.ends])
-        x, y = self.frame.to_local(lat, lon)
-        return np.column_stack([x, y])
+        return runway_ends_xy(self.frame, runway)
 
     def runway_named(self, name: str) -> Runway:
         """A runway by its name ("10/28"); either order of the ends and leading zeros are accepted."""
-        wanted = {i.lstrip("0").upper() for i in name.split("/")}
+        wanted = {ident_key(i) for i in name.split("/")}
         for rw in self.runways:
-            if {e.ident.lstrip("0").upper() for e in rw.ends} == wanted:
+            if {ident_key(e.ident) for e in rw.ends} == wanted:
                 return rw
         raise InputError(f"{self.icao}: no runway {name!r}; the runways are {', '.join(r.name for r in self.runways)}")
-
-    def runway_end(self, ident: str) -> RunwayEnd:
-        """A runway end by its identifier ("10", "05" or "5")."""
-        wanted = ident.strip().upper().lstrip("0") or "0"
-        for rw in self.runways:
-            for end in rw.ends:
-                if (end.ident.upper().lstrip("0") or "0") == wanted:
-                    return end
-        choices = [e.ident for rw in self.runways for e in rw.ends]
-        raise InputError(f"{self.icao}: no runway end {ident!r}; the runway ends are {', '.join(choices)}")
 
     def find_node(self, name: str) -> Node:
         """A node by what a user types: its name, a runway end ("RWY 28", "28"), or its id ("id:103").
@@ -153,6 +136,24 @@ class Airport:
         from taxitest.airport.lookup import find_place
 
         return find_place(self, name).node
+
+
+def nodes_xy(frame: LocalFrame, nodes: dict[str, Node]) -> dict[str, np.ndarray]:
+    """Local positions [m] of nodes, by id."""
+    ids = list(nodes)
+    x, y = frame.to_local(np.array([nodes[i].lat for i in ids]), np.array([nodes[i].lon for i in ids]))
+    return {i: np.array([xi, yi]) for i, xi, yi in zip(ids, np.atleast_1d(x), np.atleast_1d(y))}
+
+
+def runway_ends_xy(frame: LocalFrame, runway: Runway) -> np.ndarray:
+    """Local positions [m] of a runway's two ends, shape (2, 2): rows are ends[0], ends[1]."""
+    x, y = frame.to_local(np.array([e.lat for e in runway.ends]), np.array([e.lon for e in runway.ends]))
+    return np.column_stack([x, y])
+
+
+def ident_key(ident: str) -> str:
+    """A runway end identifier as runway lookups compare it: "05", "5" and " 5 " are one end."""
+    return ident.strip().upper().lstrip("0") or "0"
 
 
 def fold_name(s: str) -> str:

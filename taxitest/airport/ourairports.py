@@ -13,8 +13,8 @@ from taxitest.airport.checks import runway_length_problem
 from taxitest.airport.model import Runway, RunwayEnd
 from taxitest.airport.parts import AirportParts, file_digest, open_csv_table
 from taxitest.errors import InputError, warn_input
+from taxitest.units import FT
 
-FEET = 0.3048  # [m/ft]
 _END_COLUMNS = ("ident", "latitude_deg", "longitude_deg", "elevation_ft", "heading_degT", "displaced_threshold_ft")
 REQUIRED = ("airport_ident", "width_ft", "closed") + tuple(f"{p}_{c}" for p in ("le", "he") for c in _END_COLUMNS)
 
@@ -60,7 +60,7 @@ def read_ourairports_runways(path: str | Path, icao: str | None = None) -> Airpo
             warn_input(f"{label}: line {line}: runway {name}: width_ft = 0 read as unknown")
             width_ft = None
         _check_length(label, line, name, ends)
-        runways.append(Runway(name, None if width_ft is None else width_ft * FEET, ends))
+        runways.append(Runway(name, None if width_ft is None else width_ft * FT, ends))
     if not runways:
         raise InputError(f"{label}: no open runway with coordinates for airport {icao}")
     note = f"; {skipped} closed or unplaced left out" if skipped else ""
@@ -114,7 +114,7 @@ def _end(label: str, line: int, row: dict, prefix: str) -> RunwayEnd:
         row[f"{prefix}_ident"].strip(),
         lat,
         lon,
-        None if elevation is None else elevation * FEET,
+        None if elevation is None else elevation * FT,
         heading,
-        0.0 if displaced is None else displaced * FEET,
+        0.0 if displaced is None else displaced * FT,
     )

@@ -81,7 +81,7 @@ def main(args) -> int:
     signing = SigningGuard(read_key(args.signing_key)) if args.signing_key else None
     with ExitStack() as stack:
         plant, parts = build_plant_and_run(args.scenario, args.overrides)
-        stack.callback(_close, plant)
+        stack.callback(plant.close)
         log = stack.enter_context(ServedLog(args.log)) if args.log is not None else None
         peer_link = open_peer_link(args.link, args.sysid, 1, signing=signing, allow_remote=args.allow_remote)
         stack.callback(peer_link.close)
@@ -101,12 +101,6 @@ def main(args) -> int:
           f"peers dropped {c.peers_dropped}" + (f"; log {args.log}" if args.log is not None else ""),
           file=sys.stderr)
     return EXIT_OK if result.status == "finished" else EXIT_RUN_FAILED
-
-
-def _close(plant) -> None:
-    close = getattr(plant, "close", None)
-    if close is not None:
-        close()
 
 
 class ServedLog:

@@ -5,11 +5,12 @@ from __future__ import annotations
 from typing import Sequence
 
 from taxitest.barriers import DiscBarrier, obstacle_barrier, reference_barrier
+from taxitest.interfaces import Reference
 from taxitest.obstacles import Obstacle
 
 
 def make_barriers(
-    reference,
+    reference: Reference,
     obstacles: Sequence[Obstacle],
     *,
     w: float,

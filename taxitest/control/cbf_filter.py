@@ -17,8 +17,8 @@ from typing import Sequence
 
 import numpy as np
 
-from taxitest.aircraft import ModelParams
 from taxitest.barriers import DiscBarrier
+from taxitest.dynamics import ModelParams
 from taxitest.interfaces import ControlInfo
 
 _EPS = 1e-12

@@ -45,12 +45,11 @@ from typing import Sequence
 import cvxpy as cp
 import numpy as np
 
-from taxitest.aircraft import ModelParams
 from taxitest.control.barrier_set import make_barriers
 from taxitest.control.clarabel_direct import DirectClarabel
-from taxitest.dynamics import rk4_step, rk4_step_jacobians
-from taxitest.frames import wrap_angle
-from taxitest.interfaces import ControlInfo
+from taxitest.dynamics import ModelParams, rk4_step, rk4_step_jacobians
+from taxitest.frames import unwrap_near
+from taxitest.interfaces import ControlInfo, Reference
 from taxitest.obstacles import Obstacle
 
 DEFAULT_Q = (1e3, 1e3, 1e3, 1e3, 1e3, 1e3)  # paper: Q = 10³ I (the authors' code weights θ by 10⁵)
@@ -86,7 +85,7 @@ class MpcCbf:
     def __init__(
         self,
         model: ModelParams,
-        reference,
+        reference: Reference,
         obstacles: Sequence[Obstacle] = (),
         *,
         horizon: int = 20,
@@ -224,7 +223,7 @@ class MpcCbf:
         x = np.array(x, dtype=float).reshape(6)
         times = t + self.dt * np.arange(self.horizon + 1)
         ref = self.reference.sample(times)
-        x[4] = ref.theta[0] + wrap_angle(x[4] - ref.theta[0])  # the measured θ unwrapped near θ_ref
+        x[4] = unwrap_near(x[4], ref.theta[0])  # the measured θ unwrapped near θ_ref
         self._observe(x)
         self._set_reference(ref)
         self._set(self._x0, x)
@@ -259,7 +258,7 @@ class MpcCbf:
             return
         x_prev, u_prev = self._last
         x_prev = x_prev.copy()
-        x_prev[4] = x[4] - wrap_angle(x[4] - x_prev[4])  # same branch of θ as the measurement
+        x_prev[4] = unwrap_near(x_prev[4], x[4])  # same branch of θ as the measurement
         predicted = rk4_step(x_prev, u_prev, self.dt, self.model, self.disturbance)
         self.disturbance = self.disturbance + self.observer_gain * self.model.mass * (x[2:4] - predicted[2:4]) / self.dt
 

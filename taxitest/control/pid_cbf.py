@@ -18,11 +18,11 @@ from typing import Sequence
 
 import numpy as np
 
-from taxitest.aircraft import ModelParams
 from taxitest.control.barrier_set import make_barriers
 from taxitest.control.cbf_filter import CbfFilter
+from taxitest.dynamics import ModelParams
 from taxitest.frames import wrap_angle
-from taxitest.interfaces import ControlInfo
+from taxitest.interfaces import ControlInfo, Reference
 from taxitest.obstacles import Obstacle
 
 
@@ -43,7 +43,7 @@ class PidGains:
 class PidTracker:
     """The nominal PI/PD tracker alone: nominal(t, x) -> u_PID; keeps the integral and last e_T."""
 
-    def __init__(self, reference, gains: PidGains, dt: float):
+    def __init__(self, reference: Reference, gains: PidGains, dt: float):
         self.reference = reference
         self.gains = gains
         self.dt = float(dt)
@@ -78,7 +78,7 @@ class PidCbf:
     def __init__(
         self,
         model: ModelParams,
-        reference,
+        reference: Reference,
         obstacles: Sequence[Obstacle] = (),
         *,
         dt: float = 0.1,

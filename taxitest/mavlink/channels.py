@@ -22,10 +22,9 @@ the first value that is not; the server then holds the failsafe (it never clips 
 value into a command). Unused channels are not looked at (PX4 sends NaN on unused outputs).
 
 Every decoded message is a Command: u for plants that take force and torque, plus the actuator
-positions themselves when the message (or the failsafe) gave positions. A plant with an
-`override` attribute (the JSBSim plant) is driven by those positions directly, bypassing its
-force/torque adapter: throttle as is, brake = the mean of the two sides, steer_cmd = steering
-(JSBSim steers right for a positive command).
+positions themselves when the message (or the failsafe) gave positions. A plant that takes actuator
+positions (taxitest.interfaces.ActuatorPlant: the JSBSim plant) is driven by them directly, bypassing
+its force/torque adapter.
 """
 
 from __future__ import annotations
@@ -35,7 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taxitest.aircraft import ModelParams
+from taxitest.dynamics import ModelParams
+from taxitest.interfaces import Actuators
 
 MODES = ("force_torque", "actuators")
 MODE_FLAG_ARMED = 128
@@ -48,25 +48,6 @@ CHANNEL_RANGES = {  # per mode: (name, low, high) of each channel used, in chann
 }
 MANUAL_AXIS_MAX = 1000
 MANUAL_AXIS_ABSENT = 32767  # INT16_MAX: the axis does not exist
-
-
-@dataclass(frozen=True)
-class Actuators:
-    """Actuator positions: throttle 0..1, brakes 0..1 per side, steering −1..1 (positive = nose right)."""
-
-    throttle: float
-    brake_left: float
-    brake_right: float
-    steering: float
-
-    @staticmethod
-    def clipped(throttle: float, brake_left: float, brake_right: float, steering: float) -> "Actuators":
-        return Actuators(float(np.clip(throttle, 0.0, 1.0)), float(np.clip(brake_left, 0.0, 1.0)),
-                         float(np.clip(brake_right, 0.0, 1.0)), float(np.clip(steering, -1.0, 1.0)))
-
-    def jsbsim(self) -> tuple[float, float, float]:
-        """(throttle, brake, steer_cmd) for JsbsimPlant.override; its one brake command is the mean of the sides."""
-        return self.throttle, 0.5 * (self.brake_left + self.brake_right), self.steering
 
 
 IDLE_FULL_BRAKES = Actuators(0.0, 1.0, 1.0, 0.0)

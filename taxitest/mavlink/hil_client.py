@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taxitest.frames import LocalFrame, wrap_angle
+from taxitest.frames import LocalFrame, unwrap_near, yaw_to_theta
 from taxitest.interfaces import Controller
 from taxitest.mavlink import link
 from taxitest.mavlink.channels import FLAG_LOCKSTEP, MODE_FLAG_ARMED, ChannelMap
@@ -93,9 +93,7 @@ class HilClient:
             px, py = self.frame.to_local(msg.lat * 1e-7, msg.lon * 1e-7)
             vx, vy = msg.vy / 100.0, msg.vx / 100.0
         w, _, _, z = msg.attitude_quaternion
-        psi = 2.0 * math.atan2(z, w)
-        theta = math.pi / 2.0 - psi
-        self._theta += wrap_angle(theta - self._theta)
+        self._theta = unwrap_near(yaw_to_theta(2.0 * math.atan2(z, w)), self._theta)
         return np.array([px, py, vx, vy, self._theta, -msg.yawspeed], dtype=float)
 
     def _answer(self, msg) -> None:

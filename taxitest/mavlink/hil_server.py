@@ -15,8 +15,8 @@ Link loss: no command for longer than `timeout` [s of wall time] -> idle thrust 
 said once on stderr and flagged per step (ServerRecord.failsafe, HEARTBEAT state CRITICAL).
 In lockstep the wait for a command is that timeout; after it the server keeps stepping on its
 own at wall-clock pace with the failsafe command, and a fresh command resumes lockstep.
-Actuator positions (mode "actuators", MANUAL_CONTROL, the failsafe) drive a plant that has an
-`override` attribute (JSBSim) directly; force/torque commands clear the override (see channels.py).
+Actuator positions (mode "actuators", MANUAL_CONTROL, the failsafe) drive a plant that takes them
+(taxitest.interfaces.ActuatorPlant: JSBSim) directly; force/torque commands hand it back to u (channels.py).
 Bad commands: a HIL_ACTUATOR_CONTROLS or MANUAL_CONTROL whose used channels are not finite or out of
 range (channels.py) is never applied: it holds the failsafe (counted as `invalid`) until a good one.
 Peers (peers.py): several clients may be connected; all receive the state. The controller is the
@@ -38,9 +38,9 @@ from typing import Callable, TextIO
 import numpy as np
 
 from taxitest.frames import LocalFrame
-from taxitest.interfaces import Plant, PlantState, Pose
+from taxitest.interfaces import ActuatorPlant, Actuators, Plant, PlantState, Pose
 from taxitest.mavlink import link, messages
-from taxitest.mavlink.channels import MODE_FLAG_ARMED, Actuators, ChannelMap, Command
+from taxitest.mavlink.channels import MODE_FLAG_ARMED, ChannelMap, Command
 from taxitest.mavlink.peers import Peer, PeerLink
 
 IDLE_RESEND_S = 0.1  # how often the start state is repeated while waiting for a first command [s]
@@ -105,7 +105,7 @@ class HilServer:
         self.result = ServerResult()
         self._pending: deque[Command | BadCommand] = deque()  # lockstep: one command per step
         self._held: Command | BadCommand | None = None  # free run: the latest command
-        self._direct = hasattr(plant, "override")  # the plant takes actuator positions itself
+        self._direct = isinstance(plant, ActuatorPlant)  # the plant takes actuator positions itself
         self._last_command_wall: float | None = None
         self._failsafe = False
         self._link_lost = False  # the failsafe is for silence (lockstep then steps at wall-clock pace)
@@ -159,7 +159,7 @@ class HilServer:
     def _step(self, command: Command) -> PlantState:
         """One plant step holding command: positions straight to a plant that takes them, else u."""
         if self._direct:
-            self.plant.override = command.actuators.jsbsim() if command.actuators is not None else None
+            self.plant.hold_actuators(command.actuators)
         return self.plant.step(command.u)
 
     def _finish(self) -> ServerResult:

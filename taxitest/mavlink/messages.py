@@ -1,7 +1,7 @@
 """Vehicle state -> MAVLink messages, with every field converted, wrapped and clamped to its wire type.
 
 Inputs are SI in the local ENU frame (x = [p_x, p_y, v_x, v_y, θ, ω]); MAVLink wants degE7, mm,
-cm/s in NED, centidegrees and a clockwise heading ψ = 90° − θ, so the conversions live here.
+cm/s in NED, centidegrees and a clockwise heading ψ = 90° − θ (taxitest.frames), so the conversions live here.
 Each builder takes the dialect module `ml` (link.dialect()) and returns a message object.
 """
 
@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taxitest.frames import LocalFrame
+from taxitest.frames import LocalFrame, theta_to_yaw
+from taxitest.units import G0
 
-GRAVITY = 9.80665  # [m/s²]
 UINT16_MAX = 65535
 
 
@@ -101,7 +101,7 @@ def vehicle_state(
     """Build a VehicleState from the unicycle state x and the ENU acceleration [m/s²] (for HIL_SENSOR)."""
     px, py, vx, vy, theta, omega = (float(v) for v in x[:6])
     lat, lon = frame.to_geodetic(px, py)
-    psi = math.atan2(math.cos(theta), math.sin(theta))  # ψ = π/2 − θ wrapped to (−π, π]
+    psi = theta_to_yaw(theta)
     ax, ay = accel_enu
     forward = ax * math.cos(theta) + ay * math.sin(theta)
     right = ax * math.sin(theta) - ay * math.cos(theta)
@@ -116,7 +116,7 @@ def vehicle_state(
         yaw_rate=-omega,
         accel_forward=forward,
         accel_right=right,
-        accel_down=-GRAVITY,
+        accel_down=-G0,
         throttle=min(max(float(throttle), 0.0), 1.0) if math.isfinite(throttle) else 0.0,
     )
 
@@ -213,9 +213,9 @@ def hil_state_quaternion(ml, s: VehicleState):
         0,
         uint16(s.ground_speed * 100.0),
         uint16(s.ground_speed * 100.0),
-        int16(s.accel_forward / GRAVITY * 1000.0),
-        int16(s.accel_right / GRAVITY * 1000.0),
-        int16(s.accel_down / GRAVITY * 1000.0),
+        int16(s.accel_forward / G0 * 1000.0),
+        int16(s.accel_right / G0 * 1000.0),
+        int16(s.accel_down / G0 * 1000.0),
     )
 
 

@@ -6,7 +6,7 @@ yaw acceleration [rad/s²]. The adapter makes the aircraft behave like that mode
 
 Longitudinal (speed u along the body axis [m/s], measured acceleration a [m/s²]):
 
-    a_model = (u_F − f0 u) / m                       the acceleration the model predicts
+    a_model = (u_F − f0 u) / m                       the acceleration the model predicts (dynamics.acceleration)
     u_ref  += a_model dt, u_ref ← u on a new command  the model's speed over one command hold
     a_des   = a_model + k_u (u_ref − u) + k_i ∫(u_ref − u) dt
     a_prop  = a_des + r(u),  r(u) = r0 + r2 u²        resistance (rolling, aero) from coast-down
@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from taxitest.dynamics import ModelParams, acceleration
 from taxitest.errors import InputError
 
 
@@ -89,10 +90,7 @@ def _interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
 class AdapterParams:
     """Plant-side numbers the adapter needs (from the descriptor's [jsbsim] and [model] tables)."""
 
-    mass: float  # model m
-    yaw_inertia: float  # model I
-    friction: float  # model f0
-    max_yaw_rate: float  # |ω_ref| limit [rad/s]
+    model: ModelParams  # the controller's model: m, I, f0 and |ω_ref| ≤ max_yaw_rate [rad/s]
     thrust_accel: MonotoneMap  # throttle [0..1] -> propulsive acceleration [m/s²]
     brake_decel: MonotoneMap  # brake [0..1] -> deceleration [m/s²]
     resistance: tuple[float, float]  # r0 [m/s²], r2 [1/m]: r(u) = r0 + r2 u²
@@ -142,7 +140,7 @@ class Adapter:
         if (u_f, u_tau) != self._last_u:
             self._u_ref, self._w_ref = speed, omega
             self._last_u = (u_f, u_tau)
-        a_model = (u_f - p.friction * speed) / p.mass
+        a_model = acceleration(speed, 1.0, u_f, p.model)  # along the heading: v = u e, e·e = 1
         throttle, brake = self._longitudinal(a_model, u_f <= 0.0, speed)
         steer = self._lateral(u_tau, speed, omega)
         return AdapterOutput(throttle, brake, steer, a_model, self._u_ref, self._w_ref)
@@ -170,9 +168,10 @@ class Adapter:
 
     def _lateral(self, u_tau: float, speed: float, omega: float) -> float:
         p, dt = self.p, self.dt
-        self._w_ref = min(max(self._w_ref + u_tau / p.yaw_inertia * dt, -p.max_yaw_rate), p.max_yaw_rate)
+        inertia, w_max = p.model.yaw_inertia, p.model.max_yaw_rate
+        self._w_ref = min(max(self._w_ref + u_tau / inertia * dt, -w_max), w_max)
         u = max(speed, p.min_steer_speed)
-        w_ff = self._w_ref + p.yaw_lag * u * u_tau / p.yaw_inertia
+        w_ff = self._w_ref + p.yaw_lag * u * u_tau / inertia
         delta_ff = math.atan(w_ff * (p.wheelbase + p.understeer * u * u) / u)
         error = self._w_ref - omega
         delta = delta_ff + p.yaw_gain * error + p.yaw_integral * self._yaw_int

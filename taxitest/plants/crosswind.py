@@ -34,13 +34,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from taxitest.errors import InputError
+from taxitest.units import FT, LBF
 
 MODES = ("none", "jsbsim", "side_force", "constant_force")
 RHO_SEA_LEVEL = 1.225  # [kg/m³]
 C_SIDE = 1.0  # side-force coefficient on the side area [-]
 C_FRONT = 0.6  # drag coefficient on the frontal area [-]
-NEWTON_PER_LBF = 4.4482216152605
-FPS_PER_MPS = 1.0 / 0.3048
 
 
 @dataclass(frozen=True)
@@ -98,8 +97,8 @@ class WindApplier:
 
     def start(self, fdm) -> None:
         w = self._w_local if self.spec.mode == "jsbsim" else np.zeros(2)
-        fdm["atmosphere/wind-north-fps"] = w[1] * FPS_PER_MPS
-        fdm["atmosphere/wind-east-fps"] = w[0] * FPS_PER_MPS
+        fdm["atmosphere/wind-north-fps"] = w[1] / FT
+        fdm["atmosphere/wind-east-fps"] = w[0] / FT
         fdm["external_reactions/wind/magnitude"] = 0.0
 
     def update(self, fdm, theta: float, v_local: np.ndarray) -> None:
@@ -113,7 +112,7 @@ class WindApplier:
             return
         self.force_body = force
         magnitude = float(np.hypot(force[0], force[1]))
-        fdm["external_reactions/wind/magnitude"] = magnitude / NEWTON_PER_LBF
+        fdm["external_reactions/wind/magnitude"] = magnitude / LBF
         if magnitude > 0.0:
             fdm["external_reactions/wind/x"] = force[0] / magnitude
             fdm["external_reactions/wind/y"] = force[1] / magnitude

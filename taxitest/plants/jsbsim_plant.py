@@ -31,18 +31,15 @@ import numpy as np
 from taxitest.actuation import Actuation
 from taxitest.aircraft import jsbsim_model_root
 from taxitest.errors import InputError
-from taxitest.frames import LocalFrame, theta_to_heading
+from taxitest.frames import LocalFrame, heading_to_theta, theta_to_heading, unwrap_near
 from taxitest.interfaces import PlantState, Pose
 from taxitest.plants.adapter import Adapter, AdapterParams, MonotoneMap
 from taxitest.plants.crosswind import WindApplier, WindSpec
 from taxitest.plants.loading import apply_loading
 from taxitest.plants.surface import SurfaceApplier
 from taxitest.toml_input import Table
+from taxitest.units import FT, INCH, KT, LB, LBF
 
-FT = 0.3048  # [m per ft]
-INCH = 0.0254  # [m per in]
-KT = 0.514444  # [m/s per kt]
-LB_KG = 0.45359237  # [kg per lb] (weight in lbf on standard gravity = mass in lb)
 MAX_GROUND_SPEED = 60 * KT  # [m/s]
 MAX_START_SPEED = 30.0  # [m/s]
 TOW_MIN_STEER_SPEED = 0.3  # [m/s] speed floor of the towbar's steering law (it steers from rest)
@@ -105,12 +102,8 @@ class JsbsimConfig:
 
 
 def adapter_params(aircraft, cfg: JsbsimConfig) -> AdapterParams:
-    m = aircraft.model
     return AdapterParams(
-        mass=m.mass,
-        yaw_inertia=m.yaw_inertia,
-        friction=m.friction,
-        max_yaw_rate=m.max_yaw_rate,
+        model=aircraft.model,
         thrust_accel=cfg.thrust,
         brake_decel=cfg.brake,
         resistance=cfg.resistance,
@@ -149,11 +142,6 @@ def open_fdm(model: str, dt: float, aircraft_root: Path | None = None):
         raise InputError(f"JSBSim model {model!r} failed to load: no valid {root / model / (model + '.xml')}")
     fdm.set_dt(dt)
     return fdm
-
-
-def _wrap(a: float) -> float:
-    """An angle [rad] wrapped to [−π, π) with scalar math (wrap_angle's numpy costs ~20 µs per step)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class _Nodes:
@@ -273,7 +261,7 @@ class JsbsimPlant:
         if self._surface is not None:
             self._surface.attach(fdm, self._gear_count(), pose.x, pose.y, pose.theta)
         fdm["simulation/do_simple_trim"] = 2
-        mass_kg = fdm["inertia/weight-lbs"] * LB_KG
+        mass_kg = fdm["inertia/weight-lbs"] * LB
         self._winds = WindApplier(self.wind, self.config.side_area, self.config.front_area, mass_kg)
         self._winds.start(fdm)
         if self._actuation is not None:
@@ -350,11 +338,25 @@ class JsbsimPlant:
         """The tug's force [N] in body axes (x forward, y right) at the nose gear."""
         magnitude = math.hypot(fx, fy)
         fdm = self.fdm
-        fdm["external_reactions/tug/magnitude"] = magnitude / 4.4482216
+        fdm["external_reactions/tug/magnitude"] = magnitude / LBF
         if magnitude > 0.0:
             fdm["external_reactions/tug/x"] = fx / magnitude
             fdm["external_reactions/tug/y"] = fy / magnitude
             fdm["external_reactions/tug/z"] = 0.0
+
+    def close(self) -> None:
+        """Let go of the JSBSim instance; reset() opens a new one."""
+        self.fdm = self._fresh = self._nodes = None
+
+    def hold_actuators(self, positions) -> None:
+        """taxitest.interfaces.ActuatorPlant: drive by throttle, brakes and steering (None: by u again).
+        JSBSim's one brake command is the mean of the two sides; steering passes as steer_cmd (JSBSim
+        steers right for a positive command, like the positions)."""
+        if positions is None:
+            self.override = None
+        else:
+            brake = 0.5 * (positions.brake_left + positions.brake_right)
+            self.override = (positions.throttle, brake, positions.steering)
 
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, u: np.ndarray) -> PlantState:
@@ -379,7 +381,7 @@ class JsbsimPlant:
         """Apply this step's wind load, run JSBSim one step, and report the new state."""
         n = self._nodes
         speed = self._last_speed
-        theta = math.pi / 2 - math.radians(n.psi())
+        theta = heading_to_theta(n.psi())
         self._winds.update(self.fdm, theta, (n.v_east() * FT, n.v_north() * FT))  # CG velocity [m/s]
         self.fdm.run()
         self._t += self.dt
@@ -405,7 +407,7 @@ class JsbsimPlant:
         lat, lon = n.lat(), n.lon()
         cx, cy = self.frame.to_local_point(lat, lon)
         psi = n.psi()
-        theta = self._theta + _wrap(math.pi / 2 - math.radians(psi) - self._theta)  # continuous, no 2π jumps
+        theta = unwrap_near(heading_to_theta(psi), self._theta)  # continuous, no 2π jumps
         self._theta = theta
         omega = -n.r()
         ve, vn = n.v_east() * FT, n.v_north() * FT
@@ -430,7 +432,7 @@ class JsbsimPlant:
             "psi_deg": psi,
             "speed": n.u() * FT,
             "ground_speed": math.hypot(ve, vn),
-            "thrust_n": thrust * 4.4482216,
+            "thrust_n": thrust * LBF,
             "wind_fx_n": fx,
             "wind_fy_n": fy,
             "a_model": info.a_model if info else 0.0,

@@ -14,9 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from taxitest.errors import InputError
-
-LB_PER_KG = 1.0 / 0.45359237
-IN_PER_M = 1.0 / 0.0254
+from taxitest.units import INCH, LB
 
 
 @dataclass(frozen=True)
@@ -53,10 +51,10 @@ def apply_loading(fdm, spec: LoadingSpec) -> None:
         if fdm[f"inertia/pointmass-weight-lbs[{i}]"] != 0.0:
             raise InputError(f"point mass {i} of this JSBSim model is not the project's empty payload mass")
         # structural frame: x aft, y right [in]; the default CG from the empty model with its own masses
-        fdm[f"inertia/pointmass-location-X-inches[{i}]"] = fdm["inertia/cg-x-in"] - spec.payload_forward_m * IN_PER_M
-        fdm[f"inertia/pointmass-location-Y-inches[{i}]"] = fdm["inertia/cg-y-in"] + spec.payload_right_m * IN_PER_M
+        fdm[f"inertia/pointmass-location-X-inches[{i}]"] = fdm["inertia/cg-x-in"] - spec.payload_forward_m / INCH
+        fdm[f"inertia/pointmass-location-Y-inches[{i}]"] = fdm["inertia/cg-y-in"] + spec.payload_right_m / INCH
         fdm[f"inertia/pointmass-location-Z-inches[{i}]"] = fdm["inertia/cg-z-in"]
-        fdm[f"inertia/pointmass-weight-lbs[{i}]"] = spec.payload_kg * LB_PER_KG
+        fdm[f"inertia/pointmass-weight-lbs[{i}]"] = spec.payload_kg / LB
     if spec.fuel_fraction is not None:
         pm = fdm.get_property_manager()
         i = 0

@@ -26,9 +26,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from taxitest.units import INCH
+
 CONDITIONS = {"dry": 1.0, "wet": 0.5, "icy": 0.1}
 COEFFICIENTS = ("static_friction_coeff", "dynamic_friction_coeff", "side_friction_coeff")
-INCH = 0.0254  # [m]
 
 
 @dataclass(frozen=True)

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from taxitest.actuation import Actuation
-from taxitest.aircraft import ModelParams
-from taxitest.dynamics import rk4_step, state_from_pose
+from taxitest.dynamics import ModelParams, rk4_step, state_from_pose
 from taxitest.interfaces import PlantState, Pose
 
 TUG_YAW_TIME_S = 0.2  # [s] time constant with which the tug brings the yaw rate to the towing law's
@@ -82,6 +81,9 @@ class UnicyclePlant:
     def hold(self) -> PlantState:
         """One step at rest after the tug left (no brakes on the unicycle: the model with u = 0)."""
         return self.step(np.zeros(2))
+
+    def close(self) -> None:
+        """Nothing to let go of: the state is plain numbers."""
 
     def _state(self, applied, status=None) -> PlantState:
         raw = {

@@ -37,7 +37,7 @@ import numpy as np
 from taxitest.airport.lookup import find_place, runway_end_node
 from taxitest.airport.model import Airport, Edge, RunwayEnd
 from taxitest.errors import InputError
-from taxitest.frames import heading_to_theta, theta_to_heading
+from taxitest.frames import heading_to_theta, theta_to_heading, wrap_angle
 from taxitest.reference import Reference, build_reference
 from taxitest.routing.route_check import route_violations, turn_angles
 from taxitest.routing.turn_graph import DirectedEdges, build_turn_graph, directed_edges
@@ -248,7 +248,7 @@ class RoutePlanner:
         arcs = []
         for gnode in self._arrivals.get(place.node, ()):
             d = g - self.airport.xy(self.graph.nodes[gnode]["edge"][0])
-            off = abs(math.remainder(math.atan2(d[1], d[0]) - place.takeoff_theta, 2 * math.pi))
+            off = abs(wrap_angle(math.atan2(d[1], d[0]) - place.takeoff_theta))
             if off <= limit:
                 arcs.append((gnode, sink, {"weight": 0.0, "turn_deg": math.degrees(off), "runway": None}))
         self.graph.add_node(sink)

@@ -7,14 +7,16 @@ import math
 
 import numpy as np
 
-from taxitest.routing.turn_graph import LENGTH_EPS, DirectedEdges
+from taxitest.frames import wrap_angle
+from taxitest.reference import LENGTH_EPS
+from taxitest.routing.turn_graph import DirectedEdges
 
 
 def turn_angles(xy: np.ndarray) -> np.ndarray:
     """|Δψ| [rad] at each intermediate point of a polyline (n, 2) [m]."""
     d = np.diff(xy, axis=0)
     theta = np.arctan2(d[:, 1], d[:, 0])
-    return np.abs(np.mod(np.diff(theta) + math.pi, 2 * math.pi) - math.pi)
+    return np.abs(wrap_angle(np.diff(theta)))
 
 
 def route_violations(
@@ -69,7 +71,7 @@ def route_violations(
             )
     if line_up_theta is not None and len(ks) >= 2:
         last = xy[-1] - xy[-2]
-        off = abs(math.remainder(math.atan2(last[1], last[0]) - line_up_theta, 2 * math.pi))
+        off = abs(wrap_angle(math.atan2(last[1], last[0]) - line_up_theta))
         if math.degrees(off) > max_turn_deg + 1e-9:
             out.append(
                 f"it arrives at {label(nodes[-1])} {math.degrees(off):.0f}° off the takeoff direction "

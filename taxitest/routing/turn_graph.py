@@ -28,8 +28,9 @@ import networkx as nx
 import numpy as np
 
 from taxitest.airport.model import Airport
+from taxitest.frames import wrap_angle
+from taxitest.reference import LENGTH_EPS
 
-LENGTH_EPS = 1e-9  # [m] slack on "the fillets fit the leg", the same as build_reference's
 ALONG_RUNWAY_DEG = 30.0  # a runway edge within this angle of the runway's axis runs along it (else crosses)
 
 
@@ -112,7 +113,7 @@ def feasible_moves(net: DirectedEdges, turn_radius_m: float, max_turn_deg: float
     e = np.repeat(np.arange(len(net.frm)), counts)
     within = np.arange(len(e)) - np.repeat(np.cumsum(counts) - counts, counts)
     f = order[out_start[net.to[e]] + within]
-    turn = np.abs(np.mod(net.theta[f] - net.theta[e] + np.pi, 2 * np.pi) - np.pi)
+    turn = np.abs(wrap_angle(net.theta[f] - net.theta[e]))
     tangent = turn_radius_m * np.tan(np.minimum(turn, np.pi - 1e-12) / 2)
     ok = (
         (net.to[f] != net.frm[e])

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taxitest.aircraft import Aircraft, load_aircraft
+from taxitest.aircraft import Aircraft, bounds_problem, load_aircraft
 from taxitest.errors import InputError
-from taxitest.interfaces import Pose, RunInfo
+from taxitest.interfaces import Pose, Reference, RunInfo
 from taxitest.obstacles import Obstacle
 from taxitest.safety_monitor import SafetyMonitor
 from taxitest.scenario.schema import LOCAL_EXTENT_M, Scenario, check_run_length
@@ -28,7 +28,7 @@ class RunParts:
     airport: object
     aircraft: Aircraft
     route: object | None  # taxitest.routing Route, None for a straight line
-    reference: object
+    reference: Reference
     obstacles: list[Obstacle]
     start: Pose
     goal: np.ndarray
@@ -58,10 +58,11 @@ def build_parts(scenario: Scenario) -> RunParts:
         raise _keyed(scenario, "aircraft", exc) from None
     if scenario.model:
         model = dataclasses.replace(aircraft.model, **scenario.model)
-        if model.force_min >= model.force_max or model.torque_min >= model.torque_max:
+        problem = bounds_problem(model)
+        if problem:
             raise InputError(
-                f"{scenario.where('model')}: key model: force_min/torque_min must be below force_max/torque_max "
-                f"(with the values of {aircraft.name} for the keys not given)"
+                f"{scenario.where('model')}: key model: {problem} (with the values of {aircraft.name} for the keys "
+                "not given)"
             )
         aircraft = dataclasses.replace(aircraft, model=model)
     scenario.resolved["model"] = dataclasses.asdict(aircraft.model)

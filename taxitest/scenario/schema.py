@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from taxitest.actuation import ActuationSpec
-from taxitest.aircraft import MODEL_HIGHS, MODEL_LOWS
+from taxitest.dynamics import model_bounds
 from taxitest.errors import InputError
 from taxitest.plants.loading import LoadingSpec
 from taxitest.plants.surface import SurfaceSpec
@@ -360,7 +360,7 @@ def _disturbance(t: Table) -> DisturbanceSpec:
 def _model(t: Table) -> dict[str, float]:
     """Optional overrides of the aircraft descriptor's [model] values (same names, units and lower bounds;
     the bounds' order is checked once they are applied to the descriptor's values)."""
-    values = {k: t.take(k, float, None, low=low, high=MODEL_HIGHS[k]) for k, low in MODEL_LOWS.items()}
+    values = {k: t.take(k, float, None, low=low, high=high) for k, (low, high) in model_bounds().items()}
     t.finish()
     return {k: v for k, v in values.items() if v is not None}
 

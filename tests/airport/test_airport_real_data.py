@@ -57,7 +57,7 @@ def test_klaf_named_hangars_and_runway_ends_are_addressable(klaf):
     ends = {ident: klaf.find_node(f"RWY {ident}") for ident in ("05", "23", "10", "28")}
     assert {i: n.id for i, n in ends.items()} == {"05": "14", "23": "8", "10": "17", "28": "18"}
     for ident, node in ends.items():
-        end = klaf.runway_end(ident)
+        end = find_place(klaf, f"RWY {ident}").runway_end
         x, y = klaf.frame.to_local(end.lat, end.lon)
         assert np.hypot(*(klaf.xy(node.id) - [x, y])) < 150.0  # the network reaches each runway end
     assert klaf.find_node("HS 10/28 C4").kind == NodeKind.HOLD_SHORT

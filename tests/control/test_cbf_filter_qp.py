@@ -12,9 +12,9 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from taxitest.aircraft import ModelParams
 from taxitest.control.barrier_set import make_barriers
 from taxitest.control.cbf_filter import CbfFilter
+from taxitest.dynamics import ModelParams
 from taxitest.obstacles import Obstacle
 from taxitest.reference import Reference
 

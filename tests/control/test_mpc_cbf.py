@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from taxitest.aircraft import ModelParams
 from taxitest.control.mpc_cbf import MpcCbf
+from taxitest.dynamics import ModelParams
 from taxitest.interfaces import Pose
 from taxitest.obstacles import Obstacle
 from taxitest.plants.unicycle import UnicyclePlant

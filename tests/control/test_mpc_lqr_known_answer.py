@@ -11,9 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from taxitest.aircraft import ModelParams
 from taxitest.control.mpc_cbf import MpcCbf
-from taxitest.dynamics import rk4_step, rk4_step_jacobians
+from taxitest.dynamics import ModelParams, rk4_step, rk4_step_jacobians
 from taxitest.reference import Reference
 
 FAR = 1e9  # bounds that never bind

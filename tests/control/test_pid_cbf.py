@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from taxitest.aircraft import ModelParams
 from taxitest.barriers import obstacle_barrier, reference_barrier
 from taxitest.control.cbf_filter import CbfFilter
 from taxitest.control.pid_cbf import PidCbf, PidGains, PidTracker
+from taxitest.dynamics import ModelParams
 from taxitest.obstacles import Obstacle
 from taxitest.reference import Reference
 

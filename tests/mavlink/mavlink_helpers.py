@@ -157,7 +157,7 @@ def controls(*values: float) -> list[float]:
 
 
 def _hil_model():
-    from taxitest.aircraft import ModelParams
+    from taxitest.dynamics import ModelParams
 
     return ModelParams(force_min=-3.0, force_max=3.0, torque_min=-2.0, torque_max=2.0)
 

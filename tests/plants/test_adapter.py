@@ -53,8 +53,8 @@ def test_forward_command_at_rest_opens_throttle_from_feedforward(params):
 def test_deceleration_command_brakes_and_saturates(params):
     adapter = Adapter(params, DT)
     u = 5.0  # u_F = f0 u − 0.5: the model decelerates at 0.5 m/s² (any f0)
-    gentle = adapter.step(np.array([params.friction * u - 0.5, 0.0]), speed=u, omega=0.0)
-    assert gentle.a_model == pytest.approx(-0.5 / params.mass)
+    gentle = adapter.step(np.array([params.model.friction * u - 0.5, 0.0]), speed=u, omega=0.0)
+    assert gentle.a_model == pytest.approx(-0.5 / params.model.mass)
     adapter.reset(5.0, 0.0)
     hard = adapter.step(np.array([-100.0, 0.0]), speed=5.0, omega=0.0)
     assert gentle.throttle == 0.0 and 0.0 < gentle.brake < hard.brake
@@ -71,7 +71,7 @@ def test_steering_inverts_the_bicycle_model_with_jsbsim_sign(params):
     adapter.reset(u, 0.0)
     for _ in range(600):
         out = adapter.step(np.array([0.0, 50.0]), speed=u, omega=0.0)
-    assert out.omega_ref == pytest.approx(params.max_yaw_rate) and out.steer_cmd == -1.0
+    assert out.omega_ref == pytest.approx(params.model.max_yaw_rate) and out.steer_cmd == -1.0
 
 
 def test_yaw_reference_integrates_the_torque_command(params):
@@ -79,7 +79,7 @@ def test_yaw_reference_integrates_the_torque_command(params):
     adapter.reset(3.0, 0.0)
     for _ in range(12):
         out = adapter.step(np.array([0.0, 0.1]), speed=3.0, omega=0.0)
-    assert out.omega_ref == pytest.approx(min(0.1 * 12 * DT / params.yaw_inertia, params.max_yaw_rate))
+    assert out.omega_ref == pytest.approx(min(0.1 * 12 * DT / params.model.yaw_inertia, params.model.max_yaw_rate))
 
 
 def test_yaw_lead_steers_for_where_the_lagging_yaw_rate_must_go(params):
@@ -89,8 +89,8 @@ def test_yaw_lead_steers_for_where_the_lagging_yaw_rate_must_go(params):
     u, w, u_tau = 3.0, 0.02, 0.1
     adapter.reset(u, w)
     out = adapter.step(np.array([0.0, u_tau]), speed=u, omega=w)
-    w_ref = w + u_tau * DT / params.yaw_inertia
-    w_ff = w_ref + params.yaw_lag * u * u_tau / params.yaw_inertia
+    w_ref = w + u_tau * DT / params.model.yaw_inertia
+    w_ff = w_ref + params.yaw_lag * u * u_tau / params.model.yaw_inertia
     delta = math.atan(w_ff * (params.wheelbase + params.understeer * u * u) / u) + params.yaw_gain * (w_ref - w)
     assert out.steer_cmd == pytest.approx(-delta / params.max_steer, rel=1e-6)
     tau = params.yaw_lag * u  # the aircraft's yaw: a first-order lag τ on the bicycle model's steady rate

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from taxitest.aircraft import ModelParams
-from taxitest.dynamics import rk4_step
+from taxitest.dynamics import ModelParams, rk4_step
 from taxitest.interfaces import Pose
 from taxitest.plants.unicycle import UnicyclePlant
 

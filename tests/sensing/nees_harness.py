@@ -4,8 +4,7 @@ import math
 
 import numpy as np
 
-from taxitest.aircraft import ModelParams
-from taxitest.dynamics import rk4_step, state_from_pose
+from taxitest.dynamics import ModelParams, rk4_step, state_from_pose
 from taxitest.interfaces import PlantState
 from taxitest.perception import Perception
 from taxitest.sensors import SensorSpec
