@@ -42,6 +42,7 @@ THROTTLES = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0)
 BRAKES = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 STEER_SPEEDS = (2.0, 3.0, 5.0)
 STEER_CMDS = (0.25, 0.5, 0.75, 1.0)
+DRIVE_MAX_S = 90.0  # [s] the longest drive_to may take
 
 
 @dataclass
@@ -68,7 +69,8 @@ class Calibration:
     model: dict = field(default_factory=dict)
 
 
-def _plant(aircraft, surface=None):
+def experiment_plant(aircraft, surface=None):
+    """A JSBSim plant for the experiments here and in taxitest.grip: on its brakes at an empty field, from idle."""
     from taxitest.plants.jsbsim_plant import JsbsimPlant
 
     plant = JsbsimPlant(aircraft, LocalFrame(0.0, 0.0), 0.0, surface=surface)
@@ -77,33 +79,33 @@ def _plant(aircraft, surface=None):
     return plant
 
 
-def _run(plant, seconds: float, throttle: float, brake: float, steer: float = 0.0):
-    plant.override = (throttle, brake, steer)
+def _run(plant, seconds: float, throttle: float, brake: float):
+    plant.override = (throttle, brake, 0.0)
     out = []
     for _ in range(int(round(seconds / plant.dt))):
         out.append(plant.step(np.zeros(2)))
     return out
 
 
-def _drive_to(plant, speed: float, steer: float = 0.0, max_s: float = 60.0):
-    """Full-ish throttle then a P loop until the speed [m/s] is reached."""
-    state = None
-    for _ in range(int(max_s / plant.dt)):
-        v = plant._last_speed
+def drive_to(plant, speed: float, steer: float = 0.0) -> None:
+    """Full-ish throttle then a P loop, steering held at steer_cmd, until the body speed reaches speed [m/s];
+    RuntimeError when 90 s are not enough."""
+    for _ in range(int(DRIVE_MAX_S / plant.dt)):
+        v = plant._last_speed  # noqa: SLF001 - the plant's measured body speed
         if v >= speed:
-            break
+            return
         plant.override = (min(1.0, 0.3 + 0.3 * (speed - v)), 0.0, steer)
-        state = plant.step(np.zeros(2))
-    return state
+        plant.step(np.zeros(2))
+    raise RuntimeError(f"{plant.aircraft.name} did not reach {speed} m/s in {DRIVE_MAX_S:g} s")
 
 
 def measure_thrust(aircraft, cal: Calibration, surface=None) -> None:
-    plant = _plant(aircraft, surface)
+    plant = experiment_plant(aircraft, surface)
     accel = []
     for thr in THROTTLES:
         states = _run(plant, 8.0, thr, 1.0)
         accel.append(np.mean([s.raw["thrust_n"] for s in states[-120:]]) / cal.mass_kg)
-    plant = _plant(aircraft, surface)
+    plant = experiment_plant(aircraft, surface)
     thrust = np.array([s.raw["thrust_n"] for s in _run(plant, 8.0, 0.3, 1.0)])
     start, end = thrust[0], thrust[-1]
     reached = np.nonzero(thrust - start >= 0.632 * (end - start))[0]
@@ -114,11 +116,11 @@ def measure_thrust(aircraft, cal: Calibration, surface=None) -> None:
 
 def measure_coast(aircraft, cal: Calibration, top: float, surface=None) -> None:
     """Resistance T/m − a from speed holds at 1..top m/s and an idle coast-down from top."""
-    plant = _plant(aircraft, surface)
+    plant = experiment_plant(aircraft, surface)
     _run(plant, 0.5, 0.0, 0.0)
     samples = []
     for target in (1.0, 2.0, 4.0, 6.0, top):
-        _drive_to(plant, target)
+        drive_to(plant, target)
         held = []
         for _ in range(int(6.0 / plant.dt)):
             err = target - plant._last_speed
@@ -152,9 +154,9 @@ def _resistance(cal: Calibration, u):
 def measure_brakes(aircraft, cal: Calibration, start: float, surface=None) -> None:
     decel = []
     for b in BRAKES:
-        plant = _plant(aircraft, surface)
+        plant = experiment_plant(aircraft, surface)
         _run(plant, 0.5, 0.0, 0.0)
-        _drive_to(plant, start)
+        drive_to(plant, start)
         states = _run(plant, 1.0, 0.0, b)[30:]  # skip the first 0.25 s (brake onset)
         u = np.array([s.raw["speed"] for s in states])
         keep = u > 1.0
@@ -171,9 +173,9 @@ def measure_steering(aircraft, cal: Calibration, surface=None) -> None:
     turns, steps = [], []
     for speed in STEER_SPEEDS:
         for cmd in STEER_CMDS:
-            plant = _plant(aircraft, surface)
+            plant = experiment_plant(aircraft, surface)
             _run(plant, 0.5, 0.0, 0.0)
-            _drive_to(plant, speed)
+            drive_to(plant, speed)
             r_hist, u_hist = [], []
             for _ in range(int(8.0 / plant.dt)):
                 v = plant._last_speed
@@ -226,7 +228,7 @@ def calibrate(aircraft, surface=None) -> Calibration:
     from taxitest.plants.jsbsim_plant import JsbsimConfig
 
     cfg = JsbsimConfig.from_dict(aircraft.jsbsim, str(aircraft.path))
-    plant = _plant(aircraft, surface)
+    plant = experiment_plant(aircraft, surface)
     cal = Calibration(
         name=aircraft.name,
         mass_kg=plant.fdm["inertia/weight-lbs"] * LB,

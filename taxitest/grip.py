@@ -11,13 +11,11 @@ Both experiments drive the actuators directly (the plant's override, as the cali
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from taxitest.frames import LocalFrame
-from taxitest.interfaces import Pose
+from taxitest.calibration import drive_to, experiment_plant
 
 BRAKE_FROM = 10.0  # [m/s]
 BRAKE_TO = 2.0  # [m/s]
@@ -31,32 +29,13 @@ class Grip:
     lateral_accel: float  # [m/s²] largest sustained u·r at full nosewheel lock
 
 
-def _plant(aircraft, surface):
-    from taxitest.plants.jsbsim_plant import JsbsimPlant
-
-    plant = JsbsimPlant(aircraft, LocalFrame(0.0, 0.0), 0.0, surface=surface)
-    plant.config = type(plant.config)(**{**plant.config.__dict__, "start_throttle": 0.0})
-    plant.reset(Pose(0.0, 0.0, math.pi / 2))
-    return plant
-
-
-def _drive(plant, speed: float, steer: float = 0.0, max_s: float = 90.0) -> None:
-    for _ in range(int(max_s / plant.dt)):
-        v = plant._last_speed  # noqa: SLF001 - the plant's measured body speed
-        if v >= speed:
-            return
-        plant.override = (min(1.0, 0.3 + 0.3 * (speed - v)), 0.0, steer)
-        plant.step(np.zeros(2))
-    raise RuntimeError(f"{plant.aircraft.name} did not reach {speed} m/s in {max_s} s")
-
-
 def braking_deceleration(aircraft, surface=None) -> float:
     """Mean deceleration [m/s²] from 10 to 2 m/s with idle thrust and full brakes."""
-    plant = _plant(aircraft, surface)
+    plant = experiment_plant(aircraft, surface)
     plant.override = (0.0, 0.0, 0.0)
     for _ in range(int(0.5 / plant.dt)):
         plant.step(np.zeros(2))
-    _drive(plant, BRAKE_FROM + 0.2)
+    drive_to(plant, BRAKE_FROM + 0.2)
     plant.override = (0.0, 1.0, 0.0)
     t_from = t_to = None
     for k in range(int(120.0 / plant.dt)):
@@ -73,11 +52,11 @@ def braking_deceleration(aircraft, surface=None) -> float:
 
 def lateral_grip(aircraft, surface=None, top_speed: float = 14.0, ramp: float = 0.25) -> float:
     """Largest sustained lateral acceleration [m/s²] at full nosewheel lock, speed ramped at `ramp` m/s²."""
-    plant = _plant(aircraft, surface)
+    plant = experiment_plant(aircraft, surface)
     plant.override = (0.0, 0.0, 1.0)
     for _ in range(int(0.5 / plant.dt)):
         plant.step(np.zeros(2))
-    _drive(plant, 2.0, steer=1.0)
+    drive_to(plant, 2.0, steer=1.0)
     target = 2.0
     lateral = []
     while target < top_speed:

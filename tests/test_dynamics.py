@@ -3,12 +3,16 @@
 import numpy as np
 import pytest
 
+from taxitest.aircraft import load_aircraft
 from taxitest.dynamics import (
     ModelParams,
+    acceleration,
     derivative,
     derivative_jacobians,
+    model_lows,
     rk4_step,
     rk4_step_jacobians,
+    rk4_steps,
     state_from_pose,
 )
 
@@ -104,3 +108,39 @@ def test_rk4_steps_is_bitwise_n_calls_of_rk4_step():
         ref = rk4_step(ref, u, 0.01, p, d)
     assert np.array_equal(rk4_steps(x, u, 0.01, 13, p, d), ref)
     assert np.array_equal(rk4_steps(x, u, 0.01, 0, p, d), x)
+
+
+def test_acceleration_known_answer_on_arrays_and_per_component():
+    v, theta, u_f, d = np.array([3.0, -1.0]), np.pi / 6, 4.0, np.array([0.5, -1.5])
+    e = np.array([np.cos(theta), np.sin(theta)])
+    expected = -(0.3 / 2.0) * v + (4.0 / 2.0) * e + d / 2.0  # −(f0/m) v + (u_F/m) e + d/m
+    np.testing.assert_allclose(acceleration(v, e, np.array([u_f]), PARAMS, d), expected, rtol=1e-15)
+    per_component = [acceleration(float(v[i]), float(e[i]), u_f, PARAMS, float(d[i])) for i in (0, 1)]
+    assert per_component == acceleration(v, e, np.array([u_f]), PARAMS, d).tolist()  # the same floats
+    assert acceleration(2.0, 1.0, 1.0, PARAMS) == pytest.approx((1.0 - 0.3 * 2.0) / 2.0)  # along the heading
+
+
+def test_every_integrator_uses_the_one_acceleration(monkeypatch):
+    """derivative, the single-state RK4, rk4_steps and the Jacobians' x⁺ all follow acceleration(): a
+    changed acceleration changes all of them (no private copy of v̇ is left)."""
+    import taxitest.dynamics as dynamics
+
+    x = np.array([1.0, 2.0, 3.0, -1.0, 0.4, 0.2])
+    u, d = np.array([1.0, 0.5]), np.array([0.2, -0.1])
+    before = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d), rk4_steps(x, u, 0.1, 3, PARAMS, d),
+              rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0])
+    original = dynamics.acceleration
+    monkeypatch.setattr(dynamics, "acceleration", lambda *a: original(*a) + 1.0)
+    after = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d), rk4_steps(x, u, 0.1, 3, PARAMS, d),
+             rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0])
+    for b, a in zip(before, after):
+        assert np.all(np.abs(a[2:4] - b[2:4]) > 1e-3)
+
+
+def test_model_defaults_are_the_paper_unicycle_and_the_bundled_descriptor_takes_them():
+    paper = dict(mass=1.0, yaw_inertia=1.0, friction=0.3, force_min=0.0, force_max=4.0, torque_min=-10.0,
+                 torque_max=10.0, max_yaw_rate=1.0, max_speed=10.0)
+    assert ModelParams() == ModelParams(**paper)
+    assert load_aircraft("unicycle").model == ModelParams()
+    assert list(model_lows()) == list(paper)  # every key has its lower bound, in field order
+    assert model_lows()["mass"] > 0.0 and model_lows()["force_min"] is None

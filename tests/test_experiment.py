@@ -92,3 +92,20 @@ def test_metrics_are_those_of_the_log_on_disk(straight_run):
                             obstacles=0)
     for key, value in again.items():
         assert straight_run.metrics[key] == value, key
+
+
+def test_the_plant_is_closed_when_the_run_ends(tmp_path, monkeypatch):
+    import taxitest.experiment as experiment
+
+    closed = []
+    build_plant = experiment.build_plant
+
+    def counted(parts):
+        plant = build_plant(parts)
+        plant.close = lambda: closed.append(True)
+        return plant
+
+    monkeypatch.setattr(experiment, "build_plant", counted)
+    run_scenario(load_scenario(write_scenario(tmp_path), ["duration=1.0"]), tmp_path / "out", progress=False,
+                 plots=False)
+    assert closed == [True]

@@ -1,6 +1,6 @@
 """Property tests of the frames: lat/lon ⇄ local ENU round trips across an airport's extent anywhere on
 Earth, the azimuthal-equidistant known answers (distance and bearing from the reference point are the
-geodesic's), heading/θ conversions and the range of wrap_angle."""
+geodesic's), heading/θ conversions (degrees and MAVLink's radians), the range of wrap_angle and unwrap_near."""
 
 import math
 
@@ -8,7 +8,16 @@ import numpy as np
 from hypothesis import example, given, strategies as st
 from pyproj import Geod
 
-from taxitest.frames import LocalFrame, geodesic_distance, heading_to_theta, theta_to_heading, wrap_angle
+from taxitest.frames import (
+    LocalFrame,
+    geodesic_distance,
+    heading_to_theta,
+    theta_to_heading,
+    theta_to_yaw,
+    unwrap_near,
+    wrap_angle,
+    yaw_to_theta,
+)
 
 WGS84 = Geod(ellps="WGS84")
 EXTENT = 10_000.0  # [m] half-width drawn about the reference point (the largest airports span ~ 8 km)
@@ -97,3 +106,32 @@ def test_wrap_angle_on_arrays_is_elementwise(values):
     assert wrapped.shape == (len(values),)
     assert np.all((wrapped > -math.pi) & (wrapped <= math.pi))
     assert list(wrapped) == [wrap_angle(v) for v in values]
+
+
+def test_yaw_known_answers():
+    assert yaw_to_theta(0.0) == math.pi / 2  # north
+    assert yaw_to_theta(math.pi / 2) == 0.0  # east
+    assert theta_to_yaw(0.0) == math.pi / 2 and theta_to_yaw(math.pi) == -math.pi / 2  # east, west
+    assert theta_to_yaw(-math.pi / 2) == math.pi  # south: the (−π, π] end
+
+
+@given(angles)
+def test_theta_to_yaw_and_back(theta):
+    psi = theta_to_yaw(theta)
+    assert -math.pi < psi <= math.pi
+    assert abs(wrap_angle(yaw_to_theta(psi) - theta)) < 1e-9
+    assert abs(wrap_angle(math.radians(theta_to_heading(theta)) - psi)) < 1e-9  # degrees and radians agree
+
+
+@given(st.lists(st.floats(-720.0, 720.0), min_size=1, max_size=10))
+def test_heading_to_theta_of_a_float_is_a_float_and_the_same_as_on_arrays(psis):
+    one = [heading_to_theta(p) for p in psis]
+    assert all(type(t) is float for t in one)
+    assert one == heading_to_theta(np.array(psis)).tolist()
+
+
+@given(angles, angles)
+def test_unwrap_near_is_the_same_angle_nearest_near(a, near):
+    u = unwrap_near(a, near)
+    assert abs(u - near) <= math.pi + 1e-9
+    assert abs(math.remainder(u - a, 2 * math.pi)) < 1e-9

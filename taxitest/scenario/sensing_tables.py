@@ -142,8 +142,8 @@ def _points(t: Table, name: str, low: float, high: float):
     return tuple((float(a), float(b)) for a, b in value)
 
 
-def _factor(t: Table, default=None):
-    """(condition, factor): exactly one of condition / friction_factor, or the default."""
+def _factor(t: Table):
+    """(condition, factor): at most one of condition / friction_factor (None for the one not given)."""
     condition = t.take("condition", str, None, choices=tuple(CONDITIONS))
     factor = _num(t, "friction_factor", None, 0.01, 2.0)
     if condition is not None and factor is not None:

@@ -3,12 +3,13 @@
 import dataclasses
 import warnings
 
+import numpy as np
 import pytest
 
 from taxitest.airport.geojson_file import read_geojson, write_geojson
 from taxitest.airport.loading import load_airport
-from taxitest.airport.lookup import find_place
-from taxitest.airport.model import Node, NodeKind
+from taxitest.airport.lookup import find_place, nearest_end_nodes, runway_end_node
+from taxitest.airport.model import Node, NodeKind, ident_key
 from taxitest.errors import InputError, InputWarning
 from taxitest.routing import RoutePlanner
 
@@ -120,3 +121,24 @@ def test_names_and_runway_end_nodes_survive_the_geojson_file(named, tmp_path):
     assert again.nodes == named.nodes
     assert [(e.ident, e.node) for e in again.runways[0].ends] == [("09", "0"), ("27", "3")]
     assert quiet(again.find_node, "Ramp Alpha").id == "9"
+
+
+def test_runway_ends_take_their_nearest_node_and_never_share_one():
+    xy = {"a": np.array([0.0, 0.0]), "b": np.array([50.0, 0.0]), "c": np.array([400.0, 0.0])}
+    ends = [("09", np.array([-10.0, 0.0]), ["a", "b", "c"]), ("27", np.array([20.0, 0.0]), ["a", "b", "c"])]
+    # "a" is nearest to both ends; the nearer one (09, 10 m) takes it and 27 takes its next nearest, "b"
+    assert nearest_end_nodes(ends, xy) == {"09": "a", "27": "b"}
+    assert nearest_end_nodes([("09", np.array([-10.0, 0.0]), [])], xy) == {}
+
+
+def test_an_airport_without_recorded_end_nodes_resolves_them_by_the_importers_rule(named):
+    ends = [dataclasses.replace(e, node=None) for e in named.runways[0].ends]
+    runways = [dataclasses.replace(named.runways[0], ends=tuple(ends))]
+    renamed = {i: dataclasses.replace(n, name=f"n{i}") for i, n in named.nodes.items()}  # no "RWY 09" names
+    bare = dataclasses.replace(named, nodes=renamed, runways=runways)
+    assert [runway_end_node(bare, e) for e in ends] == [e.node for e in named.runways[0].ends]  # ("0", "3")
+
+
+def test_runway_end_identifiers_compare_without_leading_zeros_and_case():
+    assert ident_key("05") == ident_key("5") == ident_key(" 5 ") == "5"
+    assert ident_key("09l") == "9L" and ident_key("00") == "0"

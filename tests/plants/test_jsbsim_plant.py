@@ -9,7 +9,7 @@ import pytest
 from taxitest.aircraft import load_aircraft
 from taxitest.errors import InputError
 from taxitest.frames import LocalFrame
-from taxitest.interfaces import Pose
+from taxitest.interfaces import ActuatorPlant, Actuators, Pose
 from taxitest.plants.crosswind import C_SIDE, RHO_SEA_LEVEL, WindSpec
 from taxitest.plants.jsbsim_plant import JsbsimPlant
 
@@ -195,3 +195,27 @@ def test_two_737s_coexist_without_binding_ports(capfd):
     assert "bind" not in (out + err).lower()
     assert sa.status is None and sb.status is None
     assert sa.raw["throttle"] > 0.0 and sb.raw["brake_left"] == 1.0
+
+
+def test_actuator_positions_drive_it_and_none_hands_it_back_to_u():
+    p = plant()
+    assert isinstance(p, ActuatorPlant)
+    p.reset(Pose(0.0, 0.0, 0.0))
+    p.hold_actuators(Actuators(throttle=0.6, brake_left=0.2, brake_right=0.6, steering=-0.5))
+    s = p.step(np.array([-100.0, 100.0]))  # u is not used while positions are held
+    assert s.raw["throttle"] == pytest.approx(0.6)
+    assert s.raw["brake_left"] == pytest.approx(0.4) and s.raw["brake_right"] == pytest.approx(0.4)  # the mean
+    assert s.raw["steer_cmd"] == pytest.approx(-0.5)
+    p.hold_actuators(None)
+    s = p.step(np.zeros(2))  # the adapter again: no push at standstill holds the brakes
+    assert s.raw["throttle"] == 0.0 and s.raw["brake_left"] == 1.0
+
+
+def test_close_lets_go_of_jsbsim_and_reset_starts_a_new_one():
+    p = plant()
+    p.reset(Pose(0.0, 0.0, 0.0))
+    first = p.fdm
+    p.close()
+    assert p.fdm is None
+    s = p.reset(Pose(10.0, 0.0, 0.0))
+    assert p.fdm is not None and p.fdm is not first and math.hypot(s.x[0] - 10.0, s.x[1]) < 0.5

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from taxitest.dynamics import ModelParams, rk4_step
-from taxitest.interfaces import Pose
+from taxitest.interfaces import ActuatorPlant, Pose
 from taxitest.plants.unicycle import UnicyclePlant
 
 MODEL = ModelParams()
@@ -48,3 +48,11 @@ def test_command_is_clipped_to_the_actuator_limits():
 def test_bad_dt_is_rejected():
     with pytest.raises(ValueError):
         UnicyclePlant(MODEL, dt=0.0)
+
+
+def test_it_takes_force_and_torque_only_and_closes():
+    plant = UnicyclePlant(MODEL, dt=0.01)
+    assert not isinstance(plant, ActuatorPlant)  # the HIL server sends it u, never actuator positions
+    plant.reset(Pose(1.0, 2.0, 0.0))
+    plant.close()
+    assert plant.reset(Pose(3.0, 4.0, 0.0)).x[:2].tolist() == [3.0, 4.0]
