@@ -24,9 +24,9 @@ class ProgressBar:
         self._t = 0.0
 
     @staticmethod
-    def wanted() -> bool:
-        """Whether stderr is a terminal (a bar in a log file or a pipe is noise)."""
-        return hasattr(sys.stderr, "isatty") and sys.stderr.isatty()
+    def wanted(stream=None) -> bool:
+        stream = stream or sys.stderr
+        return hasattr(stream, "isatty") and stream.isatty()
 
     def __call__(self, t: float, s: float):
         """At simulated time t [s] the aircraft is s [m] along the route."""

@@ -9,7 +9,7 @@ from taxitest.dynamics import (
     acceleration,
     derivative,
     derivative_jacobians,
-    model_lows,
+    model_bounds,
     rk4_step,
     rk4_step_jacobians,
     rk4_steps,
@@ -142,5 +142,6 @@ def test_model_defaults_are_the_paper_unicycle_and_the_bundled_descriptor_takes_
                  torque_max=10.0, max_yaw_rate=1.0, max_speed=10.0)
     assert ModelParams() == ModelParams(**paper)
     assert load_aircraft("unicycle").model == ModelParams()
-    assert list(model_lows()) == list(paper)  # every key has its lower bound, in field order
-    assert model_lows()["mass"] > 0.0 and model_lows()["force_min"] is None
+    assert list(model_bounds()) == list(paper)  # every key has its range, in field order
+    assert all(low <= paper[k] <= high for k, (low, high) in model_bounds().items())
+    assert model_bounds()["mass"][0] > 0.0
