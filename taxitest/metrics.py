@@ -53,6 +53,7 @@ def compute_metrics(log: dict[str, list], outcome: dict, dt_control: float, *, o
         "min_h_obs": _min(h_obs) if obstacles else None,
         "nonfinite_barrier_steps": int(np.count_nonzero(missing)),
         "time_in_violation_s": float(np.nansum(col("violation_s"))) if n else 0.0,
+        "robustness_m": _least(col("robustness_min_hold")) if "robustness_min_hold" in log else None,
         "solve_ms_median": _pct(solve, 50),
         "solve_ms_p95": _pct(solve, 95),
         "solve_ms_max": _max(solve),
@@ -112,6 +113,12 @@ def _max(a):
 def _min(a):
     a = _clean(a)
     return float(np.min(a)) if a.size else None
+
+
+def _least(a):
+    """The least value, where a value that is not a number (a missing or corrupt cell) counts as −inf."""
+    a = np.asarray(a, dtype=float)
+    return float(np.min(np.where(np.isnan(a), -np.inf, a))) if a.size else None
 
 
 def _mean(a):

@@ -25,6 +25,7 @@ BASE_COLUMNS = (
     "t", "x", "y", "vx", "vy", "theta", "omega", "speed", "x_est", "y_est", "theta_est", "speed_est", "u_F", "u_tau",
     "x_ref", "y_ref", "theta_ref", "h_ref", "h_obs_min", "h_ref_min_hold", "h_obs_min_hold", "violation_s",
     "cross_track", "tracking_error", "solve_ms", "status", "feasible", "slack", "correction", "active", "phase",
+    "robustness_min_hold",
 )
 TEXT_COLUMNS = ("status", "active", "phase")
 FLUSH_INTERVAL_S = 0.5  # [s] wall time a logged row may wait in memory before it is written
@@ -65,6 +66,7 @@ class CsvRecorder:
             record.cross_track, math.hypot(x[0] - record.p_ref[0], x[1] - record.p_ref[1]),
             info.solve_ms, info.status, int(info.feasible), info.slack, info.correction, " ".join(info.active),
             record.raw.get("phase", "taxi"),  # pushback | hold | taxi (taxitest.pushback)
+            stats.robustness_min,
         ]
         row += [record.raw.get(k, "") for k in self._raw_keys]
         cells = [_fmt(v) for v in row]

@@ -42,6 +42,7 @@ class StepStats:
     h_obs_min: float = math.inf  # [m²]; +inf when the scenario has no obstacles, NaN when a value was not finite
     violation_s: float = 0.0  # [s] plant steps unsafe or not finite, times the plant step
     finite: bool = True  # every position and barrier value of the hold was finite
+    robustness_min: float = math.inf  # [m] least safety margin (SafetyMonitor.robustness); -inf if not finite
 
 
 @dataclass
@@ -144,10 +145,12 @@ class Loop:
     def _emit(self, pending, held_t: list[float], held_p: list[np.ndarray]) -> bool:
         """Judge the hold's plant states, log and stream its control step; False when a value was not finite."""
         t, state, u, cinfo, seen = pending
-        judged = self.monitor.judge(np.asarray(held_t), np.asarray(held_p))
+        held_t, held_p = np.asarray(held_t), np.asarray(held_p)
+        judged = self.monitor.judge(held_t, held_p)
         h_obs_min = judged.h_obs_min
+        robustness = float(self.monitor.robustness(held_t, held_p, judged.ref.p).min()) if judged.finite else -math.inf
         stats = StepStats(judged.h_ref_min, math.inf if h_obs_min is None else h_obs_min,
-                          float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite)
+                          float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite, robustness)
         s, cross = self.monitor.reference.project_at(t, state.x[:2])  # the phase's path at t
         record = StepRecord(
             t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=judged.ref.p[0], theta_ref=float(judged.ref.theta[0]),

@@ -67,3 +67,14 @@ class SafetyMonitor:
         j = self.judge(t, p)
         h_obs = np.full(j.h_ref.shape, np.inf) if j.h_obs is None else j.h_obs
         return j.h_ref, h_obs, j.ref
+
+    def robustness(self, t, p, p_ref):
+        """The safety margin in metres at times t [s], positions p [m] (k, 2) and reference positions
+        p_ref [m] (k, 2): min(w − ‖p − p_ref‖, min_i ‖p − o_i(t)‖ − Δ_i), shape (k,); negative is a
+        violation, and a value that is not a number counts as one (−inf)."""
+        t = np.asarray(t, dtype=float)
+        p = np.asarray(p, dtype=float)
+        margin = self.w - np.linalg.norm(p - np.asarray(p_ref, dtype=float), axis=-1)
+        for ob in self.obstacles:
+            margin = np.minimum(margin, np.linalg.norm(p - ob.position(t), axis=-1) - ob.safe_distance)
+        return np.where(np.isnan(margin), -np.inf, margin)

@@ -1,0 +1,164 @@
+"""A campaign's folder: runs/<sample>/ as each sample ends, their records, summary.csv, and a lock.
+
+    DIR/runs/<sample>/   scenario.toml, log.csv, metrics.json (error.txt): a normal run folder, plus
+                         sample.json, the sample's record (its hash, values, status and verdict)
+    DIR/summary.csv      one row per sample of the plan
+    DIR/.lock            held while a campaign writes here; a second one into the same folder is refused
+
+A sample's folder appears whole or not at all (written beside it, then renamed), so an interrupted
+campaign leaves only finished samples, which a rerun skips when their hash matches.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from taxitest.campaign.worker import STATUS_BAD_INPUT, STATUS_CRASHED, STATUS_ERROR, STATUS_HUNG, STATUS_LOST
+from taxitest.errors import InputError
+from taxitest.metrics import is_safe
+
+RECORD = "sample.json"
+# The run did not end by itself with a verdict of its own: its safety is unknown, so it counts as a failure.
+NO_VERDICT = (STATUS_HUNG, STATUS_CRASHED, STATUS_BAD_INPUT, STATUS_ERROR, STATUS_LOST, "plant_stopped", "interrupted")
+SUMMARY_TAIL = ("status", "failed", "reached_goal", "min_h_ref", "min_h_obs", "violation_s", "robustness_m", "wall_s",
+                "error")
+
+
+@dataclass
+class SampleRecord:
+    sample: str
+    digest: str
+    params: dict
+    status: str
+    failed: bool
+    unsafe: bool  # robustness < 0 at some plant step, or not known to be safe
+    reached_goal: bool
+    min_h_ref: float | None
+    min_h_obs: float | None
+    violation_s: float | None
+    robustness_m: float | None  # [m] least safety margin; negative is a violation
+    wall_s: float | None  # [s] the sample on its worker, from fork to result
+    error: str = ""
+    extra: dict = field(default_factory=dict)
+
+    def row(self, keys: list[str]) -> dict:
+        out = {"sample": self.sample}
+        out.update({k: _cell(self.params.get(k)) for k in keys})
+        out.update({k: _cell(getattr(self, k)) for k in SUMMARY_TAIL})
+        return out
+
+
+def judge(status: str, metrics: dict | None, failure: str) -> tuple[bool, bool]:
+    """(failed, unsafe) of a finished sample. failure = "verdict": every run that is not a safe arrival at
+    the goal fails (the exit code of `taxitest run`); "unsafe": only a safety violation fails. Either way a
+    run without a verdict of its own (crashed, hung, stopped) fails, and so does one that logged nothing."""
+    if not metrics or not metrics.get("control_steps"):
+        return True, True
+    robustness = metrics.get("robustness_m")
+    safe = robustness is not None and robustness >= 0 and is_safe(metrics)
+    if status in NO_VERDICT:
+        return True, not safe
+    if failure == "unsafe":
+        return not safe, not safe
+    return not (status == "reached_goal" and bool(metrics.get("reached_goal")) and safe), not safe
+
+
+def make_record(sample, result: dict, failure: str) -> SampleRecord:
+    m = result.get("metrics") or {}
+    failed, unsafe = judge(result["status"], result.get("metrics"), failure)
+    return SampleRecord(
+        sample=sample.name, digest=sample.digest, params=dict(sample.params), status=result["status"], failed=failed,
+        unsafe=unsafe, reached_goal=bool(m.get("reached_goal", False)), min_h_ref=m.get("min_h_ref"),
+        min_h_obs=m.get("min_h_obs"), violation_s=m.get("time_in_violation_s"), robustness_m=m.get("robustness_m"),
+        wall_s=result.get("wall_s"), error=" ".join(str(result.get("error") or "").split()),
+    )
+
+
+class CampaignFolder:
+    def __init__(self, root: Path):
+        self.root = Path(root)
+        self.runs = self.root / "runs"
+        self._lock = None
+
+    def lock(self) -> None:
+        """Hold DIR/.lock until close(); InputError when another campaign holds it."""
+        import fcntl
+
+        self.runs.mkdir(parents=True, exist_ok=True)
+        fh = open(self.root / ".lock", "a+")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.close()
+            raise InputError(f"{self.root}: another campaign is writing into this folder; expected a folder of its "
+                             f"own, or wait until it ends") from None
+        self._lock = fh
+
+    def close(self) -> None:
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+    def record(self, name: str) -> SampleRecord | None:
+        path = self.runs / name / RECORD
+        try:
+            return SampleRecord(**json.loads(path.read_text()))
+        except (OSError, ValueError, TypeError):
+            return None
+
+    def finished(self, sample) -> SampleRecord | None:
+        """The sample's record when its folder holds this very scenario (same hash), else None."""
+        rec = self.record(sample.name)
+        return rec if rec is not None and rec.digest == sample.digest else None
+
+    def write(self, sample, result: dict, failure: str) -> SampleRecord:
+        """Write runs/<sample>/ whole: its run files and its record, replacing an older folder of that name."""
+        rec = make_record(sample, result, failure)
+        final = self.runs / sample.name
+        partial = self.runs / f".{sample.name}.partial-{os.getpid()}"
+        shutil.rmtree(partial, ignore_errors=True)
+        partial.mkdir(parents=True)
+        for name, data in result.get("files", {}).items():
+            (partial / Path(name).name).write_bytes(data)
+        (partial / RECORD).write_text(json.dumps(asdict(rec), indent=1) + "\n")
+        if final.exists():
+            old = self.runs / f".{sample.name}.old-{os.getpid()}"
+            shutil.rmtree(old, ignore_errors=True)
+            final.rename(old)
+            partial.rename(final)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            partial.rename(final)
+        return rec
+
+    def write_summary(self, records: list[SampleRecord], keys: list[str], name: str = "summary.csv") -> Path:
+        path = self.root / name
+        partial = path.with_name(f".{name}.partial")
+        with open(partial, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=["sample", *keys, *SUMMARY_TAIL])
+            writer.writeheader()
+            for rec in records:
+                writer.writerow(rec.row(keys))
+        partial.replace(path)
+        return path
+
+
+def read_summary(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _cell(value):
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ("-inf" if value < 0 else "inf" if value > 0 else "nan")
+    if isinstance(value, (list, dict)):
+        return json.dumps(value)
+    return value
