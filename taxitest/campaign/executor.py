@@ -16,7 +16,7 @@ from typing import Iterator, Sequence
 from taxitest.campaign.worker import STATUS_LOST, Job, run_job
 from taxitest.errors import InputError
 
-CONNECT_TIMEOUT_S = 15.0  # [s] to reach a scheduler
+CONNECT_TIMEOUT_S = 10.0  # [s] to reach a scheduler
 WORKER_WAIT_S = 120.0  # [s] for the first worker to join a scheduler that has none
 
 
@@ -57,7 +57,7 @@ class Executor:
         else:
             n = self.workers or default_workers()
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                        dashboard_address=None, silence_logs=logging.ERROR)
+                                        dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
         return self
 

@@ -52,7 +52,7 @@ def run_job(job: Job) -> dict:
     folder = Path(tempfile.mkdtemp(prefix="taxitest-sample-"))
     try:
         outcome = _forked(job, folder) if hasattr(os, "fork") else _execute(job, folder)
-        files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+        files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file() and not p.name.startswith(".")}
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     outcome.update(name=job.name, files=files, wall_s=time.perf_counter() - started, worker=os.getpid())

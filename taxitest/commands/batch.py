@@ -33,6 +33,8 @@ def add_parser(sub):
                    help="override applied to every scenario (repeatable)")
     p.add_argument("--no-plots", action="store_true", help="skip the per-run plots")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
+                   help="run N at a time on a local Dask cluster of N worker processes (default 1: one after another)")
     p.set_defaults(func=main)
 
 
@@ -45,15 +47,14 @@ def main(args) -> int:
 
 def _batch(args, out: Path) -> int:
     from taxitest.commands.compare import table
-    from taxitest.experiment import run_scenario
     from taxitest.results_folder import folder_name
     from taxitest.scenario import load_scenario
 
     worst = EXIT_OK
     rows: list[dict] = []
     seen: dict[str, str] = {}
-    total = len(args.scenarios)
-    for i, path in enumerate(args.scenarios, 1):
+    loaded = []
+    for path in args.scenarios:
         try:
             scenario = load_scenario(path, args.overrides)
             folder = folder_name(scenario.name)
@@ -61,10 +62,15 @@ def _batch(args, out: Path) -> int:
                 raise InputError(f"{path}: key name: {scenario.name!r} is also the name of {seen[folder]}; "
                                  f"expected a name of its own (each run gets out/<name>/)")
             seen[folder] = path
-            result = run_scenario(scenario, out / folder, plots=False if args.no_plots else None,
-                                  progress=False if args.quiet else None, label=f"run {i}/{total} {scenario.name}")
         except InputError as exc:
             print(f"taxitest: error: {exc}", file=sys.stderr)
+            worst = EXIT_BAD_INPUT
+            continue
+        loaded.append((path, scenario, folder))
+    total = len(loaded)
+    for i, (scenario, result) in enumerate(_results(loaded, out, args), 1):
+        if isinstance(result, InputError):
+            print(f"taxitest: error: {result}", file=sys.stderr)
             worst = EXIT_BAD_INPUT
             continue
         m = result.metrics
@@ -87,3 +93,24 @@ def _batch(args, out: Path) -> int:
         print(table([(r["scenario"], r) for r in rows], markdown=False))
         print(f"summary: {out / 'summary.csv'}, {out / 'summary.md'}")
     return worst
+
+
+def _results(loaded, out: Path, args):
+    """(scenario, RunResult or InputError) in the order of the files: here one by one, or on the campaign
+    executor with -j N."""
+    plots = False if args.no_plots else None
+    if args.jobs < 1:
+        raise InputError(f"-j {args.jobs}: expected at least 1")
+    if args.jobs > 1:
+        from taxitest.campaign.parallel import run_scenarios
+
+        yield from run_scenarios(loaded, out, args.jobs, plots)
+        return
+    from taxitest.experiment import run_scenario
+
+    for i, (_, scenario, folder) in enumerate(loaded, 1):
+        try:
+            yield scenario, run_scenario(scenario, out / folder, plots=plots, progress=False if args.quiet else None,
+                                         label=f"run {i}/{len(loaded)} {scenario.name}")
+        except InputError as exc:
+            yield scenario, exc
