@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
+import threading
 import uuid
 from typing import Iterator, Sequence
 
@@ -56,8 +58,16 @@ class Executor:
                                  f"expected `dask worker {self.scheduler}` running somewhere") from None
         else:
             n = self.workers or default_workers()
-            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                        dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+            # Ctrl-C belongs to this process, which then closes the cluster: its worker processes start with
+            # SIGINT ignored (inherited), so they do not each die with a traceback of their own.
+            main = threading.current_thread() is threading.main_thread()
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+            try:
+                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                            dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+            finally:
+                if main:
+                    signal.signal(signal.SIGINT, previous)
             self.client = Client(self.cluster)
         return self
 

@@ -177,7 +177,7 @@ class _Evaluator:
         for s in samples:
             rec = self.folder.finished(s)
             if rec is not None and rec.status not in NO_VERDICT:
-                records[s.name] = rec
+                records[s.name] = self.folder.rejudge(rec, self.failure)
             else:
                 todo.append(s)
         by_name = {s.name: s for s in todo}

@@ -25,6 +25,7 @@ the scenario's own business: see taxitest.campaign.plan.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -122,7 +123,7 @@ def load_campaign(path: str | Path) -> Campaign:
         top.fail("name", f"{name!r}; expected letters, digits, '_', '-' or '.' (it names every sample's scenario)")
     description = top.take("description", str, "")
     scenario_name = top.take("scenario", str)
-    scenario = (path.parent / scenario_name) if not Path(scenario_name).is_absolute() else Path(scenario_name)
+    scenario = Path(os.path.normpath(path.parent / scenario_name))
     if not scenario.is_file():
         top.fail("scenario", f"{scenario_name!r}: no such file (relative to the campaign file, {scenario})")
     method = top.take("method", str, choices=METHODS)

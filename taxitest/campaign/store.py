@@ -99,6 +99,8 @@ class CampaignFolder:
             raise InputError(f"{self.root}: another campaign is writing into this folder; expected a folder of its "
                              f"own, or wait until it ends") from None
         self._lock = fh
+        for stale in list(self.runs.glob(".*.partial-*")) + list(self.runs.glob(".*.old-*")):
+            shutil.rmtree(stale, ignore_errors=True)  # left by a campaign killed while writing a sample
 
     def close(self) -> None:
         if self._lock is not None:
@@ -117,6 +119,43 @@ class CampaignFolder:
         rec = self.record(sample.name)
         return rec if rec is not None and rec.digest == sample.digest else None
 
+    def rejudge(self, rec: SampleRecord, failure: str) -> SampleRecord:
+        """The record judged for this campaign's failure definition (a finished sample may come from a campaign
+        that judged it otherwise), from the run's own metrics.json."""
+        try:
+            metrics = json.loads((self.runs / rec.sample / "metrics.json").read_text())
+        except (OSError, ValueError):
+            metrics = None
+        failed, unsafe = judge(rec.status, metrics, failure)
+        if (failed, unsafe) != (rec.failed, rec.unsafe):
+            rec = SampleRecord(**{**asdict(rec), "failed": failed, "unsafe": unsafe})
+            (self.runs / rec.sample / RECORD).write_text(json.dumps(asdict(rec), indent=1) + "\n")
+        return rec
+
+    def records_by_digest(self) -> dict[str, SampleRecord]:
+        """Every finished sample in the folder, by the hash of its scenario."""
+        found: dict[str, SampleRecord] = {}
+        for path in sorted(self.runs.glob("*/" + RECORD)):
+            rec = self.record(path.parent.name)
+            if rec is not None and rec.sample == path.parent.name:
+                found.setdefault(rec.digest, rec)
+        return found
+
+    def adopt(self, pairs: list) -> list[SampleRecord]:
+        """Give samples the finished folders of others with the same scenario (a reordered or reshaped
+        campaign): pairs of (sample, record found). All copies are made before any folder is replaced."""
+        staged = []
+        for sample, found in pairs:
+            partial = self.runs / f".{sample.name}.partial-{os.getpid()}"
+            shutil.rmtree(partial, ignore_errors=True)
+            shutil.copytree(self.runs / found.sample, partial)
+            rec = SampleRecord(**{**asdict(found), "sample": sample.name, "params": dict(sample.params)})
+            (partial / RECORD).write_text(json.dumps(asdict(rec), indent=1) + "\n")
+            staged.append((sample.name, partial, rec))
+        for name, partial, _ in staged:
+            self._move_into_place(partial, self.runs / name, name)
+        return [rec for _, _, rec in staged]
+
     def write(self, sample, result: dict, failure: str) -> SampleRecord:
         """Write runs/<sample>/ whole: its run files and its record, replacing an older folder of that name."""
         rec = make_record(sample, result, failure)
@@ -127,15 +166,18 @@ class CampaignFolder:
         for name, data in result.get("files", {}).items():
             (partial / Path(name).name).write_bytes(data)
         (partial / RECORD).write_text(json.dumps(asdict(rec), indent=1) + "\n")
+        self._move_into_place(partial, final, sample.name)
+        return rec
+
+    def _move_into_place(self, partial: Path, final: Path, name: str) -> None:
         if final.exists():
-            old = self.runs / f".{sample.name}.old-{os.getpid()}"
+            old = self.runs / f".{name}.old-{os.getpid()}"
             shutil.rmtree(old, ignore_errors=True)
             final.rename(old)
             partial.rename(final)
             shutil.rmtree(old, ignore_errors=True)
         else:
             partial.rename(final)
-        return rec
 
     def write_summary(self, records: list[SampleRecord], keys: list[str], name: str = "summary.csv") -> Path:
         path = self.root / name

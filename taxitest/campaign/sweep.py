@@ -42,13 +42,20 @@ def run_sweep(plan: Plan, out: Path, *, workers: int | None = None, scheduler: s
 
 def _sweep(plan, folder, workers, scheduler, plots, retry, shown_dir, stream) -> SweepResult:
     records: dict[str, SampleRecord] = {}
-    todo = []
+    todo, adopt = [], []
+    by_digest = folder.records_by_digest()
     for sample in plan.samples:
         rec = folder.finished(sample)
         if rec is not None and not (retry and rec.status in NO_VERDICT):
-            records[sample.name] = rec
+            records[sample.name] = folder.rejudge(rec, plan.campaign.failure)
+            continue
+        found = by_digest.get(sample.digest)
+        if found is not None and not (retry and found.status in NO_VERDICT):
+            adopt.append((sample, found))
         else:
             todo.append(sample)
+    for rec in folder.adopt(adopt):
+        records[rec.sample] = folder.rejudge(rec, plan.campaign.failure)
     reused = len(records)
     (folder.root / "campaign.toml").write_text(plan.campaign.path.read_text())
     described = "nothing to run: every sample was finished before"

@@ -132,3 +132,26 @@ def test_a_changed_sample_runs_again(swept, tmp_path, capsys):
     new = json.loads((copy / "runs" / "0000" / "sample.json").read_text())
     assert new["params"] == old["params"] and new["digest"] != old["digest"]
     assert len(_summary(copy / "summary.csv")) == 2
+
+
+def test_a_reshaped_campaign_reuses_samples_with_the_same_scenario(swept, tmp_path, capsys):
+    """The identity is the scenario, not the sample's name: a campaign whose samples moved reuses them."""
+    import shutil
+
+    campaign, out, _ = swept
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    rows = _summary(copy / "summary.csv")
+    values = [(float(r["disturbance.force[0]"]), int(r["controller.horizon"])) for r in rows[:3]]
+    grid = campaign_text("klaf_mpc_crosswind.toml",
+                         f'[parameters."disturbance.force[0]"]\nvalues = [{values[2][0]!r}, {values[0][0]!r}]\n'
+                         f'[parameters."controller.horizon"]\nvalues = [{values[2][1]}]\n', method="grid", samples=None)
+    path = tmp_path / "grid.toml"
+    path.write_text(grid)
+    main(["sweep", str(path), "--out", str(copy), "--workers", "1"])
+    printed = capsys.readouterr().out
+    assert "2 samples, 1 run now, 1 finished before" in printed  # (force of 0002, horizon of 0002) is sample 0002
+    again = _summary(copy / "summary.csv")
+    assert again[0]["robustness_m"] == rows[2]["robustness_m"] and again[0]["sample"] == "0000"
+    record = json.loads((copy / "runs" / "0000" / "sample.json").read_text())
+    assert record["sample"] == "0000" and record["params"]["controller.horizon"] == values[2][1]

@@ -115,3 +115,18 @@ def test_a_sample_folder_is_replaced_whole(tmp_path):
     assert [p.name for p in (tmp_path / "runs").iterdir()] == ["0001"]
     other = Sample("0001", {"k": 2.0}, {}, "def", "s.toml")
     assert folder.finished(other) is None  # same name, another scenario: not finished
+
+
+def test_a_finished_sample_is_judged_by_the_campaign_that_uses_it(tmp_path):
+    import json
+
+    from taxitest.campaign.plan import Sample
+
+    folder = CampaignFolder(tmp_path)
+    sample = Sample("0001", {}, {}, "abc", "s.toml")
+    metrics = {"control_steps": 3, "robustness_m": 1.0, "reached_goal": False, "min_h_ref": 5.0}
+    folder.write(sample, {"status": "timeout", "metrics": metrics, "files": {"metrics.json": json.dumps(metrics).encode()},
+                          "error": "", "wall_s": 1.0}, "verdict")
+    assert folder.finished(sample).failed
+    assert not folder.rejudge(folder.finished(sample), "unsafe").failed
+    assert not folder.finished(sample).failed  # and its record says so from now on

@@ -1,0 +1,123 @@
+"""Campaign executor throughput: samples per minute with 1 and 2 Dask worker processes on the four paper
+conditions (KLAF route, MPC-CBF: none, obstacles, crosswind, crosswind + obstacles), and the executor's
+per-sample overhead against running the same scenarios in this process.
+
+Targets (issue 12): 2 workers reach at least 1.8x the samples per minute of 1 worker on an idle 2-core
+machine; the executor adds under 5 % per sample to an in-process run. Each measurement runs the four
+conditions `--repeats` times (default 2) after one warm-up sample per worker; the cluster's start-up is
+printed apart (it is paid once per campaign, not per sample).
+
+    python benchmarks/bench_campaign.py [--repeats R] [--workers 1,2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CONDITIONS = ["klaf_mpc_none", "klaf_mpc_obstacles", "klaf_mpc_crosswind", "klaf_mpc_crosswind_obstacles"]
+
+
+def machine() -> str:
+    cpu = platform.processor() or ""
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores, {cpu}, Python {platform.python_version()}"
+
+
+def samples(repeats: int):
+    """(name, Sample) for each condition and repeat, as a campaign makes them."""
+    from taxitest.campaign.plan import Sample, scenario_digest
+    from taxitest.scenario import load_scenario
+
+    out = []
+    for r in range(repeats):
+        for name in CONDITIONS:
+            path = ROOT / "scenarios" / f"{name}.toml"
+            data = load_scenario(path).resolved
+            out.append(Sample(f"{name}-{r}", {}, data, scenario_digest(data), str(path)))
+    return out
+
+
+def in_process(items, tmp: Path) -> list[float]:
+    from taxitest.experiment import run_scenario
+    from taxitest.scenario.schema import parse_scenario
+
+    walls = []
+    for s in items:
+        t0 = time.perf_counter()
+        run_scenario(parse_scenario(s.data, s.source), tmp / "inproc" / s.name, progress=False, plots=False)
+        walls.append(time.perf_counter() - t0)
+    return walls
+
+
+def on_executor(items, workers: int, tmp: Path) -> tuple[float, float, list[float]]:
+    """(start-up [s], wall for all items [s], per-sample wall on the workers [s])."""
+    from taxitest.campaign.executor import Executor
+    from taxitest.campaign.store import CampaignFolder
+    from taxitest.campaign.worker import Job
+
+    folder = CampaignFolder(tmp / f"exec{workers}")
+    folder.lock()
+    t0 = time.perf_counter()
+    with Executor(workers=workers) as ex:
+        started = time.perf_counter() - t0
+        warm = [Job(f"warm-{i}", items[0].data, items[0].source, 3600.0) for i in range(workers)]
+        for _ in ex.run(warm):  # every worker imports taxitest and runs one sample before the clock starts
+            pass
+        by_name = {s.name: s for s in items}
+        jobs = [Job(s.name, s.data, s.source, 3600.0) for s in items]
+        t1 = time.perf_counter()
+        sample_walls = []
+        for job, result in ex.run(jobs):
+            folder.write(by_name[job.name], result, "verdict")
+            sample_walls.append(result["wall_s"])
+        wall = time.perf_counter() - t1
+    folder.close()
+    return started, wall, sample_walls
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--workers", default="1,2")
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(ROOT))
+    import taxitest.control.mpc_cbf  # noqa: F401 - imports before timing, as a worker has them
+
+    counts = [int(w) for w in args.workers.split(",")]
+    items = samples(args.repeats)
+    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} (the figures need an idle machine)")
+    print(f"{len(items)} samples: the four paper conditions x {args.repeats}")
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        inproc = in_process(items, tmp)
+        per_in = statistics.fmean(inproc)
+        print(f"in this process:   {per_in:6.2f} s per sample, {60 / per_in:6.1f} samples/min")
+        rates = {}
+        for n in counts:
+            started, wall, walls = on_executor(items, n, tmp)
+            rates[n] = 60 * len(items) / wall
+            overhead = (wall * n / len(items)) / per_in - 1 if n == 1 else None
+            print(f"{n} worker{'s' if n > 1 else ' '} on Dask: {wall / len(items):6.2f} s per sample, {rates[n]:6.1f} samples/min"
+                  f" (cluster start-up {started:.1f} s; on the worker {statistics.fmean(walls):.2f} s per sample)"
+                  + (f"; overhead against in-process {100 * overhead:+.1f} % (target < 5 %)" if overhead is not None else ""))
+        if 1 in rates and 2 in rates:
+            print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x (target >= 1.8x on an idle 2-core machine)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
