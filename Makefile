@@ -4,7 +4,7 @@ PYTHON ?= python3.11
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test paper mismatch bench clean
+.PHONY: demo test paper mismatch campaigns bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,12 @@ paper: $(STAMP)
 
 mismatch: $(STAMP)
 	$(VENV)/bin/taxitest mismatch $(foreach c,none obstacles crosswind crosswind_obstacles,scenarios/jsbsim/klaf_c172p_mpc_$(c).toml) --out results/mismatch
+
+campaigns: $(STAMP)
+	# exit 1 means some sample failed (the campaigns' findings); only 2 (bad input) stops make
+	$(VENV)/bin/taxitest sweep campaigns/paper_crosswind_map.toml || [ $$? -eq 1 ]
+	$(VENV)/bin/taxitest sweep campaigns/c172p_wind_obstacles.toml || [ $$? -eq 1 ]
+	$(VENV)/bin/taxitest falsify campaigns/falsify_crosswind_obstacles.toml --budget 24 --seeds 0,1,2 --stop-at-violation || [ $$? -eq 1 ]
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(VENV)/bin/python $$b || exit 1; done

@@ -51,20 +51,40 @@ def samples(repeats: int):
     return out
 
 
-def in_process(items, tmp: Path) -> list[float]:
+def run_here(sample, folder: Path) -> float:
     from taxitest.experiment import run_scenario
     from taxitest.scenario.schema import parse_scenario
 
-    walls = []
-    for s in items:
-        t0 = time.perf_counter()
-        run_scenario(parse_scenario(s.data, s.source), tmp / "inproc" / s.name, progress=False, plots=False)
-        walls.append(time.perf_counter() - t0)
-    return walls
+    t0 = time.perf_counter()
+    run_scenario(parse_scenario(sample.data, sample.source), folder, progress=False, plots=False)
+    return time.perf_counter() - t0
 
 
-def on_executor(items, workers: int, tmp: Path) -> tuple[float, float, list[float]]:
-    """(start-up [s], wall for all items [s], per-sample wall on the workers [s])."""
+def overhead(items, tmp: Path) -> list[float]:
+    """Per sample, the executor's wall (submit, run on 1 worker, files back, written) over an in-process run of
+    the same scenario, the two interleaved so that a change in the machine's load hits both alike."""
+    from taxitest.campaign.executor import Executor
+    from taxitest.campaign.store import CampaignFolder
+    from taxitest.campaign.worker import Job
+
+    folder = CampaignFolder(tmp / "overhead")
+    folder.lock()
+    ratios = []
+    with Executor(workers=1) as ex:
+        for _ in ex.run([Job("warm", items[0].data, items[0].source, 3600.0)]):
+            pass
+        for s in items:
+            here = run_here(s, tmp / "here" / s.name)
+            t0 = time.perf_counter()
+            for job, result in ex.run([Job(s.name, s.data, s.source, 3600.0)]):
+                folder.write(s, result, "verdict")
+            ratios.append((time.perf_counter() - t0) / here)
+    folder.close()
+    return ratios
+
+
+def throughput(items, workers: int, tmp: Path) -> tuple[float, float]:
+    """(cluster start-up [s], samples per minute) for all items queued at once on `workers` processes."""
     from taxitest.campaign.executor import Executor
     from taxitest.campaign.store import CampaignFolder
     from taxitest.campaign.worker import Job
@@ -78,15 +98,12 @@ def on_executor(items, workers: int, tmp: Path) -> tuple[float, float, list[floa
         for _ in ex.run(warm):  # every worker imports taxitest and runs one sample before the clock starts
             pass
         by_name = {s.name: s for s in items}
-        jobs = [Job(s.name, s.data, s.source, 3600.0) for s in items]
         t1 = time.perf_counter()
-        sample_walls = []
-        for job, result in ex.run(jobs):
+        for job, result in ex.run([Job(s.name, s.data, s.source, 3600.0) for s in items]):
             folder.write(by_name[job.name], result, "verdict")
-            sample_walls.append(result["wall_s"])
         wall = time.perf_counter() - t1
     folder.close()
-    return started, wall, sample_walls
+    return started, 60 * len(items) / wall
 
 
 def main(argv=None) -> int:
@@ -103,17 +120,15 @@ def main(argv=None) -> int:
     print(f"{len(items)} samples: the four paper conditions x {args.repeats}")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        inproc = in_process(items, tmp)
-        per_in = statistics.fmean(inproc)
-        print(f"in this process:   {per_in:6.2f} s per sample, {60 / per_in:6.1f} samples/min")
+        ratios = overhead(items, tmp)
+        print(f"executor overhead per sample against an in-process run (1 worker, interleaved): median "
+              f"{100 * (statistics.median(ratios) - 1):+.1f} %, range {100 * (min(ratios) - 1):+.1f} to "
+              f"{100 * (max(ratios) - 1):+.1f} % (target < 5 %)")
         rates = {}
         for n in counts:
-            started, wall, walls = on_executor(items, n, tmp)
-            rates[n] = 60 * len(items) / wall
-            overhead = (wall * n / len(items)) / per_in - 1 if n == 1 else None
-            print(f"{n} worker{'s' if n > 1 else ' '} on Dask: {wall / len(items):6.2f} s per sample, {rates[n]:6.1f} samples/min"
-                  f" (cluster start-up {started:.1f} s; on the worker {statistics.fmean(walls):.2f} s per sample)"
-                  + (f"; overhead against in-process {100 * overhead:+.1f} % (target < 5 %)" if overhead is not None else ""))
+            started, rates[n] = throughput(items, n, tmp)
+            print(f"{n} worker{'s' if n > 1 else ' '} on Dask: {rates[n]:6.1f} samples/min (cluster start-up {started:.1f} s, "
+                  f"paid once per campaign)")
         if 1 in rates and 2 in rates:
             print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x (target >= 1.8x on an idle 2-core machine)")
     return 0

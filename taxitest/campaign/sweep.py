@@ -7,7 +7,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from taxitest.campaign.executor import Executor
+from taxitest.campaign.executor import Executor, default_workers
 from taxitest.campaign.plan import Plan
 from taxitest.campaign.progress import CampaignProgress
 from taxitest.campaign.report import write_report
@@ -67,6 +67,8 @@ def _sweep(plan, folder, workers, scheduler, plots, retry, shown_dir, stream) ->
 
     try:
         if todo:
+            if not scheduler:  # no more local worker processes than samples to run
+                workers = min(workers or default_workers(), len(todo))
             with Executor(workers, scheduler) as executor:
                 described = executor.describe()
                 by_name = {s.name: s for s in todo}
