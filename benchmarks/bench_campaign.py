@@ -76,7 +76,7 @@ def overhead(items, tmp: Path) -> list[float]:
         for s in items:
             here = run_here(s, tmp / "here" / s.name)
             t0 = time.perf_counter()
-            for job, result in ex.run([Job(s.name, s.data, s.source, 3600.0)]):
+            for _, result in ex.run([Job(s.name, s.data, s.source, 3600.0)]):
                 folder.write(s, result, "verdict")
             ratios.append((time.perf_counter() - t0) / here)
     folder.close()
@@ -121,14 +121,18 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         ratios = overhead(items, tmp)
-        print(f"executor overhead per sample against an in-process run (1 worker, interleaved): median "
-              f"{100 * (statistics.median(ratios) - 1):+.1f} %, range {100 * (min(ratios) - 1):+.1f} to "
-              f"{100 * (max(ratios) - 1):+.1f} % (target < 5 %)")
+        print(
+            f"executor overhead per sample against an in-process run (1 worker, interleaved): median "
+            f"{100 * (statistics.median(ratios) - 1):+.1f} %, range {100 * (min(ratios) - 1):+.1f} to "
+            f"{100 * (max(ratios) - 1):+.1f} % (target < 5 %)"
+        )
         rates = {}
         for n in counts:
             started, rates[n] = throughput(items, n, tmp)
-            print(f"{n} worker{'s' if n > 1 else ' '} on Dask: {rates[n]:6.1f} samples/min (cluster start-up {started:.1f} s, "
-                  f"paid once per campaign)")
+            print(
+                f"{n} worker{'s' if n > 1 else ' '} on Dask: {rates[n]:6.1f} samples/min "
+                f"(cluster start-up {started:.1f} s, paid once per campaign)"
+            )
         if 1 in rates and 2 in rates:
             print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x (target >= 1.8x on an idle 2-core machine)")
     return 0

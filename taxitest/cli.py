@@ -25,7 +25,8 @@ from taxitest.interrupts import terminate_like_interrupt
 FAULT_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG, errno.ENOMEM}
 
 # Sub-command modules under taxitest.commands, each with add_parser(subparsers) that sets func.
-COMMANDS = ("airport", "plan", "run", "batch", "compare", "mismatch", "calibrate", "serve", "hil_client", "sweep", "falsify")
+COMMANDS = ("airport", "plan", "run", "batch", "compare", "mismatch", "calibrate", "serve", "hil_client", "sweep",
+            "falsify")
 
 
 class _Parser(argparse.ArgumentParser):

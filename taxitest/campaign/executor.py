@@ -48,14 +48,18 @@ class Executor:
             try:
                 self.client = Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
             except (OSError, TimeoutError, ValueError) as exc:
-                raise InputError(f"--scheduler {self.scheduler}: cannot connect ({exc}); expected the address of a "
-                                 f"running Dask scheduler, e.g. tcp://127.0.0.1:8786") from None
+                raise InputError(
+                    f"--scheduler {self.scheduler}: cannot connect ({exc}); expected the address of a "
+                    f"running Dask scheduler, e.g. tcp://127.0.0.1:8786"
+                ) from None
             try:
                 self.client.wait_for_workers(1, timeout=WORKER_WAIT_S)
             except TimeoutError:
                 self.close()
-                raise InputError(f"--scheduler {self.scheduler}: no worker joined within {WORKER_WAIT_S:g} s; "
-                                 f"expected `dask worker {self.scheduler}` running somewhere") from None
+                raise InputError(
+                    f"--scheduler {self.scheduler}: no worker joined within {WORKER_WAIT_S:g} s; "
+                    f"expected `dask worker {self.scheduler}` running somewhere"
+                ) from None
         else:
             n = self.workers or default_workers()
             # Ctrl-C belongs to this process, which then closes the cluster: its worker processes start with
@@ -63,8 +67,14 @@ class Executor:
             main = threading.current_thread() is threading.main_thread()
             previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
             try:
-                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                            dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+                self.cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0",
+                    silence_logs=logging.ERROR,
+                )
             finally:
                 if main:
                     signal.signal(signal.SIGINT, previous)
@@ -103,8 +113,15 @@ class Executor:
                 try:
                     result = future.result()
                 except Exception as exc:  # noqa: BLE001 - the executor's failure is this sample's result
-                    result = {"name": job.name, "status": STATUS_LOST, "error": f"{type(exc).__name__}: {exc}",
-                              "metrics": None, "files": {}, "wall_s": None, "worker": None}
+                    result = {
+                        "name": job.name,
+                        "status": STATUS_LOST,
+                        "error": f"{type(exc).__name__}: {exc}",
+                        "metrics": None,
+                        "files": {},
+                        "wall_s": None,
+                        "worker": None,
+                    }
                 future.release()
                 yield job, result
         finally:

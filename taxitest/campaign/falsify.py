@@ -72,8 +72,10 @@ class Space:
         self.continuous = [p for p in parameters if not p.discrete]
         self.discrete = [p for p in parameters if p.discrete]
         if not self.continuous:
-            raise InputError("falsify needs at least one continuous parameter (uniform, normal or loguniform); "
-                             "the campaign has only choice/values")
+            raise InputError(
+                "falsify needs at least one continuous parameter (uniform, normal or loguniform); "
+                "the campaign has only choice/values"
+            )
         self.boxes = [p.search_box() for p in self.continuous]
 
     @property
@@ -94,10 +96,24 @@ class Space:
         return out
 
 
-def run_falsification(campaign, out: Path, *, budget: int, method: str = "cmaes", seeds=(None,), baseline: bool = True,
-                      popsize: int | None = None, stop_at_violation: bool = False, corners: bool = True,
-                      overrides=(), workers=None,
-                      scheduler=None, timeout_s: float | None = None, shown_dir: str | None = None, stream=None):
+def run_falsification(
+    campaign,
+    out: Path,
+    *,
+    budget: int,
+    method: str = "cmaes",
+    seeds=(None,),
+    baseline: bool = True,
+    popsize: int | None = None,
+    stop_at_violation: bool = False,
+    corners: bool = True,
+    overrides=(),
+    workers=None,
+    scheduler=None,
+    timeout_s: float | None = None,
+    shown_dir: str | None = None,
+    stream=None,
+):
     """Returns (searches, counterexample record or None, confirmation dict or None)."""
     if method not in METHODS:
         raise InputError(f"--method {method!r}; expected one of {', '.join(METHODS)}")
@@ -114,8 +130,16 @@ def run_falsification(campaign, out: Path, *, budget: int, method: str = "cmaes"
     folder.lock()
     try:
         with _LazyExecutor(workers, scheduler) as executor:
-            evaluate = _Evaluator(resolver, folder, executor, timeout, campaign.failure, stream,
-                                  total=budget * len(plans), label=campaign.name)
+            evaluate = _Evaluator(
+                resolver,
+                folder,
+                executor,
+                timeout,
+                campaign.failure,
+                stream,
+                total=budget * len(plans),
+                label=campaign.name,
+            )
             try:
                 searches = []
                 for name, seed, is_baseline in plans:
@@ -126,16 +150,29 @@ def run_falsification(campaign, out: Path, *, budget: int, method: str = "cmaes"
                         searches.append(_random(space, evaluate, budget, seed, popsize, stop))
             finally:
                 evaluate.close()
-        best = min((e for s in searches for e in s.evaluations if e.robustness is not None),
-                   key=lambda e: (e.robustness, e.method, e.seed, e.index), default=None)
+        best = min(
+            (e for s in searches for e in s.evaluations if e.robustness is not None),
+            key=lambda e: (e.robustness, e.method, e.seed, e.index),
+            default=None,
+        )
         counterexample = confirmation = None
         if best is not None:
             counterexample = _write_counterexample(out, campaign, best)
             confirmation = _confirm(out, counterexample)
         _write_history(out / "history.csv", searches, [p.key for p in resolver.parameters])
         _plot_convergence(out / "convergence.png", campaign, searches)
-        _write_report(out, campaign, space, searches, budget, best, confirmation, shown_dir or str(out), timeout,
-                      corners and corner_count(space.dimension) <= budget // 2)
+        _write_report(
+            out,
+            campaign,
+            space,
+            searches,
+            budget,
+            best,
+            confirmation,
+            shown_dir or str(out),
+            timeout,
+            corners and corner_count(space.dimension) <= budget // 2,
+        )
     finally:
         folder.close()
     return searches, best, confirmation
@@ -203,8 +240,9 @@ def _objective(rec: SampleRecord) -> float:
     return min(max(r, -PENALTY), PENALTY)
 
 
-def _cmaes(space: Space, evaluate, budget: int, seed: int, popsize, stop_at_violation: bool,
-           corners: bool = True) -> Search:
+def _cmaes(
+    space: Space, evaluate, budget: int, seed: int, popsize, stop_at_violation: bool, corners: bool = True
+) -> Search:
     """CMA-ES in the unit box. With corners, the box's 2^d corners come first (generation 0, as Breach's
     global Nelder-Mead starts), and CMA-ES starts from the best of them: extreme inputs are where
     violations of monotone effects lie, and a barrier that holds a margin at ~0 elsewhere makes a
@@ -243,7 +281,7 @@ def _cmaes(space: Space, evaluate, budget: int, seed: int, popsize, stop_at_viol
 
 
 def corner_count(dimension: int) -> int:
-    return 2 ** dimension if dimension <= MAX_CORNER_DIMENSION else 2 ** 62
+    return 2**dimension if dimension <= MAX_CORNER_DIMENSION else 2**62
 
 
 def _random(space: Space, evaluate, budget: int, seed: int, popsize, stop_at_violation: bool) -> Search:
@@ -265,7 +303,9 @@ def _evaluate(search: Search, evaluate, points: list[dict], generation: int) -> 
     start = len(search.evaluations)
     names = [f"{search.method}-s{search.seed}-{start + i + 1:04d}" for i in range(len(points))]
     records = evaluate(names, points)
-    search.evaluations += [Evaluation(search.method, search.seed, start + i + 1, generation, r) for i, r in enumerate(records)]
+    search.evaluations += [
+        Evaluation(search.method, search.seed, start + i + 1, generation, r) for i, r in enumerate(records)
+    ]
     return records
 
 
@@ -276,8 +316,10 @@ def _write_counterexample(out: Path, campaign, best: Evaluation) -> Path:
     data = tomllib.loads(run_toml.read_text())
     data["name"] = f"{campaign.name}-counterexample"
     what = ", ".join(f"{k} = {v!r}" for k, v in best.record.params.items())
-    data["description"] = (f"least robust case found by taxitest falsify ({best.method}, seed {best.seed}, evaluation "
-                           f"{best.index}): {what}; robustness {best.robustness:.6g} m")
+    data["description"] = (
+        f"least robust case found by taxitest falsify ({best.method}, seed {best.seed}, evaluation "
+        f"{best.index}): {what}; robustness {best.robustness:.6g} m"
+    )
     path = out / "counterexample.toml"
     path.write_text(dumps(data))
     return path
@@ -295,17 +337,41 @@ def _confirm(out: Path, path: Path) -> dict:
 def _write_history(path: Path, searches: list[Search], keys: list[str]) -> None:
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["method", "seed", "evaluation", "generation", "sample", *keys, "robustness_m", "violation",
-                         "status", "best_robustness_m", "wall_s"])
+        writer.writerow(
+            [
+                "method",
+                "seed",
+                "evaluation",
+                "generation",
+                "sample",
+                *keys,
+                "robustness_m",
+                "violation",
+                "status",
+                "best_robustness_m",
+                "wall_s",
+            ]
+        )
         for s in searches:
             best = math.inf
             for e in s.evaluations:
                 if e.robustness is not None:
                     best = min(best, e.robustness)
-                writer.writerow([s.method, s.seed, e.index, e.generation, e.record.sample,
-                                 *(_cell(e.record.params.get(k)) for k in keys), _cell(e.robustness), e.violation,
-                                 e.record.status, _cell(best if math.isfinite(best) or best < 0 else None),
-                                 _cell(e.record.wall_s)])
+                writer.writerow(
+                    [
+                        s.method,
+                        s.seed,
+                        e.index,
+                        e.generation,
+                        e.record.sample,
+                        *(_cell(e.record.params.get(k)) for k in keys),
+                        _cell(e.robustness),
+                        e.violation,
+                        e.record.status,
+                        _cell(best if math.isfinite(best) or best < 0 else None),
+                        _cell(e.record.wall_s),
+                    ]
+                )
 
 
 def _plot_convergence(path: Path, campaign, searches: list[Search]) -> None:
@@ -346,27 +412,46 @@ def _write_report(out, campaign, space, searches, budget, best, confirmation, sh
     lines = [f"# Falsification: {campaign.name}", ""]
     if campaign.description:
         lines += [campaign.description, ""]
-    lines += [f"- base scenario: `{campaign.scenario}`" + (f", with {', '.join(f'`{s}`' for s in campaign.fixed)}" if campaign.fixed else ""),
-              f"- budget: {budget} evaluations per search; per-evaluation timeout {timeout:g} s",
-              "- objective: robustness [m], the least over every plant step of w − ‖p − p_ref(t)‖ and ‖p − o_i‖ − Δ_i; "
-              "a violation is robustness < 0",
-              "- search box (scaled to [0, 1]): " + "; ".join(
-                  f"`{p.key}` in [{lo:g}, {hi:g}]" + (" (log)" if p.kind == "loguniform" else "") + (" (rounded)" if p.integer else "")
-                  for p, (lo, hi) in zip(space.continuous, space.boxes))]
+    lines += [
+        f"- base scenario: `{campaign.scenario}`"
+        + (f", with {', '.join(f'`{s}`' for s in campaign.fixed)}" if campaign.fixed else ""),
+        f"- budget: {budget} evaluations per search; per-evaluation timeout {timeout:g} s",
+        "- objective: robustness [m], the least over every plant step of w − ‖p − p_ref(t)‖ and ‖p − o_i‖ − Δ_i; "
+        "a violation is robustness < 0",
+        "- search box (scaled to [0, 1]): "
+        + "; ".join(
+            f"`{p.key}` in [{lo:g}, {hi:g}]"
+            + (" (log)" if p.kind == "loguniform" else "")
+            + (" (rounded)" if p.integer else "")
+            for p, (lo, hi) in zip(space.continuous, space.boxes)
+        ),
+    ]
     if space.discrete:
         lines.append("- drawn at random for each evaluation: " + ", ".join(f"`{p.key}`" for p in space.discrete))
-    lines += ["", "## Evaluations to the first violation", "",
-              "CMA-ES (pycma) against random search in the same box, same budget and seeds. Random search, as the "
-              "baseline, stops at its first violation."
-              + (f" CMA-ES first evaluates the box's {corner_count(space.dimension)} corners (generation 0 in history.csv) "
-                 "and starts from the best of them." if corners else " CMA-ES starts from the centre of the box."), "",
-              "| method | seed | evaluations | first violation at | least robustness [m] |", "|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Evaluations to the first violation",
+        "",
+        "CMA-ES (pycma) against random search in the same box, same budget and seeds. Random search, as the "
+        "baseline, stops at its first violation."
+        + (
+            f" CMA-ES first evaluates the box's {corner_count(space.dimension)} corners (generation 0 in history.csv) "
+            "and starts from the best of them."
+            if corners
+            else " CMA-ES starts from the centre of the box."
+        ),
+        "",
+        "| method | seed | evaluations | first violation at | least robustness [m] |",
+        "|---|---|---|---|---|",
+    ]
     for s in searches:
         b = s.best
         first = s.first_violation
-        lines.append(f"| {'CMA-ES' if s.method == 'cmaes' else 'random search'} | {s.seed} | {len(s.evaluations)} | "
-                     f"{first if first is not None else f'none in {len(s.evaluations)}'} | "
-                     f"{f'{b.robustness:.4g}' if b else '-'} |")
+        lines.append(
+            f"| {'CMA-ES' if s.method == 'cmaes' else 'random search'} | {s.seed} | {len(s.evaluations)} | "
+            f"{first if first is not None else f'none in {len(s.evaluations)}'} | "
+            f"{f'{b.robustness:.4g}' if b else '-'} |"
+        )
     for method in METHODS:
         runs = [s for s in searches if s.method == method]
         if len(runs) > 1:
@@ -374,28 +459,45 @@ def _write_report(out, campaign, space, searches, budget, best, confirmation, sh
             found = sorted(f for f in firsts if f is not None)
             med = float(np.median([f if f is not None else math.inf for f in firsts]))
             lines.append("")
-            lines.append(f"{method}: found a violation in {len(found)} of {len(runs)} seeds; median evaluations to the "
-                         f"first {med:g}" if math.isfinite(med) else f"{method}: median evaluations to the first violation "
-                         f"above the budget ({len(found)} of {len(runs)} seeds found one)")
+            lines.append(
+                f"{method}: found a violation in {len(found)} of {len(runs)} seeds; median evaluations to the "
+                f"first {med:g}"
+                if math.isfinite(med)
+                else f"{method}: median evaluations to the first violation "
+                f"above the budget ({len(found)} of {len(runs)} seeds found one)"
+            )
     lost = [e for s in searches for e in s.evaluations if e.record.status in NO_VERDICT]
     if lost:
-        lines += ["", f"{len(lost)} evaluations ended without a verdict of their own (crashed, hung, stopped); they were "
-                  f"scored {PENALTY:g} m: " + ", ".join(f"{e.record.sample} ({e.record.status})" for e in lost[:10])]
+        lines += [
+            "",
+            f"{len(lost)} evaluations ended without a verdict of their own (crashed, hung, stopped); they were "
+            f"scored {PENALTY:g} m: " + ", ".join(f"{e.record.sample} ({e.record.status})" for e in lost[:10]),
+        ]
     lines += ["", "## Counterexample", ""]
     if best is None:
         lines.append("No evaluation finished with a robustness.")
     else:
         verdict = "a violation" if best.robustness < 0 else "no violation: the least robust case found is still safe"
-        lines += [f"The least robust case ({verdict}): {best.method}, seed {best.seed}, evaluation {best.index}, "
-                  f"robustness {best.robustness:.6g} m, with " + ", ".join(f"`{k}` = {v!r}" for k, v in best.record.params.items()) + ".",
-                  "", f"`counterexample.toml` reruns it alone: `taxitest run {shown_dir.rstrip('/')}/counterexample.toml "
-                  f"--out {shown_dir.rstrip('/')}/counterexample`; its run folder is `runs/{best.record.sample}/` "
-                  f"(`{rerun_command(shown_dir, best.record.sample)}`)."]
+        lines += [
+            f"The least robust case ({verdict}): {best.method}, seed {best.seed}, evaluation {best.index}, "
+            f"robustness {best.robustness:.6g} m, with "
+            + ", ".join(f"`{k}` = {v!r}" for k, v in best.record.params.items())
+            + ".",
+            "",
+            f"`counterexample.toml` reruns it alone: `taxitest run {shown_dir.rstrip('/')}/counterexample.toml "
+            f"--out {shown_dir.rstrip('/')}/counterexample`; its run folder is `runs/{best.record.sample}/` "
+            f"(`{rerun_command(shown_dir, best.record.sample)}`).",
+        ]
         if confirmation is not None:
             again = confirmation["robustness_m"]
-            lines += ["", f"Run alone here: robustness {again:.6g} m, status {confirmation['status']}, "
-                      f"exit {'0' if confirmation['ok'] else '1'}"
-                      + (" (the same result)" if again == best.robustness else f" (in the campaign: {best.robustness:.6g} m)")]
+            lines += [
+                "",
+                f"Run alone here: robustness {again:.6g} m, status {confirmation['status']}, "
+                f"exit {'0' if confirmation['ok'] else '1'}"
+                + (
+                    " (the same result)" if again == best.robustness else f" (in the campaign: {best.robustness:.6g} m)"
+                ),
+            ]
     lines += ["", "![convergence](convergence.png)", ""]
     (Path(out) / "report.md").write_text("\n".join(lines))
 
@@ -404,4 +506,3 @@ def _cell(value):
     if value is None:
         return ""
     return repr(value) if isinstance(value, float) else value
-

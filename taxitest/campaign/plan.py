@@ -64,7 +64,7 @@ class Resolver:
             return p
         if isinstance(current, bool) or not isinstance(current, (int, float)):
             raise InputError(
-                f"{self.campaign.path}: key parameters.\"{p.key}\": {p.kind} draws numbers, but the scenario's "
+                f'{self.campaign.path}: key parameters."{p.key}": {p.kind} draws numbers, but the scenario\'s '
                 f"{p.key} is {current!r}; expected choice = [...] or values = [...]"
             )
         return dataclasses.replace(p, integer=isinstance(current, int))
@@ -77,7 +77,7 @@ class Resolver:
             try:  # the --set path itself, so a key means here what it means on the command line
                 _apply_override(data, f"{key}={toml_value(value)}", str(self.campaign.scenario))
             except InputError as exc:
-                raise InputError(f"{self.campaign.path}: key parameters.\"{key}\": {exc}") from None
+                raise InputError(f'{self.campaign.path}: key parameters."{key}": {exc}') from None
         data["name"] = f"{self.campaign.name}-{name}"
         data["description"] = f"campaign {self.campaign.name}, sample {name}: {what}"
         source = str(self.campaign.scenario)
@@ -85,8 +85,10 @@ class Resolver:
             scenario = parse_scenario(data, source, base_dir=self.campaign.scenario.parent)
         except InputError as exc:
             keys = ", ".join(f'"{k}"' for k in params)
-            raise InputError(f"{self.campaign.path}: key parameters.{keys if len(params) == 1 else '(' + keys + ')'}: "
-                             f"{what} is refused by the scenario: {exc}") from None
+            raise InputError(
+                f"{self.campaign.path}: key parameters.{keys if len(params) == 1 else '(' + keys + ')'}: "
+                f"{what} is refused by the scenario: {exc}"
+            ) from None
         resolved = _portable(scenario.resolved)
         return Sample(name, dict(params), resolved, scenario_digest(resolved), source)
 
@@ -104,7 +106,7 @@ class Resolver:
             try:
                 parts = build_parts(scenario)
             except InputError as exc:
-                where = "key scenario" if key == "base" else f"key parameters.\"{key}\" = {_show(params[key])}"
+                where = "key scenario" if key == "base" else f'key parameters."{key}" = {_show(params[key])}'
                 raise InputError(f"{self.campaign.path}: {where}: {exc}") from None
             longest = max(longest, parts.duration)
         return longest
@@ -125,9 +127,14 @@ def design(campaign: Campaign, parameters: tuple[Parameter, ...]) -> list[dict]:
     """The campaign's points as {key: value}: the grid's combinations in order, or n points of the unit
     cube (random, Latin hypercube, scrambled Sobol') mapped through each parameter's inverse CDF."""
     if campaign.method == "grid":
-        return [dict(zip((p.key for p in parameters), combo)) for combo in itertools.product(*(p.values for p in parameters))]
-    return [dict((p.key, p.from_unit(u)) for p, u in zip(parameters, row))
-            for row in unit_points(campaign.method, campaign.samples, len(parameters), campaign.seed)]
+        return [
+            dict(zip((p.key for p in parameters), combo))
+            for combo in itertools.product(*(p.values for p in parameters))
+        ]
+    return [
+        dict((p.key, p.from_unit(u)) for p, u in zip(parameters, row))
+        for row in unit_points(campaign.method, campaign.samples, len(parameters), campaign.seed)
+    ]
 
 
 def unit_points(method: str, n: int, d: int, seed: int):
@@ -169,7 +176,7 @@ def _get(data: dict, key: str):
     """(found, value) of a dotted key with list indices in a resolved scenario."""
     node = data
     for part in key.split("."):
-        name, index = (part[:-1].split("[", 1) if part.endswith("]") else (part, None))
+        name, index = part[:-1].split("[", 1) if part.endswith("]") else (part, None)
         if not isinstance(node, dict) or name not in node:
             return False, None
         node = node[name]

@@ -25,8 +25,10 @@ class CampaignProgress:
         filled = int(round(frac * self.width))
         elapsed = time.monotonic() - self._start
         eta = elapsed / done * (self.total - done) if done else None
-        text = (f"\r{self.label} [{'#' * filled}{'-' * (self.width - filled)}] {done}/{self.total} done, "
-                f"{failed} failed, ETA {format_duration(eta)}")
+        text = (
+            f"\r{self.label} [{'#' * filled}{'-' * (self.width - filled)}] {done}/{self.total} done, "
+            f"{failed} failed, ETA {format_duration(eta)}"
+        )
         self._shown = max(self._shown, len(text))
         self.stream.write(text)
         self.stream.flush()

@@ -17,15 +17,20 @@ PLOTS = {"parameters": "robustness_vs_parameters.png", "map": "map.png", "cdf": 
 
 def failure_definition(failure: str) -> str:
     if failure == "unsafe":
-        return ("a sample fails when its robustness is negative at some plant step (a safety violation), or when it "
-                "ended without a verdict of its own (crashed, hung, stopped early); missing the goal alone is not a "
-                "failure")
-    return ("a sample fails when it is not a safe arrival at the goal, as `taxitest run` judges it (exit 1): a safety "
-            "violation, a missed goal, or a run that crashed, hung or stopped early")
+        return (
+            "a sample fails when its robustness is negative at some plant step (a safety violation), or when it "
+            "ended without a verdict of its own (crashed, hung, stopped early); missing the goal alone is not a "
+            "failure"
+        )
+    return (
+        "a sample fails when it is not a safe arrival at the goal, as `taxitest run` judges it (exit 1): a safety "
+        "violation, a missed goal, or a run that crashed, hung or stopped early"
+    )
 
 
-def write_report(out: Path, plan, records: list, *, shown_dir: str, executor: str = "", ran: int = 0,
-                 wall_s: float | None = None) -> Path:
+def write_report(
+    out: Path, plan, records: list, *, shown_dir: str, executor: str = "", ran: int = 0, wall_s: float | None = None
+) -> Path:
     """DIR/report.md and its plots; records in the plan's order (unfinished samples left out)."""
     campaign = plan.campaign
     keys = plan.keys
@@ -35,12 +40,13 @@ def write_report(out: Path, plan, records: list, *, shown_dir: str, executor: st
     if campaign.description:
         lines += [campaign.description, ""]
     lines += [
-        f"- base scenario: `{campaign.scenario}`" + (f", with {', '.join(f'`{s}`' for s in campaign.fixed)}" if campaign.fixed else ""),
+        f"- base scenario: `{campaign.scenario}`"
+        + (f", with {', '.join(f'`{s}`' for s in campaign.fixed)}" if campaign.fixed else ""),
         f"- design: {_design(campaign, n_planned)}",
         f"- failure: {failure_definition(campaign.failure)}",
         f"- per-sample timeout: {plan.timeout_s:g} s",
-        f"- samples: {len(records)} of {n_planned} finished" + (f"; {ran} run now, {len(records) - ran} from earlier runs "
-                                                                 f"(same resolved scenario)" if records else ""),
+        f"- samples: {len(records)} of {n_planned} finished"
+        + (f"; {ran} run now, {len(records) - ran} from earlier runs (same resolved scenario)" if records else ""),
     ]
     if executor:
         lines.append(f"- executor: {executor}" + (f", {wall_s:.1f} s wall time" if wall_s is not None else ""))
@@ -62,7 +68,12 @@ def write_report(out: Path, plan, records: list, *, shown_dir: str, executor: st
     for p in plan.parameters:
         if not p.discrete:
             continue
-        lines += [f"### Per value of `{p.key}`", "", "| value | samples | failures | p | 95 % interval |", "|---|---|---|---|---|"]
+        lines += [
+            f"### Per value of `{p.key}`",
+            "",
+            "| value | samples | failures | p | 95 % interval |",
+            "|---|---|---|---|---|",
+        ]
         for value in p.values:
             group = [r for r in records if r.params.get(p.key) == value]
             e = clopper_pearson(sum(r.failed for r in group), len(group))
@@ -71,17 +82,28 @@ def write_report(out: Path, plan, records: list, *, shown_dir: str, executor: st
         lines.append("")
 
     ranked = sorted((r for r in records if r.robustness_m is not None), key=lambda r: (r.robustness_m, r.sample))
-    lines += [f"## The {min(LEAST_ROBUST, len(ranked))} least robust samples", "",
-              "Robustness [m]: the least, over every plant step, of w − ‖p − p_ref(t)‖ and ‖p − o_i‖ − Δ_i; "
-              "negative is a violation. Each reruns alone with the command beside it.", "",
-              "| sample | " + " | ".join(f"`{k}`" for k in keys) + " | robustness [m] | status | failed | rerun |",
-              "|---|" + "---|" * len(keys) + "---|---|---|---|"]
+    lines += [
+        f"## The {min(LEAST_ROBUST, len(ranked))} least robust samples",
+        "",
+        "Robustness [m]: the least, over every plant step, of w − ‖p − p_ref(t)‖ and ‖p − o_i‖ − Δ_i; "
+        "negative is a violation. Each reruns alone with the command beside it.",
+        "",
+        "| sample | " + " | ".join(f"`{k}`" for k in keys) + " | robustness [m] | status | failed | rerun |",
+        "|---|" + "---|" * len(keys) + "---|---|---|---|",
+    ]
     for r in ranked[:LEAST_ROBUST]:
-        lines.append(f"| [{r.sample}](runs/{r.sample}/) | " + " | ".join(_show(r.params.get(k)) for k in keys)
-                     + f" | {r.robustness_m:.4g} | {r.status} | {'yes' if r.failed else 'no'} | `{rerun_command(shown_dir, r.sample)}` |")
+        lines.append(
+            f"| [{r.sample}](runs/{r.sample}/) | "
+            + " | ".join(_show(r.params.get(k)) for k in keys)
+            + f" | {r.robustness_m:.4g} | {r.status} | {'yes' if r.failed else 'no'} | "
+            + f"`{rerun_command(shown_dir, r.sample)}` |"
+        )
     if no_verdict:
         lines += ["", "## Samples without a verdict", "", "| sample | status | error |", "|---|---|---|"]
-        lines += [f"| [{r.sample}](runs/{r.sample}/) | {r.status} | {r.error.replace('|', '/')[:200]} |" for r in no_verdict[:50]]
+        lines += [
+            f"| [{r.sample}](runs/{r.sample}/) | {r.status} | {r.error.replace('|', '/')[:200]} |"
+            for r in no_verdict[:50]
+        ]
 
     plots = plot_campaign(out, plan, records)
     lines += ["", "## Plots", ""]
@@ -95,8 +117,9 @@ def write_report(out: Path, plan, records: list, *, shown_dir: str, executor: st
 
 
 def rerun_command(shown_dir: str, sample: str) -> str:
-    folder = f"{shown_dir.rstrip('/')}/runs/{sample}"
-    return f"taxitest run {shlex.quote(folder + '/scenario.toml')} --out {shlex.quote(shown_dir.rstrip('/') + '/rerun/' + sample)}"
+    base = shown_dir.rstrip("/")
+    scenario = shlex.quote(f"{base}/runs/{sample}/scenario.toml")
+    return f"taxitest run {scenario} --out {shlex.quote(f'{base}/rerun/{sample}')}"
 
 
 def plot_campaign(out: Path, plan, records: list) -> dict[str, Path]:
@@ -127,10 +150,21 @@ def _against_parameters(plt, path, plan, done):
         xs, labels = _positions(p, [r.params.get(p.key) for r in done])
         ys = [_clip(r.robustness_m) for r in done]
         failed = [r.failed for r in done]
-        ax.scatter([x for x, f in zip(xs, failed) if not f], [y for y, f in zip(ys, failed) if not f],
-                   s=18, c="tab:blue", label="passed")
-        ax.scatter([x for x, f in zip(xs, failed) if f], [y for y, f in zip(ys, failed) if f],
-                   s=26, c="tab:red", marker="x", label="failed")
+        ax.scatter(
+            [x for x, f in zip(xs, failed) if not f],
+            [y for y, f in zip(ys, failed) if not f],
+            s=18,
+            c="tab:blue",
+            label="passed",
+        )
+        ax.scatter(
+            [x for x, f in zip(xs, failed) if f],
+            [y for y, f in zip(ys, failed) if f],
+            s=26,
+            c="tab:red",
+            marker="x",
+            label="failed",
+        )
         ax.axhline(0.0, color="black", lw=0.8)
         ax.set_yscale("symlog", linthresh=1.0)
         ax.set_xlabel(p.key)
@@ -158,8 +192,11 @@ def _map(plt, path, plan, records, pair):
 
     px, py = (plan.campaign.parameter(k) for k in pair)
     by = plan.campaign.report_map_by or _map_by(plan, pair)
-    groups = [(None, records)] if by is None else [
-        (v, [r for r in records if r.params.get(by) == v]) for v in plan.campaign.parameter(by).values]
+    groups = (
+        [(None, records)]
+        if by is None
+        else [(v, [r for r in records if r.params.get(by) == v]) for v in plan.campaign.parameter(by).values]
+    )
     fig, axes = plt.subplots(1, len(groups), figsize=(5.4 * len(groups), 4.6), squeeze=False)
     cells = px.discrete and py.discrete
     finite = [abs(_clip(r.robustness_m)) for r in records if r.robustness_m is not None]
@@ -170,7 +207,9 @@ def _map(plt, path, plan, records, pair):
         if cells:
             fail = _cell_fraction(group, px, py)
             shown = ax.imshow(fail, origin="lower", cmap="Reds", vmin=0.0, vmax=1.0, aspect="auto")
-            ax.set_xticks(range(len(px.values)), [_show(v) for v in px.values], rotation=45 if len(px.values) > 6 else 0)
+            ax.set_xticks(
+                range(len(px.values)), [_show(v) for v in px.values], rotation=45 if len(px.values) > 6 else 0
+            )
             ax.set_yticks(range(len(py.values)), [_show(v) for v in py.values])
         else:
             xs, xlabels = _positions(px, [r.params.get(px.key) for r in group])
@@ -179,11 +218,26 @@ def _map(plt, path, plan, records, pair):
                 counts, ex, ey = np.histogram2d(xs, ys, bins=8)
                 fails, _, _ = np.histogram2d(xs, ys, bins=[ex, ey], weights=[float(r.failed) for r in group])
                 frac = np.where(counts > 0, fails / np.maximum(counts, 1), np.nan).T
-                ax.imshow(frac, origin="lower", extent=(ex[0], ex[-1], ey[0], ey[-1]), cmap="Greys", vmin=0, vmax=1,
-                          alpha=0.35, aspect="auto")
+                ax.imshow(
+                    frac,
+                    origin="lower",
+                    extent=(ex[0], ex[-1], ey[0], ey[-1]),
+                    cmap="Greys",
+                    vmin=0,
+                    vmax=1,
+                    alpha=0.35,
+                    aspect="auto",
+                )
             done = [(x, y, r) for x, y, r in zip(xs, ys, group) if r.robustness_m is not None]
-            shown = ax.scatter([d[0] for d in done], [d[1] for d in done], c=[_clip(d[2].robustness_m) for d in done],
-                               cmap="RdBu", norm=norm, s=30, edgecolors=["black" if d[2].failed else "none" for d in done])
+            shown = ax.scatter(
+                [d[0] for d in done],
+                [d[1] for d in done],
+                c=[_clip(d[2].robustness_m) for d in done],
+                cmap="RdBu",
+                norm=norm,
+                s=30,
+                edgecolors=["black" if d[2].failed else "none" for d in done],
+            )
             lost = [(x, y) for x, y, r in zip(xs, ys, group) if r.robustness_m is None]
             if lost:
                 ax.scatter(*zip(*lost), marker="x", c="black", label="no verdict")
@@ -195,8 +249,12 @@ def _map(plt, path, plan, records, pair):
         ax.set_xlabel(px.key)
         ax.set_ylabel(py.key)
         ax.set_title(f"{by} = {_show(value)}" if by else plan.campaign.name, fontsize=10)
-    label = ("failure fraction per cell" if cells else
-             "robustness [m] (black edge: failed" + (f"; grey bins: failure fraction)" if len(records) >= BINNED_MAP_MIN else ")"))
+    label = (
+        "failure fraction per cell"
+        if cells
+        else "robustness [m] (black edge: failed"
+        + ("; grey bins: failure fraction)" if len(records) >= BINNED_MAP_MIN else ")")
+    )
     fig.colorbar(shown, ax=list(axes.flat), label=label, shrink=0.9)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
@@ -218,18 +276,27 @@ def _cell_fraction(group, px, py):
 def _cdf(plt, path, plan, done):
     import numpy as np
 
-    by = plan.campaign.report_map_by or next((p.key for p in plan.parameters if p.discrete and len(p.values) <= 6), None)
+    by = plan.campaign.report_map_by or next(
+        (p.key for p in plan.parameters if p.discrete and len(p.values) <= 6), None
+    )
     groups = [("all samples", done)]
     if by is not None:
-        groups += [(f"{by} = {_show(v)}", [r for r in done if r.params.get(by) == v])
-                   for v in plan.campaign.parameter(by).values]
+        groups += [
+            (f"{by} = {_show(v)}", [r for r in done if r.params.get(by) == v])
+            for v in plan.campaign.parameter(by).values
+        ]
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for label, group in groups:
         if not group:
             continue
         values = np.sort([_clip(r.robustness_m) for r in group])
-        ax.step(values, np.arange(1, len(values) + 1) / len(values), where="post", label=f"{label} ({len(values)})",
-                lw=2.0 if label == "all samples" else 1.2)
+        ax.step(
+            values,
+            np.arange(1, len(values) + 1) / len(values),
+            where="post",
+            label=f"{label} ({len(values)})",
+            lw=2.0 if label == "all samples" else 1.2,
+        )
     ax.axvline(0.0, color="black", lw=0.8)
     ax.set_xscale("symlog", linthresh=1.0)
     ax.set_xlabel("robustness [m] (below 0: a violation)")
@@ -281,8 +348,11 @@ def _show(value) -> str:
 def _design(campaign, n: int) -> str:
     if campaign.method == "grid":
         return f"grid of every combination, {n} samples"
-    names = {"random": "independent random draws", "lhs": "Latin hypercube (scipy.stats.qmc)",
-             "sobol": "scrambled Sobol' sequence (scipy.stats.qmc)"}
+    names = {
+        "random": "independent random draws",
+        "lhs": "Latin hypercube (scipy.stats.qmc)",
+        "sobol": "scrambled Sobol' sequence (scipy.stats.qmc)",
+    }
     note = ""
     if campaign.method == "sobol" and n & (n - 1):
         note = f" ({n} is not a power of two, so the sequence's balance properties do not fully hold)"

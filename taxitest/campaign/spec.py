@@ -72,8 +72,10 @@ class Parameter:
             a = norm.cdf(self.low, self.mu, self.sigma) if self.low is not None else 0.0
             b = norm.cdf(self.high, self.mu, self.sigma) if self.high is not None else 1.0
             value = float(norm.ppf(a + u * (b - a), self.mu, self.sigma))
-            value = min(max(value, self.low if self.low is not None else -math.inf),
-                        self.high if self.high is not None else math.inf)
+            value = min(
+                max(value, self.low if self.low is not None else -math.inf),
+                self.high if self.high is not None else math.inf,
+            )
         return self.typed(value)
 
     def typed(self, value):
@@ -84,7 +86,10 @@ class Parameter:
         """The interval a falsifier searches: the bounds, or μ ± 3σ within min/max for a normal."""
         if self.kind == "normal":
             lo, hi = self.mu - 3 * self.sigma, self.mu + 3 * self.sigma
-            return (max(lo, self.low) if self.low is not None else lo, min(hi, self.high) if self.high is not None else hi)
+            return (
+                max(lo, self.low) if self.low is not None else lo,
+                min(hi, self.high) if self.high is not None else hi,
+            )
         return (self.low, self.high)
 
     def extremes(self) -> list:
@@ -131,7 +136,7 @@ def load_campaign(path: str | Path) -> Campaign:
     seed = top.take("seed", int, 0, low=0, high=2**63 - 1)
     fixed = top.take("set", list, [])
     if not all(isinstance(item, str) and "=" in item for item in fixed):
-        top.fail("set", f"expected a list of \"key = value\" strings as for --set, got {fixed!r}")
+        top.fail("set", f'expected a list of "key = value" strings as for --set, got {fixed!r}')
     failure = top.take("failure", str, "verdict", choices=FAILURES)
     timeout_s = top.take("timeout_s", float, None, low=1.0, high=7 * 24 * 3600.0)
     if timeout_s is not None and not math.isfinite(timeout_s):
@@ -139,7 +144,7 @@ def load_campaign(path: str | Path) -> Campaign:
     raw_params = top.take("parameters", dict)
     parameters = tuple(_parameter(key, value, source) for key, value in raw_params.items())
     if not parameters:
-        top.fail("parameters", "no parameters; expected at least one [parameters.\"key\"] table")
+        top.fail("parameters", 'no parameters; expected at least one [parameters."key"] table')
     report = top.table("report")
     report_map = report.take("map", list, None)
     report_map_by = report.take("map_by", str, None)
@@ -149,44 +154,74 @@ def load_campaign(path: str | Path) -> Campaign:
     keys = [p.key for p in parameters]
     if report_map is not None:
         if len(report_map) != 2 or not all(k in keys for k in report_map) or report_map[0] == report_map[1]:
-            raise InputError(f"{source}: key report.map: {report_map!r}; expected two different parameter keys of "
-                             f"this campaign ({', '.join(keys)})")
+            raise InputError(
+                f"{source}: key report.map: {report_map!r}; expected two different parameter keys of "
+                f"this campaign ({', '.join(keys)})"
+            )
         report_map = tuple(report_map)
     if report_map_by is not None and report_map_by not in keys:
-        raise InputError(f"{source}: key report.map_by: {report_map_by!r} is not a parameter of this campaign; "
-                         f"expected one of {', '.join(keys)}")
+        raise InputError(
+            f"{source}: key report.map_by: {report_map_by!r} is not a parameter of this campaign; "
+            f"expected one of {', '.join(keys)}"
+        )
     if method == "grid":
         if samples is not None:
-            top.fail("samples", "a grid runs every combination of its values; expected no samples key "
-                     "(or method = \"random\", \"lhs\" or \"sobol\")")
+            top.fail(
+                "samples",
+                "a grid runs every combination of its values; expected no samples key "
+                '(or method = "random", "lhs" or "sobol")',
+            )
         for p in parameters:
             if p.kind != "values":
-                raise InputError(f"{source}: key parameters.\"{p.key}\": a grid needs values = [...]; "
-                                 f"got {p.kind} (expected values, or a sampling method)")
+                raise InputError(
+                    f'{source}: key parameters."{p.key}": a grid needs values = [...]; '
+                    f"got {p.kind} (expected values, or a sampling method)"
+                )
         count = math.prod(len(p.values) for p in parameters)
         if count > MAX_SAMPLES:
-            raise InputError(f"{source}: key parameters: the grid has {count} combinations; expected at most {MAX_SAMPLES}")
+            raise InputError(
+                f"{source}: key parameters: the grid has {count} combinations; expected at most {MAX_SAMPLES}"
+            )
     else:
         if samples is None:
             top.fail("samples", f"missing; expected the number of samples for method = {method!r}")
         for p in parameters:
             if p.kind == "values":
-                raise InputError(f"{source}: key parameters.\"{p.key}\": values = [...] are grid axes; "
-                                 f"expected choice = [...] with method = {method!r}")
-    return Campaign(name, description, path, scenario, method, samples, seed, tuple(fixed), failure, timeout_s,
-                    parameters, report_map, report_map_by)
+                raise InputError(
+                    f'{source}: key parameters."{p.key}": values = [...] are grid axes; '
+                    f"expected choice = [...] with method = {method!r}"
+                )
+    return Campaign(
+        name,
+        description,
+        path,
+        scenario,
+        method,
+        samples,
+        seed,
+        tuple(fixed),
+        failure,
+        timeout_s,
+        parameters,
+        report_map,
+        report_map_by,
+    )
 
 
 def _parameter(key: str, raw: dict, source: str) -> Parameter:
-    where = f"parameters.\"{key}\""
+    where = f'parameters."{key}"'
     if not _is_key(key):
-        raise InputError(f"{source}: key {where}: not a scenario key; expected dotted names as for --set, "
-                         f"e.g. controller.horizon, disturbance.force[0] or obstacles[0].offset")
+        raise InputError(
+            f"{source}: key {where}: not a scenario key; expected dotted names as for --set, "
+            f"e.g. controller.horizon, disturbance.force[0] or obstacles[0].offset"
+        )
     t = Table(raw, source, where)
     given = [d for d in DISTRIBUTIONS if t.has(d)]
     if len(given) != 1:
-        t.fail(given[1] if len(given) > 1 else "uniform",
-               f"give exactly one of {', '.join(DISTRIBUTIONS)}; got {' and '.join(given) or 'none'}")
+        t.fail(
+            given[1] if len(given) > 1 else "uniform",
+            f"give exactly one of {', '.join(DISTRIBUTIONS)}; got {' and '.join(given) or 'none'}",
+        )
     kind = given[0]
     if kind in ("values", "choice"):
         values = t.take(kind, list)

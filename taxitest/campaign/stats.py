@@ -22,8 +22,10 @@ class Estimate:
     def text(self) -> str:
         if not self.n:
             return "no samples"
-        return (f"{self.p:.3g} ({self.failures}/{self.n}; {100 * self.level:g} % Clopper-Pearson interval "
-                f"[{self.low:.3g}, {self.high:.3g}])")
+        return (
+            f"{self.p:.3g} ({self.failures}/{self.n}; {100 * self.level:g} % Clopper-Pearson interval "
+            f"[{self.low:.3g}, {self.high:.3g}])"
+        )
 
 
 def clopper_pearson(failures: int, n: int, level: float = LEVEL) -> Estimate:

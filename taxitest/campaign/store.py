@@ -16,7 +16,7 @@ import json
 import math
 import os
 import shutil
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from taxitest.campaign.worker import STATUS_BAD_INPUT, STATUS_CRASHED, STATUS_ERROR, STATUS_HUNG, STATUS_LOST
@@ -26,8 +26,17 @@ from taxitest.metrics import is_safe
 RECORD = "sample.json"
 # The run did not end by itself with a verdict of its own: its safety is unknown, so it counts as a failure.
 NO_VERDICT = (STATUS_HUNG, STATUS_CRASHED, STATUS_BAD_INPUT, STATUS_ERROR, STATUS_LOST, "plant_stopped", "interrupted")
-SUMMARY_TAIL = ("status", "failed", "reached_goal", "min_h_ref", "min_h_obs", "violation_s", "robustness_m", "wall_s",
-                "error")
+SUMMARY_TAIL = (
+    "status",
+    "failed",
+    "reached_goal",
+    "min_h_ref",
+    "min_h_obs",
+    "violation_s",
+    "robustness_m",
+    "wall_s",
+    "error",
+)
 
 
 @dataclass
@@ -45,7 +54,6 @@ class SampleRecord:
     robustness_m: float | None  # [m] least safety margin; negative is a violation
     wall_s: float | None  # [s] the sample on its worker, from fork to result
     error: str = ""
-    extra: dict = field(default_factory=dict)
 
     def row(self, keys: list[str]) -> dict:
         out = {"sample": self.sample}
@@ -73,10 +81,19 @@ def make_record(sample, result: dict, failure: str) -> SampleRecord:
     m = result.get("metrics") or {}
     failed, unsafe = judge(result["status"], result.get("metrics"), failure)
     return SampleRecord(
-        sample=sample.name, digest=sample.digest, params=dict(sample.params), status=result["status"], failed=failed,
-        unsafe=unsafe, reached_goal=bool(m.get("reached_goal", False)), min_h_ref=m.get("min_h_ref"),
-        min_h_obs=m.get("min_h_obs"), violation_s=m.get("time_in_violation_s"), robustness_m=m.get("robustness_m"),
-        wall_s=result.get("wall_s"), error=" ".join(str(result.get("error") or "").split()),
+        sample=sample.name,
+        digest=sample.digest,
+        params=dict(sample.params),
+        status=result["status"],
+        failed=failed,
+        unsafe=unsafe,
+        reached_goal=bool(m.get("reached_goal", False)),
+        min_h_ref=m.get("min_h_ref"),
+        min_h_obs=m.get("min_h_obs"),
+        violation_s=m.get("time_in_violation_s"),
+        robustness_m=m.get("robustness_m"),
+        wall_s=result.get("wall_s"),
+        error=" ".join(str(result.get("error") or "").split()),
     )
 
 
@@ -96,8 +113,10 @@ class CampaignFolder:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             fh.close()
-            raise InputError(f"{self.root}: another campaign is writing into this folder; expected a folder of its "
-                             f"own, or wait until it ends") from None
+            raise InputError(
+                f"{self.root}: another campaign is writing into this folder; expected a folder of its "
+                f"own, or wait until it ends"
+            ) from None
         self._lock = fh
         for stale in list(self.runs.glob(".*.partial-*")) + list(self.runs.glob(".*.old-*")):
             shutil.rmtree(stale, ignore_errors=True)  # left by a campaign killed while writing a sample

@@ -28,8 +28,17 @@ class SweepResult:
     report: Path
 
 
-def run_sweep(plan: Plan, out: Path, *, workers: int | None = None, scheduler: str | None = None,
-              plots: bool = False, retry: bool = False, shown_dir: str | None = None, stream=None) -> SweepResult:
+def run_sweep(
+    plan: Plan,
+    out: Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    plots: bool = False,
+    retry: bool = False,
+    shown_dir: str | None = None,
+    stream=None,
+) -> SweepResult:
     """retry: run again the samples recorded without a verdict of their own (crashed, hung, lost)."""
     out = Path(out)
     folder = CampaignFolder(out)
@@ -95,6 +104,7 @@ def _sweep(plan, folder, workers, scheduler, plots, retry, shown_dir, stream) ->
         wall = time.perf_counter() - started
         done = ordered()
         summary = folder.write_summary(done, plan.keys)
-        report = write_report(folder.root, plan, done, shown_dir=shown_dir, executor=described, ran=ran,
-                              wall_s=wall if ran else None)
+        report = write_report(
+            folder.root, plan, done, shown_dir=shown_dir, executor=described, ran=ran, wall_s=wall if ran else None
+        )
     return SweepResult(done, ran, reused, described, wall, summary, report)

@@ -22,9 +22,18 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
-PRELOAD = ("taxitest.experiment", "taxitest.scenario.build", "taxitest.airport", "taxitest.routing",
-           "taxitest.reference", "taxitest.control.mpc_cbf", "taxitest.control.pid_cbf", "taxitest.plants.unicycle",
-           "cvxpy", "clarabel")
+PRELOAD = (
+    "taxitest.experiment",
+    "taxitest.scenario.build",
+    "taxitest.airport",
+    "taxitest.routing",
+    "taxitest.reference",
+    "taxitest.control.mpc_cbf",
+    "taxitest.control.pid_cbf",
+    "taxitest.plants.unicycle",
+    "cvxpy",
+    "clarabel",
+)
 PRELOAD_JSBSIM = ("taxitest.plants.jsbsim_plant", "taxitest.plants.crosswind", "jsbsim")
 PRELOAD_PLOTS = ("taxitest.plotting.run_plots",)
 STATUS_HUNG = "hung"  # no result within the per-sample timeout; killed
@@ -99,7 +108,7 @@ def _forked(job: Job, folder: Path) -> dict:
             data = pickle.dumps(_execute(job, folder))
             view = memoryview(data)
             while view:
-                view = view[os.write(writer, view):]
+                view = view[os.write(writer, view) :]
             code = 0
         finally:
             os._exit(code)
@@ -124,13 +133,19 @@ def _forked(job: Job, folder: Path) -> dict:
             _kill(pid)
         _, status = os.waitpid(pid, 0)
     if timed_out:
-        return {"status": STATUS_HUNG, "error": f"no result within the per-sample timeout of {job.timeout_s:g} s; "
-                "the run was killed", "metrics": None}
+        return {
+            "status": STATUS_HUNG,
+            "error": f"no result within the per-sample timeout of {job.timeout_s:g} s; the run was killed",
+            "metrics": None,
+        }
     try:
         return pickle.loads(b"".join(chunks))
     except Exception:  # noqa: BLE001 - nothing or half a message: the child died
-        return {"status": STATUS_CRASHED, "error": f"the run's process died without a result ({_death(status)})",
-                "metrics": None}
+        return {
+            "status": STATUS_CRASHED,
+            "error": f"the run's process died without a result ({_death(status)})",
+            "metrics": None,
+        }
 
 
 def _become_child(parent: int) -> None:

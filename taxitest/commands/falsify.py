@@ -23,13 +23,25 @@ def add_parser(sub):
     add_campaign_arguments(p)
     p.add_argument("--budget", type=int, required=True, metavar="N", help="evaluations per search")
     p.add_argument("--method", choices=("cmaes", "random"), default="cmaes", help="the optimiser (default cmaes)")
-    p.add_argument("--seeds", default=None, metavar="S[,S...]",
-                   help="seeds to search with, each a search of its own (default: the campaign's seed)")
-    p.add_argument("--popsize", type=int, default=None, metavar="K",
-                   help="points per generation, evaluated in parallel (default: CMA-ES's 4 + 3 ln d)")
+    p.add_argument(
+        "--seeds",
+        default=None,
+        metavar="S[,S...]",
+        help="seeds to search with, each a search of its own (default: the campaign's seed)",
+    )
+    p.add_argument(
+        "--popsize",
+        type=int,
+        default=None,
+        metavar="K",
+        help="points per generation, evaluated in parallel (default: CMA-ES's 4 + 3 ln d)",
+    )
     p.add_argument("--no-baseline", action="store_true", help="skip the random-search comparison")
-    p.add_argument("--no-corners", action="store_true",
-                   help="start CMA-ES from the centre instead of trying the box's 2^d corners first")
+    p.add_argument(
+        "--no-corners",
+        action="store_true",
+        help="start CMA-ES from the centre instead of trying the box's 2^d corners first",
+    )
     p.add_argument("--stop-at-violation", action="store_true", help="stop each search at its first violation")
     p.set_defaults(func=main)
 
@@ -48,19 +60,34 @@ def main(args) -> int:
     campaign = load_campaign(args.campaign)
     out = Path(args.out) if args.out else Path("results") / "falsify" / campaign.name
     searches, best, confirmation = run_falsification(
-        campaign, out, budget=args.budget, method=args.method, seeds=seeds, baseline=not args.no_baseline,
-        popsize=args.popsize, stop_at_violation=args.stop_at_violation, corners=not args.no_corners,
+        campaign,
+        out,
+        budget=args.budget,
+        method=args.method,
+        seeds=seeds,
+        baseline=not args.no_baseline,
+        popsize=args.popsize,
+        stop_at_violation=args.stop_at_violation,
+        corners=not args.no_corners,
         overrides=args.overrides,
-        workers=args.workers, scheduler=args.scheduler, timeout_s=args.timeout, shown_dir=str(out))
+        workers=args.workers,
+        scheduler=args.scheduler,
+        timeout_s=args.timeout,
+        shown_dir=str(out),
+    )
     for s in searches:
         first = s.first_violation
         b = s.best
-        print(f"{campaign.name}: {s.method} seed {s.seed}: {len(s.evaluations)} evaluations, "
-              + (f"first violation at evaluation {first}" if first is not None else "no violation")
-              + (f", least robustness {b.robustness:.4g} m" if b else ""))
+        print(
+            f"{campaign.name}: {s.method} seed {s.seed}: {len(s.evaluations)} evaluations, "
+            + (f"first violation at evaluation {first}" if first is not None else "no violation")
+            + (f", least robustness {b.robustness:.4g} m" if b else "")
+        )
     if best is not None:
-        print(f"  counterexample: {out}/counterexample.toml (robustness {best.robustness:.4g} m; run alone: "
-              f"{confirmation['robustness_m']:.4g} m, {confirmation['status']})")
+        print(
+            f"  counterexample: {out}/counterexample.toml (robustness {best.robustness:.4g} m; run alone: "
+            f"{confirmation['robustness_m']:.4g} m, {confirmation['status']})"
+        )
     print(f"  results in {out}/ (history.csv, convergence.png, report.md, runs/)")
     return EXIT_RUN_FAILED if best is not None and best.robustness < 0 else EXIT_OK
 

@@ -8,8 +8,17 @@ SCENARIOS = REPO / "scenarios"
 SHORT_ROUTE = 'route.to = "HS 05/23 A#24"'
 
 
-def campaign_text(scenario: str, parameters: str, *, method: str = "random", samples: int | None = 10,
-                  seed: int = 1, extra: str = "", fixed=(SHORT_ROUTE,), name: str = "test") -> str:
+def campaign_text(
+    scenario: str,
+    parameters: str,
+    *,
+    method: str = "random",
+    samples: int | None = 10,
+    seed: int = 1,
+    extra: str = "",
+    fixed=(SHORT_ROUTE,),
+    name: str = "test",
+) -> str:
     lines = [f'name = "{name}"', f'scenario = "{SCENARIOS / scenario}"', f'method = "{method}"', f"seed = {seed}"]
     if samples is not None:
         lines.append(f"samples = {samples}")

@@ -1,4 +1,5 @@
-"""Designs (grid, random, LHS, Sobol'), the distributions' inverse CDFs and Clopper-Pearson intervals, by known answers."""
+"""Designs (grid, random, LHS, Sobol'), the distributions' inverse CDFs and Clopper-Pearson intervals, by known
+answers."""
 
 import math
 
@@ -57,12 +58,15 @@ def test_sobol_and_random_are_reproducible_and_random_keeps_its_first_points():
     assert np.bincount((pts[:, 0] >= 0.5) * 2 + (pts[:, 1] >= 0.5)).tolist() == [16, 16, 16, 16]
 
 
-@pytest.mark.parametrize("k, n, low, high", [
-    (0, 10, 0.0, 1 - 0.025 ** (1 / 10)),  # closed form at k = 0
-    (10, 10, 0.025 ** (1 / 10), 1.0),  # and at k = n
-    (3, 10, 0.06673951, 0.65245285),  # tabulated
-    (1, 2, 0.01257912, 0.98742088),
-])
+@pytest.mark.parametrize(
+    "k, n, low, high",
+    [
+        (0, 10, 0.0, 1 - 0.025 ** (1 / 10)),  # closed form at k = 0
+        (10, 10, 0.025 ** (1 / 10), 1.0),  # and at k = n
+        (3, 10, 0.06673951, 0.65245285),  # tabulated
+        (1, 2, 0.01257912, 0.98742088),
+    ],
+)
 def test_clopper_pearson_known_answers(k, n, low, high):
     e = clopper_pearson(k, n)
     assert e.p == k / n

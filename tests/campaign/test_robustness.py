@@ -26,8 +26,14 @@ class Line:
 
 
 def test_corridor_and_obstacle_margins_known_answers():
-    monitor = SafetyMonitor(Line(), (Obstacle("o", (10.0, 4.0), safe_distance=2.0),
-                                     Obstacle("m", (0.0, -20.0), velocity=(1.0, 0.0), safe_distance=5.0)), w=8.0)
+    monitor = SafetyMonitor(
+        Line(),
+        (
+            Obstacle("o", (10.0, 4.0), safe_distance=2.0),
+            Obstacle("m", (0.0, -20.0), velocity=(1.0, 0.0), safe_distance=5.0),
+        ),
+        w=8.0,
+    )
     t = np.array([0.0, 10.0, 20.0])
     p = np.array([[0.0, 3.0], [10.0, 1.0], [20.0, -9.0]])
     _, _, ref = monitor.evaluate(t, p)
@@ -58,10 +64,10 @@ def test_metrics_take_the_least_and_count_a_corrupt_cell_as_a_violation():
 def test_a_run_logs_the_least_margin_of_each_hold(tmp_path):
     """Without obstacles the least margin is w − √(w² − 2 min h_ref) exactly, and it is the minimum of the
     per-hold column, which is at most the margin of each logged control step."""
+    from campaign_helpers import SCENARIOS, SHORT_ROUTE
+
     from taxitest.experiment import run_scenario
     from taxitest.scenario import load_scenario
-
-    from campaign_helpers import SCENARIOS, SHORT_ROUTE
 
     scenario = load_scenario(SCENARIOS / "klaf_mpc_crosswind_no_observer.toml", [SHORT_ROUTE])
     result = run_scenario(scenario, tmp_path / "run", progress=False, plots=False)

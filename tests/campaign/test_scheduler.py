@@ -8,15 +8,15 @@ import sys
 import time
 
 import pytest
+from campaign_helpers import SCENARIOS, campaign_text
 
 from taxitest.cli import main
 
-from campaign_helpers import SCENARIOS, campaign_text
-
 pytestmark = pytest.mark.slow
 
-GRID = ('[parameters."disturbance.force[0]"]\nvalues = [-4.0, -1.0]\n'
-        '[parameters."controller.horizon"]\nvalues = [8, 20]\n')
+GRID = (
+    '[parameters."disturbance.force[0]"]\nvalues = [-4.0, -1.0]\n[parameters."controller.horizon"]\nvalues = [8, 20]\n'
+)
 
 
 def _rows(path, drop=("wall_s",)):
@@ -29,9 +29,24 @@ def scheduler(tmp_path):
     """A dask scheduler and a dask worker with two worker processes, all on 127.0.0.1."""
     address_file = tmp_path / "scheduler.json"
     common = ["--no-dashboard"]
-    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                               "--port", "0", "--scheduler-file", str(address_file), *common],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--scheduler-file",
+                str(address_file),
+                *common,
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     try:
         deadline = time.monotonic() + 60
         while not address_file.exists() or not address_file.read_text().strip():
@@ -39,9 +54,25 @@ def scheduler(tmp_path):
             time.sleep(0.2)
         address = json.loads(address_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "2",
-                                       "--nthreads", "1", "--host", "127.0.0.1", *common],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "distributed.cli.dask_worker",
+                    address,
+                    "--nworkers",
+                    "2",
+                    "--nthreads",
+                    "1",
+                    "--host",
+                    "127.0.0.1",
+                    *common,
+                ],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
         from distributed import Client
 
         with Client(address, timeout="30s") as client:
@@ -80,8 +111,22 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
         port = s.getsockname()[1]
     campaign = tmp_path / "grid.toml"
     campaign.write_text(campaign_text("klaf_mpc_crosswind.toml", GRID, method="grid", samples=None))
-    result = subprocess.run([sys.executable, "-m", "taxitest", "sweep", str(campaign), "--out", str(tmp_path / "o"),
-                             "--scheduler", f"tcp://127.0.0.1:{port}"], capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "taxitest",
+            "sweep",
+            str(campaign),
+            "--out",
+            str(tmp_path / "o"),
+            "--scheduler",
+            f"tcp://127.0.0.1:{port}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "cannot connect" in lines[0] and f"127.0.0.1:{port}" in lines[0], result.stderr
@@ -99,8 +144,9 @@ def test_batch_on_two_workers_gives_the_same_table(tmp_path):
     serial, parallel = (_rows(tmp_path / d / "summary.csv", timing) for d in ("serial", "parallel"))
     assert serial == parallel and [r["scenario"] for r in parallel] == ["klaf_mpc_none", "klaf_mpc_crosswind"]
     for name in ("klaf_mpc_none", "klaf_mpc_crosswind"):
-        assert (tmp_path / "parallel" / name / "log.csv").read_bytes() == (tmp_path / "serial" / name / "log.csv").read_bytes() \
-            or _same_log_but_timing(tmp_path, name)
+        assert (tmp_path / "parallel" / name / "log.csv").read_bytes() == (
+            tmp_path / "serial" / name / "log.csv"
+        ).read_bytes() or _same_log_but_timing(tmp_path, name)
 
 
 def _same_log_but_timing(tmp_path, name):

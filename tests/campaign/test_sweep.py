@@ -8,16 +8,16 @@ import subprocess
 import sys
 
 import pytest
+from campaign_helpers import campaign_text
 
 from taxitest.campaign.stats import clopper_pearson
 from taxitest.cli import main
 
-from campaign_helpers import campaign_text
-
 pytestmark = pytest.mark.slow
 
-PARAMETERS = ('[parameters."disturbance.force[0]"]\nuniform = [-5.0, 0.0]\n'
-              '[parameters."controller.horizon"]\nuniform = [5, 30]\n')
+PARAMETERS = (
+    '[parameters."disturbance.force[0]"]\nuniform = [-5.0, 0.0]\n[parameters."controller.horizon"]\nuniform = [5, 30]\n'
+)
 
 
 def _summary(path):
@@ -43,8 +43,18 @@ def test_summary_has_a_row_per_sample_with_the_issues_columns(swept):
     _, out, code = swept
     rows = _summary(out / "summary.csv")
     assert len(rows) == 10
-    for column in ("sample", "disturbance.force[0]", "controller.horizon", "status", "reached_goal", "min_h_ref",
-                   "min_h_obs", "violation_s", "robustness_m", "wall_s"):
+    for column in (
+        "sample",
+        "disturbance.force[0]",
+        "controller.horizon",
+        "status",
+        "reached_goal",
+        "min_h_ref",
+        "min_h_obs",
+        "violation_s",
+        "robustness_m",
+        "wall_s",
+    ):
         assert column in rows[0], column
     failed = [r for r in rows if r["failed"] == "True"]
     assert failed and len(failed) < 10, "the campaign should hold failing and safe samples"
@@ -79,8 +89,21 @@ def test_a_failing_and_a_safe_sample_rerun_alone_give_the_same_result(swept, tmp
     safe = next(r for r in rows if r["failed"] == "False")
     for row, code in ((failing, 1), (safe, 0)):
         rerun = tmp_path / row["sample"]
-        result = subprocess.run([sys.executable, "-m", "taxitest", "run", str(out / "runs" / row["sample"] / "scenario.toml"),
-                                 "--out", str(rerun), "--no-plots"], capture_output=True, text=True, timeout=600)
+        result = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "taxitest",
+                "run",
+                str(out / "runs" / row["sample"] / "scenario.toml"),
+                "--out",
+                str(rerun),
+                "--no-plots",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert result.returncode == code, result.stderr
         metrics = json.loads((rerun / "metrics.json").read_text())
         assert metrics["min_h_ref"] == float(row["min_h_ref"])
@@ -114,7 +137,9 @@ def test_an_interrupted_campaign_resumes_where_it_stopped(swept, capsys):
     assert all(after[p] == t for p, t in kept.items())
     again = {r["sample"]: r for r in _summary(out / "summary.csv")}
     for name in ("0002", "0007"):
-        assert {k: v for k, v in again[name].items() if k != "wall_s"} == {k: v for k, v in rows[name].items() if k != "wall_s"}
+        assert {k: v for k, v in again[name].items() if k != "wall_s"} == {
+            k: v for k, v in rows[name].items() if k != "wall_s"
+        }
 
 
 def test_a_changed_sample_runs_again(swept, tmp_path, capsys):
@@ -143,9 +168,13 @@ def test_a_reshaped_campaign_reuses_samples_with_the_same_scenario(swept, tmp_pa
     shutil.copytree(out, copy)
     rows = _summary(copy / "summary.csv")
     values = [(float(r["disturbance.force[0]"]), int(r["controller.horizon"])) for r in rows[:3]]
-    grid = campaign_text("klaf_mpc_crosswind.toml",
-                         f'[parameters."disturbance.force[0]"]\nvalues = [{values[2][0]!r}, {values[0][0]!r}]\n'
-                         f'[parameters."controller.horizon"]\nvalues = [{values[2][1]}]\n', method="grid", samples=None)
+    grid = campaign_text(
+        "klaf_mpc_crosswind.toml",
+        f'[parameters."disturbance.force[0]"]\nvalues = [{values[2][0]!r}, {values[0][0]!r}]\n'
+        f'[parameters."controller.horizon"]\nvalues = [{values[2][1]}]\n',
+        method="grid",
+        samples=None,
+    )
     path = tmp_path / "grid.toml"
     path.write_text(grid)
     main(["sweep", str(path), "--out", str(copy), "--workers", "1"])

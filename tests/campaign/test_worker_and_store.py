@@ -71,17 +71,40 @@ def test_an_exception_outside_the_loop_is_an_error_with_its_traceback(monkeypatc
     assert b"Traceback" in result["files"]["error.txt"]
 
 
-@pytest.mark.parametrize("status, metrics, failure, expected", [
-    ("reached_goal", {"control_steps": 9, "robustness_m": 0.5, "reached_goal": True, "min_h_ref": 3.0}, "verdict", (False, False)),
-    ("timeout", {"control_steps": 9, "robustness_m": 0.5, "reached_goal": False, "min_h_ref": 3.0}, "verdict", (True, False)),
-    ("timeout", {"control_steps": 9, "robustness_m": 0.5, "reached_goal": False, "min_h_ref": 3.0}, "unsafe", (False, False)),
-    ("reached_goal", {"control_steps": 9, "robustness_m": -0.1, "reached_goal": True, "min_h_ref": -1.0}, "unsafe", (True, True)),
-    ("reached_goal", {"control_steps": 9, "robustness_m": None, "reached_goal": True}, "verdict", (True, True)),
-    ("reached_goal", {"control_steps": 0, "robustness_m": None, "reached_goal": True}, "unsafe", (True, True)),
-    ("plant_stopped", {"control_steps": 9, "robustness_m": 2.0, "reached_goal": False}, "unsafe", (True, False)),
-    ("crashed", None, "unsafe", (True, True)),
-    ("hung", None, "verdict", (True, True)),
-])
+@pytest.mark.parametrize(
+    "status, metrics, failure, expected",
+    [
+        (
+            "reached_goal",
+            {"control_steps": 9, "robustness_m": 0.5, "reached_goal": True, "min_h_ref": 3.0},
+            "verdict",
+            (False, False),
+        ),
+        (
+            "timeout",
+            {"control_steps": 9, "robustness_m": 0.5, "reached_goal": False, "min_h_ref": 3.0},
+            "verdict",
+            (True, False),
+        ),
+        (
+            "timeout",
+            {"control_steps": 9, "robustness_m": 0.5, "reached_goal": False, "min_h_ref": 3.0},
+            "unsafe",
+            (False, False),
+        ),
+        (
+            "reached_goal",
+            {"control_steps": 9, "robustness_m": -0.1, "reached_goal": True, "min_h_ref": -1.0},
+            "unsafe",
+            (True, True),
+        ),
+        ("reached_goal", {"control_steps": 9, "robustness_m": None, "reached_goal": True}, "verdict", (True, True)),
+        ("reached_goal", {"control_steps": 0, "robustness_m": None, "reached_goal": True}, "unsafe", (True, True)),
+        ("plant_stopped", {"control_steps": 9, "robustness_m": 2.0, "reached_goal": False}, "unsafe", (True, False)),
+        ("crashed", None, "unsafe", (True, True)),
+        ("hung", None, "verdict", (True, True)),
+    ],
+)
 def test_judge_never_makes_an_unknown_run_look_safe(status, metrics, failure, expected):
     assert judge(status, metrics, failure) == expected
 
@@ -104,8 +127,13 @@ def test_a_sample_folder_is_replaced_whole(tmp_path):
 
     folder = CampaignFolder(tmp_path)
     sample = Sample("0001", {"k": 1.0}, {}, "abc", "s.toml")
-    result = {"status": "reached_goal", "metrics": {"control_steps": 3, "robustness_m": 1.0, "reached_goal": True},
-              "files": {"log.csv": b"old", "stale.png": b"x"}, "error": "", "wall_s": 1.0}
+    result = {
+        "status": "reached_goal",
+        "metrics": {"control_steps": 3, "robustness_m": 1.0, "reached_goal": True},
+        "files": {"log.csv": b"old", "stale.png": b"x"},
+        "error": "",
+        "wall_s": 1.0,
+    }
     folder.write(sample, result, "verdict")
     result["files"] = {"log.csv": b"new"}
     rec = folder.write(sample, result, "verdict")
@@ -125,8 +153,17 @@ def test_a_finished_sample_is_judged_by_the_campaign_that_uses_it(tmp_path):
     folder = CampaignFolder(tmp_path)
     sample = Sample("0001", {}, {}, "abc", "s.toml")
     metrics = {"control_steps": 3, "robustness_m": 1.0, "reached_goal": False, "min_h_ref": 5.0}
-    folder.write(sample, {"status": "timeout", "metrics": metrics, "files": {"metrics.json": json.dumps(metrics).encode()},
-                          "error": "", "wall_s": 1.0}, "verdict")
+    folder.write(
+        sample,
+        {
+            "status": "timeout",
+            "metrics": metrics,
+            "files": {"metrics.json": json.dumps(metrics).encode()},
+            "error": "",
+            "wall_s": 1.0,
+        },
+        "verdict",
+    )
     assert folder.finished(sample).failed
     assert not folder.rejudge(folder.finished(sample), "unsafe").failed
     assert not folder.finished(sample).failed  # and its record says so from now on
