@@ -168,6 +168,7 @@ class CampaignFolder:
             partial = self.runs / f".{sample.name}.partial-{os.getpid()}"
             shutil.rmtree(partial, ignore_errors=True)
             shutil.copytree(self.runs / found.sample, partial)
+            _rename_run(partial, sample.data)
             rec = SampleRecord(**{**asdict(found), "sample": sample.name, "params": dict(sample.params)})
             (partial / RECORD).write_text(json.dumps(asdict(rec), indent=1) + "\n")
             staged.append((sample.name, partial, rec))
@@ -208,6 +209,24 @@ class CampaignFolder:
                 writer.writerow(rec.row(keys))
         partial.replace(path)
         return path
+
+
+def _rename_run(folder: Path, data: dict) -> None:
+    """A copied run folder takes the name and description of the sample it now belongs to (the scenario's
+    physics, and so its hash, are the same)."""
+    import tomllib
+
+    from taxitest.scenario.toml_writer import dumps
+
+    scenario, metrics = folder / "scenario.toml", folder / "metrics.json"
+    if scenario.is_file():
+        resolved = tomllib.loads(scenario.read_text())
+        resolved.update(name=data.get("name", resolved.get("name")), description=data.get("description", ""))
+        scenario.write_text(dumps(resolved))
+    if metrics.is_file():
+        values = json.loads(metrics.read_text())
+        values["scenario"] = data.get("name", values.get("scenario"))
+        metrics.write_text(json.dumps(values, indent=2, default=float) + "\n")
 
 
 def read_summary(path: Path) -> list[dict]:

@@ -184,3 +184,8 @@ def test_a_reshaped_campaign_reuses_samples_with_the_same_scenario(swept, tmp_pa
     assert again[0]["robustness_m"] == rows[2]["robustness_m"] and again[0]["sample"] == "0000"
     record = json.loads((copy / "runs" / "0000" / "sample.json").read_text())
     assert record["sample"] == "0000" and record["params"]["controller.horizon"] == values[2][1]
+    import tomllib
+
+    scenario = tomllib.loads((copy / "runs" / "0000" / "scenario.toml").read_text())
+    assert scenario["name"] == "test-0000" and "sample 0000" in scenario["description"]
+    assert json.loads((copy / "runs" / "0000" / "metrics.json").read_text())["scenario"] == "test-0000"
