@@ -29,6 +29,7 @@ from taxitest.errors import InputError
 METHODS = ("cmaes", "random")
 SIGMA0 = 0.3  # CMA-ES initial step in the unit box
 MAX_CORNER_DIMENSION = 6  # above this the 2^d corners are too many to try first
+NON_FINITE = "non_finite"  # a run's status when a state or barrier value was not finite: a violation
 PENALTY = 1e6  # [m] objective of an evaluation without a robustness (crashed, hung): worse than any real run
 
 
@@ -42,10 +43,13 @@ class Evaluation:
 
     @property
     def robustness(self) -> float | None:
-        return self.record.robustness_m
+        """[m]; −inf when a state or barrier value was not finite (metrics.json cannot hold −inf); None when
+        the run ended without a verdict (crashed, hung)."""
+        return robustness_of(self.record.status, self.record.robustness_m)
 
     @property
     def violation(self) -> bool:
+        """Robustness below zero, or a state or barrier value that was not finite (itself a violation)."""
         return self.robustness is not None and self.robustness < 0
 
 
@@ -225,7 +229,8 @@ class _Evaluator:
         for s in samples:
             self.done += 1
             rec = records[s.name]
-            self.violations += rec.robustness_m is not None and rec.robustness_m < 0
+            r = robustness_of(rec.status, rec.robustness_m)
+            self.violations += r is not None and r < 0
         self.bar.update(self.done, self.violations)
         return [records[s.name] for s in samples]
 
@@ -233,8 +238,12 @@ class _Evaluator:
         self.bar.close()
 
 
+def robustness_of(status: str, robustness_m: float | None) -> float | None:
+    return -math.inf if status == NON_FINITE else robustness_m
+
+
 def _objective(rec: SampleRecord) -> float:
-    r = rec.robustness_m
+    r = robustness_of(rec.status, rec.robustness_m)
     if r is None or math.isnan(r):
         return PENALTY
     return min(max(r, -PENALTY), PENALTY)
@@ -331,7 +340,12 @@ def _confirm(out: Path, path: Path) -> dict:
     from taxitest.scenario import load_scenario
 
     result = run_scenario(load_scenario(path), out / "counterexample", progress=False, plots=False)
-    return {"robustness_m": result.metrics.get("robustness_m"), "ok": result.ok, "status": result.outcome.status}
+    status = result.outcome.status
+    return {
+        "robustness_m": robustness_of(status, result.metrics.get("robustness_m")),
+        "ok": result.ok,
+        "status": status,
+    }
 
 
 def _write_history(path: Path, searches: list[Search], keys: list[str]) -> None:
@@ -490,9 +504,10 @@ def _write_report(out, campaign, space, searches, budget, best, confirmation, sh
         ]
         if confirmation is not None:
             again = confirmation["robustness_m"]
+            shown = "n/a" if again is None else f"{again:.6g}"
             lines += [
                 "",
-                f"Run alone here: robustness {again:.6g} m, status {confirmation['status']}, "
+                f"Run alone here: robustness {shown} m, status {confirmation['status']}, "
                 f"exit {'0' if confirmation['ok'] else '1'}"
                 + (
                     " (the same result)" if again == best.robustness else f" (in the campaign: {best.robustness:.6g} m)"

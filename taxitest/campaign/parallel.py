@@ -48,13 +48,19 @@ class ParallelRun:
         return "FAILED: " + "; ".join(why)
 
 
-def run_scenarios(loaded: list[tuple[str, object, str]], out: Path, workers: int, plots: bool | None,
-                  timeout_s: float = 7 * 24 * 3600.0) -> Iterator[tuple[object, ParallelRun | InputError]]:
+def run_scenarios(
+    loaded: list[tuple[str, object, str]],
+    out: Path,
+    workers: int,
+    plots: bool | None,
+    timeout_s: float = 7 * 24 * 3600.0,
+) -> Iterator[tuple[object, ParallelRun | InputError]]:
     """loaded: (path, Scenario, folder name) with distinct folders. Yields (scenario, result or InputError)."""
     if not loaded:
         return
-    jobs = [Job(folder, s.resolved, str(path), timeout_s, s.plots if plots is None else plots)
-            for path, s, folder in loaded]
+    jobs = [
+        Job(folder, s.resolved, str(path), timeout_s, s.plots if plots is None else plots) for path, s, folder in loaded
+    ]
     by_folder = {folder: s for _, s, folder in loaded}
     order = [folder for _, _, folder in loaded]
     ready: dict[str, object] = {}
@@ -79,6 +85,13 @@ def _store(folder: Path, result: dict):
     metrics = result.get("metrics") or {}
     stopped = float(metrics.get("stopped_at_s") or 0.0)
     if result.get("metrics") is None:  # crashed, hung or lost: no metrics of its own
-        metrics = {"status": result["status"], "reason": result["error"], "reached_goal": False, "control_steps": 0,
-                   "min_h_ref": None, "min_h_obs": None, "time_in_violation_s": 0.0}
+        metrics = {
+            "status": result["status"],
+            "reason": result["error"],
+            "reached_goal": False,
+            "control_steps": 0,
+            "min_h_ref": None,
+            "min_h_obs": None,
+            "time_in_violation_s": 0.0,
+        }
     return ParallelRun(folder, Ended(result["status"], stopped, result.get("error", "")), metrics)

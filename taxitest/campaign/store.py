@@ -25,7 +25,16 @@ from taxitest.metrics import is_safe
 
 RECORD = "sample.json"
 # The run did not end by itself with a verdict of its own: its safety is unknown, so it counts as a failure.
-NO_VERDICT = (STATUS_HUNG, STATUS_CRASHED, STATUS_BAD_INPUT, STATUS_ERROR, STATUS_LOST, "plant_stopped", "interrupted")
+NO_VERDICT = (
+    STATUS_HUNG,
+    STATUS_CRASHED,
+    STATUS_BAD_INPUT,
+    STATUS_ERROR,
+    STATUS_LOST,
+    "plant_stopped",
+    "interrupted",
+    "io_error",
+)
 SUMMARY_TAIL = (
     "status",
     "failed",

@@ -86,7 +86,7 @@ def main(args) -> int:
     if best is not None:
         print(
             f"  counterexample: {out}/counterexample.toml (robustness {best.robustness:.4g} m; run alone: "
-            f"{confirmation['robustness_m']:.4g} m, {confirmation['status']})"
+            f"{_m(confirmation['robustness_m'])} m, {confirmation['status']})"
         )
     print(f"  results in {out}/ (history.csv, convergence.png, report.md, runs/)")
     return EXIT_RUN_FAILED if best is not None and best.robustness < 0 else EXIT_OK
@@ -102,3 +102,7 @@ def _seeds(text: str | None):
     if not seeds or len(seeds) > 100 or any(s < 0 or s > 2**31 for s in seeds):
         raise InputError(f"--seeds {text!r}: expected 1 to 100 seeds from 0 to 2^31")
     return seeds
+
+
+def _m(value) -> str:
+    return "n/a" if value is None else f"{value:.4g}"

@@ -83,7 +83,10 @@ def test_bad_campaign_files_are_one_line_naming_the_key(write_campaign, text, wo
         ('[parameters."obstacles[0].offset"]\nuniform = [1.0, 2.0]\n', ["obstacles[0]"]),
         ('[parameters."disturbance.force[2]"]\nuniform = [1.0, 2.0]\n', ["force[2]"]),
         # values outside the scenario's own ranges: the ends of a range, every choice
-        ('[parameters."controller.horizon"]\nuniform = [5, 500]\n', ["controller.horizon", "500", "≤ 200"]),
+        (
+            '[parameters."controller.horizon"]\nuniform = [5, 500]\n',
+            ["controller.horizon", "500", "out of range", "200"],
+        ),
         ('[parameters."controller.observer_gain"]\nchoice = [0.0, 1.5]\n', ["controller.observer_gain", "1.5"]),
         ('[parameters."controller.type"]\nchoice = ["mpc", "pid_cbf"]\n', ["controller.type", "'mpc'"]),
         ('[parameters."controller.type"]\nuniform = [0.0, 1.0]\n', ["controller.type", "choice"]),

@@ -54,10 +54,12 @@ def test_not_a_number_is_a_violation():
 
 def test_metrics_take_the_least_and_count_a_corrupt_cell_as_a_violation():
     log = {"t": [0.0, 0.1, 0.2], "robustness_min_hold": [3.0, 0.5, 2.0]}
-    assert compute_metrics(log, {"status": "timeout"}, 0.1)["robustness_m"] == 0.5
+    assert compute_metrics(log, {"status": "timeout"}, 0.1, obstacles=0)["robustness_m"] == 0.5
     log["robustness_min_hold"][2] = math.nan
-    assert compute_metrics(log, {"status": "timeout"}, 0.1)["robustness_m"] == -math.inf
-    assert compute_metrics({"t": [0.0]}, {}, 0.1)["robustness_m"] is None  # a log written before the column
+    assert compute_metrics(log, {"status": "timeout"}, 0.1, obstacles=0)["robustness_m"] == -math.inf
+    assert (
+        compute_metrics({"t": [0.0]}, {}, 0.1, obstacles=0)["robustness_m"] is None
+    )  # a log written before the column
 
 
 @pytest.mark.slow

@@ -13,6 +13,9 @@ import taxitest.campaign.worker as worker
 from taxitest.campaign.store import CampaignFolder, judge
 from taxitest.errors import InputError
 
+# what a real run's metrics.json holds besides the values each case sets
+OK_RUN = {"obstacles": 0, "nonfinite_barrier_steps": 0, "time_in_violation_s": 0.0}
+
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="samples run in a fork on POSIX only")
 
 
@@ -76,31 +79,46 @@ def test_an_exception_outside_the_loop_is_an_error_with_its_traceback(monkeypatc
     [
         (
             "reached_goal",
-            {"control_steps": 9, "robustness_m": 0.5, "reached_goal": True, "min_h_ref": 3.0},
+            {**OK_RUN, "control_steps": 9, "robustness_m": 0.5, "reached_goal": True, "min_h_ref": 3.0},
             "verdict",
             (False, False),
         ),
         (
             "timeout",
-            {"control_steps": 9, "robustness_m": 0.5, "reached_goal": False, "min_h_ref": 3.0},
+            {**OK_RUN, "control_steps": 9, "robustness_m": 0.5, "reached_goal": False, "min_h_ref": 3.0},
             "verdict",
             (True, False),
         ),
         (
             "timeout",
-            {"control_steps": 9, "robustness_m": 0.5, "reached_goal": False, "min_h_ref": 3.0},
+            {**OK_RUN, "control_steps": 9, "robustness_m": 0.5, "reached_goal": False, "min_h_ref": 3.0},
             "unsafe",
             (False, False),
         ),
         (
             "reached_goal",
-            {"control_steps": 9, "robustness_m": -0.1, "reached_goal": True, "min_h_ref": -1.0},
+            {**OK_RUN, "control_steps": 9, "robustness_m": -0.1, "reached_goal": True, "min_h_ref": -1.0},
             "unsafe",
             (True, True),
         ),
-        ("reached_goal", {"control_steps": 9, "robustness_m": None, "reached_goal": True}, "verdict", (True, True)),
-        ("reached_goal", {"control_steps": 0, "robustness_m": None, "reached_goal": True}, "unsafe", (True, True)),
-        ("plant_stopped", {"control_steps": 9, "robustness_m": 2.0, "reached_goal": False}, "unsafe", (True, False)),
+        (
+            "reached_goal",
+            {**OK_RUN, "control_steps": 9, "robustness_m": None, "reached_goal": True},
+            "verdict",
+            (True, True),
+        ),
+        (
+            "reached_goal",
+            {**OK_RUN, "control_steps": 0, "robustness_m": None, "reached_goal": True},
+            "unsafe",
+            (True, True),
+        ),
+        (
+            "plant_stopped",
+            {**OK_RUN, "control_steps": 9, "robustness_m": 2.0, "reached_goal": False, "min_h_ref": 3.0},
+            "unsafe",
+            (True, False),
+        ),
         ("crashed", None, "unsafe", (True, True)),
         ("hung", None, "verdict", (True, True)),
     ],
@@ -129,7 +147,7 @@ def test_a_sample_folder_is_replaced_whole(tmp_path):
     sample = Sample("0001", {"k": 1.0}, {}, "abc", "s.toml")
     result = {
         "status": "reached_goal",
-        "metrics": {"control_steps": 3, "robustness_m": 1.0, "reached_goal": True},
+        "metrics": {**OK_RUN, "control_steps": 3, "robustness_m": 1.0, "reached_goal": True, "min_h_ref": 3.0},
         "files": {"log.csv": b"old", "stale.png": b"x"},
         "error": "",
         "wall_s": 1.0,
@@ -152,7 +170,7 @@ def test_a_finished_sample_is_judged_by_the_campaign_that_uses_it(tmp_path):
 
     folder = CampaignFolder(tmp_path)
     sample = Sample("0001", {}, {}, "abc", "s.toml")
-    metrics = {"control_steps": 3, "robustness_m": 1.0, "reached_goal": False, "min_h_ref": 5.0}
+    metrics = {**OK_RUN, "control_steps": 3, "robustness_m": 1.0, "reached_goal": False, "min_h_ref": 5.0}
     folder.write(
         sample,
         {
