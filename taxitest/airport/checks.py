@@ -115,6 +115,13 @@ def check_airport(airport, label: str) -> None:
         problem = width_problem(rw.width_m)
         if problem:
             fail(f"{where}: {problem}")
+        idents = [e.ident.strip().upper() for e in rw.ends]
+        if not all(idents):
+            fail(f"{where}: an end has no ident; expected its designator (e.g. 10, 28L)")
+        if idents[0].lstrip("0") == idents[1].lstrip("0"):  # 05 and 5 name one end (Airport.runway_end)
+            fail(f"{where}: both ends are called {rw.ends[0].ident!r}; expected two ends (e.g. 10 and 28)")
+        if rw.ends[0].node is not None and rw.ends[0].node == rw.ends[1].node:
+            fail(f"{where}: both ends are node {rw.ends[0].node!r}; expected a node of its own for each end")
         ends = airport.runway_xy(rw)
         for end, p in zip(rw.ends, ends):
             if not (finite(end.lat) and finite(end.lon) and -90 <= end.lat <= 90 and -180 <= end.lon <= 180):

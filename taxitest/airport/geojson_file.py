@@ -1,8 +1,9 @@
 """The project's own airport file: a GeoJSON FeatureCollection that GIS tools open as it is.
 
-Nodes are Points, edges LineStrings from node a to node b, runways LineStrings between their two
-ends; each feature's properties say which ("feature": "node" | "edge" | "runway") and carry the
-model's fields. The top-level member "airport" holds the metadata and the provenance lines.
+Nodes are Points, edges LineStrings from node a to node b (exactly those two positions: an edge is
+straight between its nodes, so a line that bends or ends elsewhere is refused, never redrawn), runways
+LineStrings between their two ends; each feature's properties say which ("feature": "node" | "edge" |
+"runway") and carry the model's fields. The top-level member "airport" holds the metadata and the provenance lines.
 Coordinates are [lon, lat] in degrees (GeoJSON order). One feature per line, so diffs stay readable.
 """
 
@@ -244,18 +245,43 @@ def airport_from_geojson(doc, label: str) -> Airport:
                 check.fail(where, f"node id {node.id!r} is used twice")
             airport.nodes[node.id] = node
         elif what == "edge":
-            pending_edges.append((where, _read_edge(check, props, where)))
+            pending_edges.append((where, _read_edge(check, props, where), _read_edge_line(check, geometry, where)))
         elif what == "runway":
             airport.runways.append(_read_runway(check, props, geometry, where))
         else:
             check.fail(where, "properties.feature must be 'node', 'edge' or 'runway'")
-    for where, edge in pending_edges:
+    for where, edge, _ in pending_edges:
         for end in (edge.a, edge.b):
             if end not in airport.nodes:
                 check.fail(where, f"edge end {end!r} is not the id of a node feature")
         airport.edges.append(edge)
     check_airport(airport, label)
+    for where, edge, line in pending_edges:  # after the checks: the reference point makes a frame now
+        _check_edge_line(check, airport, edge, line, where)
     return airport
+
+
+EDGE_END_TOLERANCE_M = 1.0  # an edge's line ends this close to its nodes [m] (the writer puts them exactly there)
+
+
+def _read_edge_line(check: _Checker, geometry: dict, where: str) -> list[tuple[float, float]]:
+    """The (lat, lon) [deg] of an edge's two line positions, each checked like a node's."""
+    coordinates = geometry.get("coordinates")
+    if geometry.get("type") != "LineString" or not isinstance(coordinates, list) or len(coordinates) < 2:
+        check.fail(where, "geometry must be a LineString from node a to node b")
+    if len(coordinates) != 2:
+        check.fail(where, f"the LineString has {len(coordinates)} positions; an edge is straight between its two "
+                          "nodes, so expected 2 (split a bent taxiway at a node)")
+    return [check.position(c, where) for c in coordinates]
+
+
+def _check_edge_line(check: _Checker, airport: Airport, edge: Edge, line, where: str) -> None:
+    for (lat, lon), node, which in zip(line, (edge.a, edge.b), ("starts", "ends")):
+        x, y = airport.frame.to_local(lat, lon)
+        gap = float(math.hypot(x - airport.xy(node)[0], y - airport.xy(node)[1]))
+        if not gap <= EDGE_END_TOLERANCE_M:
+            check.fail(where, f"the LineString {which} {gap:.0f} m from its node {node!r}; expected it at the "
+                              f"node (within {EDGE_END_TOLERANCE_M:g} m): move the node or the line")
 
 
 def _read_node(check: _Checker, props: dict, geometry: dict, where: str) -> Node:

@@ -34,6 +34,7 @@ def add_parser(subparsers) -> None:
 def limits(args) -> tuple[float, float, str]:
     """(turn radius [m], max turn [deg], label) from --aircraft or --turn-radius/--max-turn."""
     from taxitest.aircraft import load_aircraft
+    from taxitest.scenario.schema import MAX_TURN_RANGE_DEG, TURN_RADIUS_RANGE_M
 
     manual = args.turn_radius is not None or args.max_turn is not None
     if manual and args.aircraft:
@@ -43,11 +44,13 @@ def limits(args) -> tuple[float, float, str]:
             raise InputError(
                 "--turn-radius and --max-turn go together; give both (e.g. --turn-radius 12 --max-turn 120)"
             )
-        if not args.turn_radius > 0 or not 0 <= args.max_turn < 180:
-            raise InputError(
-                f"--turn-radius {args.turn_radius:g} --max-turn {args.max_turn:g}: "
-                "expected a radius > 0 m and 0 ≤ turn < 180°"
-            )
+        (r_low, r_high), (t_low, t_high) = TURN_RADIUS_RANGE_M, MAX_TURN_RANGE_DEG
+        if not r_low <= args.turn_radius <= r_high:  # NaN fails too
+            raise InputError(f"--turn-radius {args.turn_radius:g}: expected a radius from {r_low:g} to {r_high:g} m "
+                             "(as route.turn_radius)")
+        if not t_low <= args.max_turn <= t_high:
+            raise InputError(f"--max-turn {args.max_turn:g}: expected a turn from {t_low:g} to {t_high:g}° "
+                             "(as route.max_turn_deg)")
         return args.turn_radius, args.max_turn, f"q = {args.turn_radius:g} m, max turn {args.max_turn:g}°"
     aircraft = load_aircraft(args.aircraft or "c172p")
     r = aircraft.routing

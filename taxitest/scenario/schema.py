@@ -41,6 +41,8 @@ MAX_GOAL_TOLERANCE_M = 25.0  # [m] a goal is a point on a taxiway, not a region 
 MAX_OBSTACLE_SPEED = 100.0  # [m/s] ground vehicles and aircraft rolling; a take-off is about 80 m/s
 MAX_NAME_CHARS = 200
 MAX_PATH_CHARS = 4_096
+TURN_RADIUS_RANGE_M = (0.5, 1000.0)  # [m] route.turn_radius, and `plan --turn-radius`
+MAX_TURN_RANGE_DEG = (0.0, 179.0)  # [deg] route.max_turn_deg, and `plan --max-turn`
 MAX_SET_CHARS = 100_000  # one --set KEY=VALUE (a list of obstacles fits)
 
 
@@ -267,8 +269,8 @@ def _route(t: Table) -> RouteSpec:
         nodes=nodes,
         line=line,
         speed=t.take("speed", float, 3.0, low=0.1, high=30.0),
-        turn_radius=t.take("turn_radius", float, None, low=0.5, high=1000.0),
-        max_turn_deg=t.take("max_turn_deg", float, None, low=0.0, high=179.0),
+        turn_radius=t.take("turn_radius", float, None, low=TURN_RADIUS_RANGE_M[0], high=TURN_RADIUS_RANGE_M[1]),
+        max_turn_deg=t.take("max_turn_deg", float, None, low=MAX_TURN_RANGE_DEG[0], high=MAX_TURN_RANGE_DEG[1]),
         max_lateral_accel=t.take("max_lateral_accel", float, None, low=0.01, high=20.0),
         decel=t.take("decel", float, None, low=0.01, high=20.0),
         stop_at_end=t.take("stop_at_end", bool, False),

@@ -25,15 +25,11 @@ SEED = int(os.environ.get("TAXITEST_FUZZ_SEED", "20240"))
 STRICT = os.environ.get("TAXITEST_FUZZ_STRICT") == "1"
 CI_CASES = {"scenario": 200, "cli": 60, "airport_file": 60, "short_run": 10}
 
-# Findings in the airport reader and the plan command (the airportdata branch's), still open after it
-# landed. They are printed, not failed; TAXITEST_FUZZ_STRICT=1 fails them too.
-AIRPORTDATA_OPEN = [  # (the mutant's label, the problem seen, what it is)
-    (r"KLAF\.geojson via .*: features\[\d+\]\.geometry\.coordinates\[\d+\]\[\d+\] = ", r"exit 0 on nonsense",
-     "an edge's LineString coordinates are not read (the edge runs between its nodes): NaN or 1e300 there passes"),
-    (r"KLAF\.geojson via .*: runway_zero$", r"exit 0 on nonsense", "a runway whose two ends have one ident passes"),
-    (r"^plan .*--turn-radius (inf|1e300) ", r"exit 2 with|exit 0 on nonsense",
-     "plan --turn-radius accepts infinity and 1e300 (numpy overflow warnings on stderr)"),
-]
+# Findings in the airport reader and the plan command (the airportdata branch's) that are still open.
+# They are printed, not failed; TAXITEST_FUZZ_STRICT=1 fails them too. None is open now: an edge's
+# LineString coordinates, a runway whose two ends have one ident and `plan --turn-radius inf/1e300`
+# are refused (tests/airport/test_airport_attacks.py).
+AIRPORTDATA_OPEN: list[tuple[str, str, str]] = []  # (the mutant's label, the problem seen, what it is)
 
 
 def _open_finding(label: str, problem: str) -> str | None:
