@@ -158,7 +158,8 @@ def check_depth(value: Any, source: str, limit: int = MAX_NESTING):
 class Origin:
     """Where the keys of a table came from: a file, and the --set overrides applied over it.
 
-    A key's errors name the --set flag that gave it (or one of its parents), else the file."""
+    A key's errors name the --set flag that gave it (or one of its parents, or a part of it: a
+    `route.line[1][0]` flag answers for a route.line that is too short), else the file."""
 
     file: str
     overrides: tuple[tuple[str, str], ...] = ()  # (dotted key, the whole KEY=VALUE text)
@@ -169,6 +170,9 @@ class Origin:
     def of(self, key: str) -> str:
         for set_key, text in reversed(self.overrides):
             if key == set_key or key.startswith((set_key + ".", set_key + "[")):
+                return f"--set {text}"
+        for set_key, text in reversed(self.overrides):
+            if key and set_key.startswith((key + ".", key + "[")):
                 return f"--set {text}"
         return self.file
 

@@ -21,6 +21,7 @@ step at each wheel's position (main-gear midpoint + the wheel's offset along and
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -54,8 +55,20 @@ class SurfaceRegion:
             return dataclasses.replace(self, center=local(self.center), geodetic=False)
         return dataclasses.replace(self, polygon=tuple(local(p) for p in self.polygon), geodetic=False)
 
+    @functools.cached_property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max) [m]: a point outside them is outside the region."""
+        if self.center is not None:
+            cx, cy = self.center
+            return cx - self.radius, cy - self.radius, cx + self.radius, cy + self.radius
+        xs, ys = [p[0] for p in self.polygon], [p[1] for p in self.polygon]
+        return min(xs), min(ys), max(xs), max(ys)
+
     def contains(self, x: float, y: float) -> bool:
         """Whether the point (x, y) [m] lies in the region (its boundary included for a disc)."""
+        x_min, y_min, x_max, y_max = self.bounds
+        if not (x_min <= x <= x_max and y_min <= y <= y_max):
+            return False
         if self.center is not None:
             return math.hypot(x - self.center[0], y - self.center[1]) <= self.radius
         inside = False

@@ -8,6 +8,7 @@ name the scenario file and the dotted key.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -233,34 +234,29 @@ def build_plant(parts: RunParts):
     s = parts.scenario
     d = s.disturbance
     model = parts.aircraft.model
+    _check_plant_keys(s)
     if s.plant.kind == "unicycle":
         from taxitest.plants.unicycle import UnicyclePlant
 
-        if d.wind_model != "none":
-            raise InputError(
-                f"{s.source}: key disturbance.wind_model: {d.wind_model!r} needs plant.type = \"jsbsim\"; "
-                f"the unicycle plant takes disturbance.force only"
-            )
-        _check_jsbsim_only(s)
         return _towed(parts, UnicyclePlant(model, dt=1.0 / s.plant.rate_hz, disturbance=np.array(d.force),
                                            actuation=s.actuation))
     from taxitest.plants.crosswind import WindSpec
     from taxitest.plants.jsbsim_plant import JsbsimPlant
 
+    if any(d.force):
+        if d.wind_model != "none":
+            raise InputError(
+                f"{s.where('disturbance.force')}: key disturbance.force: give either a constant force or "
+                f"wind_model = {d.wind_model!r}, not both (the JSBSim plant has one external force)"
+            )
+        # The model's disturbance force carried over as the same acceleration on the real aircraft.
+        wind = WindSpec("constant_force", accel_xy=tuple(f / model.mass for f in d.force))
+    else:
+        wind = WindSpec(d.wind_model, speed=d.wind_speed, from_deg=d.wind_from_deg)
+    surface = _surface_in_frame(s, parts.airport)
     try:
-        if any(d.force):
-            if d.wind_model != "none":
-                raise InputError(
-                    f"key disturbance.force: give either a constant force or wind_model = {d.wind_model!r}, not both "
-                    f"(the JSBSim plant has one external force)"
-                )
-            # The model's disturbance force carried over as the same acceleration on the real aircraft.
-            wind = WindSpec("constant_force", accel_xy=tuple(f / model.mass for f in d.force))
-        else:
-            wind = WindSpec(d.wind_model, speed=d.wind_speed, from_deg=d.wind_from_deg)
         plant = JsbsimPlant(parts.aircraft, parts.airport.frame, parts.airport.elevation_m, wind=wind,
-                            dt=1.0 / s.plant.rate_hz, surface=s.surface.in_frame(parts.airport.frame),
-                            loading=s.loading, actuation=s.actuation)
+                            dt=1.0 / s.plant.rate_hz, surface=surface, loading=s.loading, actuation=s.actuation)
     except InputError as exc:
         raise InputError(f"{s.source}: {exc}") from None
     return _towed(parts, plant)
@@ -275,14 +271,58 @@ def _towed(parts: RunParts, plant):
     return TowedPlant(plant, parts.pushback)
 
 
-def _check_jsbsim_only(s: Scenario) -> None:
-    """The unicycle has no tyres or mass distribution: a wet runway or a payload there is refused, not ignored."""
-    if not s.surface.is_dry_default:
-        raise InputError(f"{s.source}: key surface: a runway surface other than dry needs plant.type = \"jsbsim\"; "
-                         f"the unicycle plant has no tyres")
-    if not s.loading.is_default:
-        raise InputError(f"{s.source}: key loading: loading needs plant.type = \"jsbsim\"; the unicycle plant is "
-                         f"the controller's own model")
+# Keys that act on one plant only: given for the other, they would silently not apply.
+JSBSIM_ONLY_ACTUATION = ("throttle_rate", "brake_rate", "steer_rate_deg_s")
+UNICYCLE_ONLY_ACTUATION = ("force_rate", "torque_rate")
+
+
+def _check_plant_keys(s: Scenario) -> None:
+    """Refuse, not ignore, what the scenario's plant does not have: tyres and a mass distribution on the
+    unicycle (a surface, a loading, a wind model), the other plant's actuator rate limits."""
+    def refuse(key: str, what: str):
+        raise InputError(f"{s.where(key)}: key {key}: {what}")
+
+    a = s.actuation
+    if s.plant.kind == "unicycle":
+        if s.disturbance.wind_model != "none":
+            refuse("disturbance.wind_model", f"{s.disturbance.wind_model!r} needs plant.type = \"jsbsim\"; the "
+                                             "unicycle plant takes disturbance.force only")
+        surface = s.resolved.get("surface", {})
+        if not s.surface.is_dry_default:
+            key = next((f"surface.{k}" for k, dry in (("friction_factor", None), ("condition", "dry"),
+                                                      ("rolling_factor", 1.0), ("regions", []))
+                        if k in surface and surface[k] != dry), "surface")
+            refuse(key, "a runway surface other than dry needs plant.type = \"jsbsim\"; the unicycle plant has no "
+                        "tyres")
+        if not s.loading.is_default:
+            key = "loading.payload_kg" if s.loading.payload_kg else "loading.fuel_fraction"
+            refuse(key, "loading needs plant.type = \"jsbsim\"; the unicycle plant is the controller's own model")
+        limited, other, plant = JSBSIM_ONLY_ACTUATION, UNICYCLE_ONLY_ACTUATION, "jsbsim"
+    else:
+        limited, other, plant = UNICYCLE_ONLY_ACTUATION, JSBSIM_ONLY_ACTUATION, "unicycle"
+    for name in limited:
+        if not math.isinf(getattr(a, name)):
+            refuse(f"actuation.{name}", f"limits an actuator of plant.type = \"{plant}\"; this plant's rate limits "
+                                        f"are {', '.join(other)}")
+
+
+def _surface_in_frame(s: Scenario, airport):
+    """The surface with its lat/lon regions in local metres, each within LOCAL_EXTENT_M of the airport."""
+    surface = s.surface.in_frame(airport.frame)
+    for i, (given, region) in enumerate(zip(s.surface.regions, surface.regions)):
+        if not given.geodetic:
+            continue
+        shape = "center_latlon" if given.center is not None else "polygon_latlon"
+        points = [region.center] if region.center is not None else list(region.polygon)
+        for j, (x, y) in enumerate(points):
+            if not (abs(x) <= LOCAL_EXTENT_M and abs(y) <= LOCAL_EXTENT_M):  # NaN fails too
+                key = f"surface.regions[{i}].{shape}[{j}]"
+                latlon = (given.center if given.center is not None else given.polygon[j])
+                raise InputError(
+                    f"{s.where(key)}: key {key}: {list(latlon)} is {math.hypot(x, y) / 1000:.4g} km from "
+                    f"{airport.icao}; expected a position within {LOCAL_EXTENT_M / 1000:g} km of the airport"
+                )
+    return surface
 
 
 def build_sensing(parts: RunParts, plant):
@@ -298,7 +338,8 @@ def build_sensing(parts: RunParts, plant):
                       ("yaw_rate_rate_hz", spec.yaw_rate_rate_hz), ("speed_rate_hz", spec.speed_rate_hz)):
         if rate > s.plant.rate_hz * (1.0 + 1e-9):
             raise InputError(
-                f"{s.source}: key sensors.{key}: {rate:g} Hz is faster than the plant ({s.plant.rate_hz:g} Hz); "
+                f"{s.where('sensors.' + key)}: key sensors.{key}: {rate:g} Hz is faster than the plant "
+                f"({s.plant.rate_hz:g} Hz); "
                 f"expected at most plant.rate_hz (sensors sample plant states)"
             )
     perception = Perception(spec, parts.aircraft.model, plant.dt, s.seed, command_delay_s=s.actuation.delay_s)

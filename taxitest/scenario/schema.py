@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -177,7 +178,7 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
     sensing = {
         "sensors": sensing_tables.parse_sensors(top.table("sensors")),
         "actuation": sensing_tables.parse_actuation(top.table("actuation")),
-        "surface": sensing_tables.parse_surface(top.table("surface")),
+        "surface": sensing_tables.parse_surface(top.table("surface"), LOCAL_EXTENT_M),
         "loading": sensing_tables.parse_loading(top.table("loading")),
     }
     out = top.table("output")
@@ -190,6 +191,13 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
         raise InputError(
             f"{origin.of('plant.rate_hz')}: key plant.rate_hz: {plant.rate_hz} Hz is not a whole multiple of "
             f"controller.rate_hz {controller.rate_hz} Hz; expected e.g. {controller.rate_hz * max(1, round(ratio))}"
+        )
+    delay = sensing["actuation"].delay_s
+    if delay and round(delay * plant.rate_hz) == 0:  # the plants and the EKF round the delay to whole steps
+        raise InputError(
+            f"{origin.of('actuation.delay_s')}: key actuation.delay_s: {delay:g} s rounds to no delay: the delay "
+            f"line moves in plant steps ({1000.0 / plant.rate_hz:.3g} ms at {plant.rate_hz:g} Hz); expected 0 or at "
+            "least one plant step"
         )
     if duration:
         check_run_length(origin, duration, controller.rate_hz, "duration")
@@ -488,28 +496,48 @@ def _apply_override(data: dict, item: str, source: str) -> tuple[str, str]:
         if "not valid TOML" not in str(exc):
             raise
         value = text
-    node = data
+    node, path = data, ""
     for depth, part in enumerate(parts):
         last = depth == len(parts) - 1
-        if part.endswith("]") and "[" in part:
-            name, index = part[:-1].split("[", 1)
-            seq = node.get(name)
-            if not isinstance(seq, list) or not index.isdigit() or int(index) >= len(seq):
-                raise InputError(f"{flag}: {source} has no {name}[{index}]")
+        match = _INDEXED.fullmatch(part)
+        name = match.group(1) if match else part
+        path = f"{path}.{name}" if path else name
+        if not match or not match.group(2):
             if last:
-                seq[int(index)] = value
+                node[part] = value
                 break
-            node = seq[int(index)]
+            node = node.setdefault(part, {})
             if not isinstance(node, dict):
-                raise InputError(f"{flag}: {name}[{index}] is not a table in {source}")
+                raise InputError(f"{flag}: {path} is {_kind_of(node)} in {source}, not a table")
             continue
+        seq = node.get(name)
+        if seq is None:
+            raise InputError(f"{flag}: {source} has no {path}")
+        indices = [int(i) for i in re.findall(r"\[(\d+)\]", match.group(2))]
+        for k, index in enumerate(indices):
+            if not isinstance(seq, list):
+                raise InputError(f"{flag}: {path} is {_kind_of(seq)} in {source}, not a list")
+            if index >= len(seq):
+                count = f"has {len(seq)} items (indices 0 to {len(seq) - 1})" if seq else "is an empty list"
+                raise InputError(f"{flag}: {path} {count} in {source}")
+            if k < len(indices) - 1:
+                seq, path = seq[index], f"{path}[{index}]"
+        path = f"{path}[{indices[-1]}]"
         if last:
-            node[part] = value
+            seq[indices[-1]] = value
             break
-        node = node.setdefault(part, {})
+        node = seq[indices[-1]]
         if not isinstance(node, dict):
-            raise InputError(f"{flag}: {part} is not a table in {source}")
+            raise InputError(f"{flag}: {path} is {_kind_of(node)} in {source}, not a table")
     return key, item
+
+
+_INDEXED = re.compile(r"([^\[\]]+)((?:\[\d+\])*)")  # a key with its indices: q_diag[5], center[0][1]
+
+
+def _kind_of(value) -> str:
+    return {bool: "a boolean", int: "a number", float: "a number", str: "a string", list: "a list",
+            dict: "a table"}.get(type(value), type(value).__name__)
 
 
 def _fail_flag(flag: str, message: str):

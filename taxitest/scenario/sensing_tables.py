@@ -16,11 +16,14 @@ from taxitest.actuation import ActuationSpec
 from taxitest.plants.loading import LoadingSpec
 from taxitest.plants.surface import CONDITIONS, SurfaceRegion, SurfaceSpec, region_polygon_area
 from taxitest.sensors import SensorSpec
-from taxitest.toml_input import Table
+from taxitest.toml_input import Table, check_number
 
 SENSOR_TYPES = ("perfect", "noisy")
 ESTIMATORS = ("ekf", "none")
 MAX_RATE_HZ = 2000.0
+MAX_REGIONS = 50  # surface regions (each is tested at each wheel, each plant step)
+MAX_VERTICES = 200  # of one region's polygon
+MAX_REGION_NAME_CHARS = 200
 
 
 def _num(t: Table, name: str, default, low: float, high: float):
@@ -125,21 +128,27 @@ def actuation_resolved(a: ActuationSpec) -> dict:
     }
 
 
-def _points(t: Table, name: str, low: float, high: float):
+def _points(t: Table, name: str, latlon: bool, extent_m: float):
+    """A list of [a, b] pairs, each number checked where it stands (key name[i][j]): [lat, lon] in degrees, or
+    [x, y] local metres within extent_m of the airport's reference point."""
     value = t.take(name, list, None)
     if value is None:
         return None
-    ok = len(value) >= 1 and all(
-        isinstance(p, list)
-        and len(p) == 2
-        and all(
-            isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) and low <= c <= high for c in p
-        )
-        for p in value
-    )
-    if not ok:
-        t.fail(name, f"expected a list of [a, b] pairs of finite numbers within {low:g} to {high:g}, got {value!r}")
-    return tuple((float(a), float(b)) for a, b in value)
+    if not value:
+        t.fail(name, "is empty; expected a list of [a, b] pairs")
+    if len(value) > MAX_VERTICES:
+        t.fail(name, f"{len(value)} vertices are too many; expected at most {MAX_VERTICES}")
+    pair = "[lat, lon] in degrees" if latlon else "[x, y] in local metres"
+    bounds = ((-90.0, 90.0), (-180.0, 180.0)) if latlon else ((-extent_m, extent_m),) * 2
+    points = []
+    for i, p in enumerate(value):
+        if not isinstance(p, list) or len(p) != 2:
+            t.fail(f"{name}[{i}]", f"expected a pair {pair}, got {p!r:.60}")
+        points.append(tuple(
+            check_number(c, lambda m, i=i, j=j: t.fail(f"{name}[{i}][{j}]", m), low=low, high=high)
+            for j, (c, (low, high)) in enumerate(zip(p, bounds))
+        ))
+    return tuple(points)
 
 
 def _factor(t: Table):
@@ -151,22 +160,26 @@ def _factor(t: Table):
     return condition, factor
 
 
-def parse_surface(t: Table) -> SurfaceSpec:
-    """Regions given in lat/lon keep them (geodetic=True) until the build converts them with the airport's frame."""
+def parse_surface(t: Table, extent_m: float) -> SurfaceSpec:
+    """Regions given in lat/lon keep them (geodetic=True) until the build converts them with the airport's frame
+    (and checks that they lie within extent_m [m] of it); local ones must lie within extent_m here."""
     condition, factor = _factor(t)
     rolling = _num(t, "rolling_factor", 1.0, 0.1, 10.0)
     regions = []
-    for i, item in enumerate(t.take("regions", list, [])):
+    items = t.take("regions", list, [])
+    if len(items) > MAX_REGIONS:  # every region is looked at for every wheel at every plant step
+        t.fail("regions", f"{len(items)} regions are too many; expected at most {MAX_REGIONS}")
+    for i, item in enumerate(items):
         r = Table(item, t.source, f"{t.key('regions')}[{i}]")
-        name = r.take("name", str, f"region{i + 1}")
+        name = r.take("name", str, f"region{i + 1}", max_chars=MAX_REGION_NAME_CHARS)
         rc, rf = _factor(r)
         if rc is None and rf is None:
             r.fail("condition", "a region needs its own condition or friction_factor")
         region_factor = CONDITIONS[rc] if rf is None else rf
-        center = _points(r, "center", -1e5, 1e5)
-        center_ll = _points(r, "center_latlon", -180.0, 180.0)
-        polygon = _points(r, "polygon", -1e5, 1e5)
-        polygon_ll = _points(r, "polygon_latlon", -180.0, 180.0)
+        center = _points(r, "center", False, extent_m)
+        center_ll = _points(r, "center_latlon", True, extent_m)
+        polygon = _points(r, "polygon", False, extent_m)
+        polygon_ll = _points(r, "polygon_latlon", True, extent_m)
         shapes = [k for k, v in (("center", center), ("center_latlon", center_ll), ("polygon", polygon),
                                  ("polygon_latlon", polygon_ll)) if v is not None]
         if len(shapes) != 1:
@@ -224,7 +237,8 @@ def parse_loading(t: Table) -> LoadingSpec:
         fuel_fraction=_num(t, "fuel_fraction", None, 0.0, 1.0),
     )
     if spec.payload_kg == 0.0 and (spec.payload_forward_m or spec.payload_right_m):
-        t.fail("payload_forward_m", "a payload position needs a payload_kg > 0")
+        t.fail("payload_forward_m" if spec.payload_forward_m else "payload_right_m",
+               "a payload position needs a payload_kg > 0")
     t.finish()
     return spec
 
