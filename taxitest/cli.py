@@ -12,17 +12,13 @@ Exit codes (the README lists them too):
 from __future__ import annotations
 
 import argparse
-import errno
 import importlib
 import os
 import sys
 import warnings
 
-from taxitest.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED, InputError, InputWarning, RunFault
+from taxitest.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED, FAULT_ERRNOS, InputError, InputWarning, RunFault
 from taxitest.interrupts import terminate_like_interrupt
-
-# OS errors that are faults of the machine, not of what the user typed
-FAULT_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG, errno.ENOMEM}
 
 # Sub-command modules under taxitest.commands, each with add_parser(subparsers) that sets func.
 COMMANDS = ("airport", "plan", "run", "batch", "compare", "mismatch", "calibrate", "serve", "hil_client", "sweep",

@@ -6,9 +6,14 @@ Ctrl-C or SIGTERM) or a fault outside the run; 2 bad input (a file, key, value o
 naming it).
 """
 
+import errno
+
 EXIT_OK = 0
 EXIT_RUN_FAILED = 1
 EXIT_BAD_INPUT = 2
+
+# OS errors that are faults of the machine (a full disk, a quota, a failing device), not of what the user typed
+FAULT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG, errno.ENOMEM})
 
 
 class InputError(Exception):

@@ -124,14 +124,20 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
             outcome = _finish(outcome, recorder, plant, bar)
             metrics = _metrics(scenario, parts, recorder, outcome, controller.dt)
             what = f"the run ended as {outcome.status}"
+            folder.release_reserve()  # room for the verdict when the log has filled the disk
             _write(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n", what)
             if outcome.traceback:
                 _write(out / "error.txt", outcome.traceback, what)
             if recorder.rows_written:
                 _write(out / "columns.csv", columns_text(list(recorder.columns()), parts.aircraft.input_units), what)
+        result = RunResult(out, outcome, metrics, parts)
         if (scenario.plots if plots is None else plots) and recorder.rows_written and outcome.status != "interrupted":
-            _plot(out, recorder.columns(), parts, scenario, metrics)
-    return RunResult(out, outcome, metrics, parts)
+            try:
+                _plot(out, recorder.columns(), parts, scenario, metrics)
+            except KeyboardInterrupt as exc:
+                exc.result = result  # the run is complete: a batch keeps its row
+                raise
+    return result
 
 
 def _finish(outcome: Outcome, recorder: CsvRecorder, plant, bar) -> Outcome:

@@ -2,9 +2,11 @@
 
 A run claims its folder with an exclusive lock (flock on .taxitest.lock inside it) for as long as it
 writes there; a second run into the same folder fails at once with one line (exit 2) instead of
-overwriting the first one's log. The operating system drops the lock when the process ends, however
-it ends (kill -9 included), so a stale lock never blocks a later run. The lock file stays behind; it
-is empty but for the pid of the last run.
+overwriting the first one's log. The run also sets aside RESERVE_BYTES of disk (.taxitest.reserve)
+and frees them just before it writes its verdict: when the log fills the disk, metrics.json still fits.
+The operating system drops the lock when the process ends, however it ends (kill -9 included), so a
+stale lock never blocks a later run. The lock file stays behind; it is empty but for the pid of the
+last run (a run killed outright also leaves its reserve, which the next run takes over).
 
 Default folders come from the scenario's `name`, made safe as a single path component under results/:
 a name cannot point anywhere else ("/", "../x" and absolute names included).
@@ -17,9 +19,11 @@ import os
 import re
 from pathlib import Path
 
-from taxitest.errors import InputError
+from taxitest.errors import FAULT_ERRNOS, InputError, RunFault
 
 LOCK_NAME = ".taxitest.lock"
+RESERVE_NAME = ".taxitest.reserve"
+RESERVE_BYTES = 16 * 1024  # room for metrics.json and error.txt on a disk the log has filled
 RESULTS_ROOT = Path("results")
 MAX_FOLDER_NAME = 100  # characters (all ASCII) of a folder made from a name
 # What an earlier run may have left in a folder; removed when a run claims it, so that nothing of an
@@ -52,6 +56,8 @@ class ResultsFolder:
             fd = os.open(self.path / LOCK_NAME, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
         except OSError as exc:
             where = exc.filename or self.path
+            if exc.errno in FAULT_ERRNOS:
+                raise RunFault(f"{where}: cannot make the results folder: {exc.strerror}") from None
             raise InputError(f"{where}: cannot use as a results folder: {exc.strerror}; expected a folder "
                              f"this user may write (--out)") from None
         try:
@@ -70,7 +76,33 @@ class ResultsFolder:
         except OSError:
             pass  # the pid is for the message only
         self._fd = fd
+        try:
+            self._set_aside()
+        except BaseException:
+            self.__exit__()
+            raise
         return self
+
+    def _set_aside(self):
+        """Write the reserve: RESERVE_BYTES that release_reserve() gives back to the verdict."""
+        reserve = self.path / RESERVE_NAME
+        try:
+            fd = os.open(reserve, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0), 0o644)
+            try:
+                data = bytes(RESERVE_BYTES)
+                done = 0
+                while done < len(data):
+                    done += os.write(fd, data[done:])
+            finally:
+                os.close(fd)
+        except OSError as exc:
+            reserve.unlink(missing_ok=True)
+            raise RunFault(f"{reserve}: cannot set aside {RESERVE_BYTES // 1024} KiB for the run's metrics: "
+                           f"{exc.strerror}") from None
+
+    def release_reserve(self):
+        """Free the reserve (just before the verdict is written)."""
+        (self.path / RESERVE_NAME).unlink(missing_ok=True)
 
     def clear(self, names=RUN_FILES):
         """Remove what an earlier run left (only the files a run writes; nothing else in the folder)."""
@@ -79,6 +111,10 @@ class ResultsFolder:
 
     def __exit__(self, *exc):
         if self._fd is not None:
+            try:
+                self.release_reserve()
+            except OSError:
+                pass  # a folder gone from under the run
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None

@@ -4,7 +4,8 @@ and write a summary table (summary.csv and summary.md) of their metrics.
 Bad input in one scenario is reported with its file and the batch goes on; a failed run says why in
 one line; the exit code is the worst of the runs (2 bad input, 1 a failed or unsafe run, 0 all reached
 their goal safely). Ctrl-C or SIGTERM stops the batch after the run it interrupts (that run keeps its
-log and metrics) and writes the summary of the runs so far; exit 1. The batch holds the lock on its
+log and metrics), wherever it arrives (building, running, plotting), and writes the summary of the runs
+so far; exit 1. A batch removes an earlier batch's summary from its folder first. The batch holds the lock on its
 --out folder, and each run on its own out/<name>/ (taxitest.results_folder).
 """
 
@@ -14,7 +15,7 @@ import csv
 import sys
 from pathlib import Path
 
-from taxitest.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, InputError
+from taxitest.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, InputError, RunFault
 
 SUMMARY_KEYS = (
     "scenario", "plant", "controller", "aircraft", "status", "reached_goal", "safe", "time_to_goal_s",
@@ -38,15 +39,18 @@ def add_parser(sub):
     p.set_defaults(func=main)
 
 
+SUMMARY_FILES = ("summary.csv", "summary.md")
+
+
 def main(args) -> int:
     from taxitest.results_folder import ResultsFolder
 
     with ResultsFolder(Path(args.out)) as folder:
+        folder.clear(SUMMARY_FILES)  # an earlier batch's summary must not pass for this one's
         return _batch(args, folder.path)
 
 
 def _batch(args, out: Path) -> int:
-    from taxitest.commands.compare import table
     from taxitest.results_folder import folder_name
     from taxitest.scenario import load_scenario
 
@@ -67,32 +71,49 @@ def _batch(args, out: Path) -> int:
             worst = EXIT_BAD_INPUT
             continue
         loaded.append((path, scenario, folder))
-    total = len(loaded)
-    for i, (scenario, result) in enumerate(_results(loaded, out, args), 1):
-        if isinstance(result, InputError):
-            print(f"taxitest: error: {result}", file=sys.stderr)
-            worst = EXIT_BAD_INPUT
-            continue
-        m = result.metrics
-        rows.append({k: m.get(k) for k in SUMMARY_KEYS})
-        when = f" ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)" if result.ok else ""
-        print(f"{scenario.name}: {result.verdict()}{when}")
-        if not result.ok and worst == EXIT_OK:
-            worst = EXIT_RUN_FAILED
-        if result.outcome.status == "interrupted":
-            print(f"taxitest: batch stopped after run {i}/{total}: {result.outcome.reason}", file=sys.stderr)
-            worst = max(worst, EXIT_RUN_FAILED)
-            break
-    if rows:
+    total, i = len(loaded), 0
+    try:
+        for i, (scenario, result) in enumerate(_results(loaded, out, args), 1):
+            if isinstance(result, (InputError, RunFault)):  # a RunFault: e.g. a plot that cannot be written
+                print(f"taxitest: error: {result}", file=sys.stderr)
+                worst = max(worst, EXIT_BAD_INPUT if isinstance(result, InputError) else EXIT_RUN_FAILED)
+                continue
+            m = result.metrics
+            rows.append({k: m.get(k) for k in SUMMARY_KEYS})
+            when = f" ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)" if result.ok else ""
+            print(f"{scenario.name}: {result.verdict()}{when}")
+            if not result.ok and worst == EXIT_OK:
+                worst = EXIT_RUN_FAILED
+            if result.outcome.status == "interrupted":
+                print(f"taxitest: batch stopped after run {i}/{total}: {result.outcome.reason}", file=sys.stderr)
+                worst = max(worst, EXIT_RUN_FAILED)
+                break
+    except KeyboardInterrupt as exc:  # while a run was built or plotted: stop, keep the summary so far
+        done = getattr(exc, "result", None)
+        if done is not None:
+            rows.append({k: done.metrics.get(k) for k in SUMMARY_KEYS})
+        print(f"taxitest: batch stopped at run {i + 1}/{total}: {str(exc) or 'interrupted'}", file=sys.stderr)
+        worst = max(worst, EXIT_RUN_FAILED)
+    _summary(out, rows)
+    return worst
+
+
+def _summary(out: Path, rows: list[dict]) -> None:
+    """summary.csv and summary.md of the runs that ran (nothing when none did)."""
+    from taxitest.commands.compare import table
+    from taxitest.interrupts import deferred
+
+    if not rows:
+        return
+    with deferred():  # a second Ctrl-C does not cut the summary short
         with open(out / "summary.csv", "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=SUMMARY_KEYS)
             writer.writeheader()
             writer.writerows(rows)
         md = table([(r["scenario"], r) for r in rows], markdown=True)
         (out / "summary.md").write_text(md + "\n")
-        print(table([(r["scenario"], r) for r in rows], markdown=False))
-        print(f"summary: {out / 'summary.csv'}, {out / 'summary.md'}")
-    return worst
+    print(table([(r["scenario"], r) for r in rows], markdown=False))
+    print(f"summary: {out / 'summary.csv'}, {out / 'summary.md'}")
 
 
 def _results(loaded, out: Path, args):
@@ -112,5 +133,5 @@ def _results(loaded, out: Path, args):
         try:
             yield scenario, run_scenario(scenario, out / folder, plots=plots, progress=False if args.quiet else None,
                                          label=f"run {i}/{len(loaded)} {scenario.name}")
-        except InputError as exc:
+        except (InputError, RunFault) as exc:
             yield scenario, exc

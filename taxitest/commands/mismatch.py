@@ -1,6 +1,8 @@
 """`taxitest mismatch SCENARIO... --out DIR`: the model-mismatch study. Each scenario runs twice, on the
 unicycle plant (the controller's own model) and on the JSBSim plant (the aircraft on its gear), with
 everything else equal; the result is one overlay figure per scenario and a table of both plants.
+Each scenario needs a name of its own (it names out/<name>/); Ctrl-C or SIGTERM stops the study and
+writes the table of the runs so far (exit 1); an earlier study's table and figures are removed first.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ def main(args) -> int:
     from taxitest.results_folder import ResultsFolder
 
     with ResultsFolder(Path(args.out)) as claimed:  # the study's folder is its own while it runs
+        claimed.clear(("mismatch.md",))  # an earlier study's table must not pass for this one's
         return _mismatch(args, claimed.path)
 
 
@@ -40,15 +43,26 @@ def _mismatch(args, out: Path) -> int:
 
     worst = EXIT_OK
     rows = []
+    seen: dict[str, str] = {}
+    stopped = None
     for path in args.scenarios:
         runs = []
         for plant, overrides in PLANTS:
             try:
                 scenario = load_scenario(path, list(args.overrides) + overrides)
-                result = run_scenario(scenario, out / folder_name(scenario.name) / plant, plots=False)
+                folder = folder_name(scenario.name)
+                if seen.setdefault(folder, path) != path:
+                    raise InputError(f"{path}: key name: {scenario.name!r} is also the name of {seen[folder]}; "
+                                     f"expected a name of its own (each scenario gets out/<name>/)")
+                if not runs:
+                    (out / folder / "mismatch.png").unlink(missing_ok=True)
+                result = run_scenario(scenario, out / folder / plant, plots=False)
             except InputError as exc:
                 print(f"taxitest: error: {exc}", file=sys.stderr)
                 worst = EXIT_BAD_INPUT
+                break
+            except KeyboardInterrupt as exc:  # while a run was built: stop the study
+                stopped = str(exc) or "interrupted"
                 break
             m = result.metrics
             rows.append((f"{scenario.name} / {plant}", m))
@@ -56,6 +70,13 @@ def _mismatch(args, out: Path) -> int:
             print(f"{scenario.name} on {plant}: {result.outcome.status} at t = {result.outcome.stopped_at:.1f} s")
             if not result.ok and worst == EXIT_OK:
                 worst = EXIT_RUN_FAILED
+            if result.outcome.status == "interrupted":
+                stopped = result.outcome.reason
+                break
+        if stopped is not None:
+            print(f"taxitest: mismatch study stopped at {path}: {stopped}", file=sys.stderr)
+            worst = max(worst, EXIT_RUN_FAILED)
+            break
         if len(runs) == len(PLANTS) and all((r.out_dir / "log.csv").exists() for _, r in runs):
             parts = runs[0][1].parts
             logs = [(plant, read_log(r.out_dir / "log.csv")) for plant, r in runs]

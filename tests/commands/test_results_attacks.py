@@ -1,0 +1,204 @@
+"""Attacks on results folders that passed before: a file system that fills up (the log takes the last
+byte, so metrics.json had no room), a batch or study whose summary outlived the runs it described, two
+scenarios of one name in a mismatch study, Ctrl-C that a study did not stop for."""
+
+from __future__ import annotations
+
+import builtins
+import errno
+import json
+import os
+from pathlib import Path
+
+import taxitest.experiment
+import taxitest.runner
+from taxitest.cli import main
+from taxitest.recorder import read_log
+from taxitest.results_folder import RESERVE_NAME
+
+LINE = "[[-1122.8, 174.5], [-1024.3, 157.2]]"  # 100 m of runway 10 at KLAF [m]
+SAFE = f'name = "safe"\nairport = "KLAF"\n[route]\nline = {LINE}\nspeed = 3.0\n[output]\nplots = false\n'
+BLOCK = 4096  # [bytes] the fake disk allocates whole blocks, like a real one
+
+
+class FullDisk:
+    """A file system of `capacity` bytes that holds one folder: a write to a file in it (through os.write or a
+    file object from open()) gets what is left, then ENOSPC; deleting a file frees its blocks."""
+
+    def __init__(self, folder: Path, capacity: int, monkeypatch):
+        self.folder, self.capacity = folder, capacity
+        self._write, self._open = os.write, builtins.open
+        monkeypatch.setattr(os, "write", self.write)
+        monkeypatch.setattr(builtins, "open", self.open)
+
+    def used(self) -> int:
+        return sum(-(-f.stat().st_size // BLOCK) * BLOCK for f in self.folder.iterdir() if f.is_file())
+
+    def room(self, size: int) -> int:
+        """Bytes that fit at the end of a file of `size` bytes (the writes of a run append)."""
+        return self.capacity - self.used() + (-(-size // BLOCK) * BLOCK - size)
+
+    def write(self, fd, data):
+        try:
+            inside = Path(os.readlink(f"/proc/self/fd/{fd}")).parent == self.folder
+        except OSError:
+            inside = False
+        if not inside:
+            return self._write(fd, data)
+        free = self.room(os.fstat(fd).st_size)
+        if free <= 0:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return self._write(fd, bytes(data[:free]))
+
+    def open(self, file, mode="r", *args, **kw):
+        fh = self._open(file, mode, *args, **kw)
+        if isinstance(file, (str, Path)) and Path(file).parent == self.folder and any(c in mode for c in "wax+"):
+            return _Filling(fh, self)
+        return fh
+
+
+class _Filling:
+    """A file object on the FullDisk: its writes fail with ENOSPC once they do not fit."""
+
+    def __init__(self, fh, disk: FullDisk):
+        self._fh, self._disk = fh, disk
+
+    def write(self, data):
+        self._fh.flush()
+        size = len(data.encode() if isinstance(data, str) else data)
+        if size > self._disk.room(os.fstat(self._fh.fileno()).st_size):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return self._fh.write(data)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._fh.close()
+
+    def __getattr__(self, name):
+        return getattr(self._fh, name)
+
+
+def write(tmp_path: Path, name: str, text: str) -> str:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_a_full_file_system_keeps_the_log_and_its_metrics(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    FullDisk(out, 48 * 1024, monkeypatch)
+    code = main(["run", write(tmp_path, "s", SAFE), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and "io_error" in err[0] and "No space left on device" in err[0], err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "io_error" and metrics["safe"] is False and "log.csv" in metrics["reason"]
+    rows = len(read_log(out / "log.csv")["t"])
+    assert 0 < rows == metrics["control_steps"]
+    assert (out / "log.csv").read_bytes().endswith(b"\n")
+    assert not (out / RESERVE_NAME).exists()
+
+
+def test_a_full_file_system_before_the_run_is_a_fault_not_bad_input(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "filler").write_bytes(b"x" * 8192)
+    FullDisk(out, 8192, monkeypatch)
+    code = main(["run", write(tmp_path, "s", SAFE), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and "No space left on device" in err[0], err
+    assert not (out / "log.csv").exists() and not (out / RESERVE_NAME).exists()
+
+
+def test_the_reserve_is_gone_after_a_run(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", write(tmp_path, "s", SAFE), "--out", str(out), "--quiet"]) == 0
+    assert not (out / RESERVE_NAME).exists()
+
+
+# -- summaries that outlive their runs --------------------------------------------------------------------
+
+def _stale(folder: Path, *names: str):
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        (folder / name).write_text("| old | safe |\n")
+
+
+def test_a_batch_whose_runs_all_fail_to_start_leaves_no_old_summary(tmp_path, capsys):
+    out = tmp_path / "out"
+    _stale(out, "summary.csv", "summary.md")
+    bad = write(tmp_path, "bad", SAFE.replace("speed = 3.0", "speed = nan"))
+    assert main(["batch", bad, "--out", str(out), "--quiet"]) == 2
+    assert not (out / "summary.csv").exists() and not (out / "summary.md").exists()
+
+
+def test_ctrl_c_while_a_batch_builds_its_next_run_keeps_the_summary_of_the_runs_so_far(tmp_path, monkeypatch,
+                                                                                      capsys):
+    out = tmp_path / "out"
+    build = taxitest.experiment.build_parts
+    calls = []
+
+    def second_interrupted(scenario):
+        calls.append(scenario.name)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return build(scenario)
+
+    monkeypatch.setattr(taxitest.experiment, "build_parts", second_interrupted)
+    first, second = write(tmp_path, "first", SAFE.replace('"safe"', '"first"')), write(tmp_path, "second", SAFE)
+    assert main(["batch", first, second, "--out", str(out), "--quiet"]) == 1
+    summary = (out / "summary.csv").read_text()
+    assert "first" in summary and "second" not in summary.split("\n", 1)[1]
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_ctrl_c_while_a_batch_plots_keeps_the_summary(tmp_path, monkeypatch, capsys):
+    import taxitest.plotting.run_plots
+
+    def interrupted(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(taxitest.plotting.run_plots, "plot_run", interrupted)
+    path = write(tmp_path, "s", SAFE.replace("plots = false", "plots = true"))
+    assert main(["batch", path, write(tmp_path, "t", SAFE.replace('"safe"', '"t"')), "--out", str(tmp_path / "out"),
+                 "--quiet"]) == 1
+    rows = (tmp_path / "out" / "summary.csv").read_text().strip().splitlines()
+    assert len(rows) == 2 and rows[1].startswith("safe,")  # the interrupted run's row; the next run never started
+    assert not (tmp_path / "out" / "t").exists()
+
+
+def test_a_mismatch_study_refuses_two_scenarios_of_one_name(tmp_path, capsys):
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "same.toml").write_text('aircraft = "c172p"\n' + SAFE.replace('"safe"', '"same"'))
+    same = [str(tmp_path / folder / "same.toml") for folder in ("a", "b")]
+    code = main(["mismatch", *same, "--out", str(tmp_path / "out"), "--set", "duration=2.0"])
+    assert code == 2
+    assert "key name: 'same' is also the name of" in capsys.readouterr().err
+
+
+def test_a_mismatch_study_stops_at_ctrl_c(tmp_path, monkeypatch, capsys):
+    from taxitest.runner import Outcome
+
+    runs = []
+
+    def interrupted(self):
+        runs.append(self.info.name)
+        return Outcome("interrupted", 0.0, "interrupted by the user")
+
+    monkeypatch.setattr(taxitest.runner.Loop, "run", interrupted)
+    paths = [write(tmp_path, n, 'aircraft = "c172p"\n' + SAFE.replace('"safe"', f'"{n}"')) for n in ("one", "two")]
+    assert main(["mismatch", *paths, "--out", str(tmp_path / "out")]) == 1
+    assert runs == ["one"]  # neither the JSBSim half nor the second scenario ran after Ctrl-C
+    assert "stopped" in capsys.readouterr().err
+
+
+def test_a_mismatch_study_with_no_run_leaves_no_old_table(tmp_path, capsys):
+    out = tmp_path / "out"
+    _stale(out, "mismatch.md")
+    bad = write(tmp_path, "bad", SAFE.replace("speed = 3.0", "speed = nan"))
+    assert main(["mismatch", bad, "--out", str(out)]) == 2
+    assert not (out / "mismatch.md").exists()
+
