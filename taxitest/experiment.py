@@ -131,7 +131,8 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
             if recorder.rows_written:
                 _write(out / "columns.csv", columns_text(list(recorder.columns()), parts.aircraft.input_units), what)
         result = RunResult(out, outcome, metrics, parts)
-        if (scenario.plots if plots is None else plots) and recorder.rows_written and outcome.status != "interrupted":
+        plotted = outcome.status not in ("interrupted", "io_error")  # an io_error: the disk is full
+        if (scenario.plots if plots is None else plots) and recorder.rows_written and plotted:
             try:
                 _plot(out, recorder.columns(), parts, scenario, metrics)
             except KeyboardInterrupt as exc:

@@ -73,7 +73,10 @@ def _report(scenario, result, out_dir):
         f"{_f(m['real_time_factor'], 1)}x real time"
     )
     print(f"  verdict: {result.verdict()}")
-    print(f"  results in {out_dir}/ (log.csv, metrics.json, scenario.toml, plots)")
+    from taxitest.results_folder import RUN_FILES
+
+    written = [name for name in RUN_FILES if (out_dir / name).exists()]  # what this run wrote (the folder is cleared)
+    print(f"  results in {out_dir}/ ({', '.join(written) or 'nothing'})")
     if o.status in ("error", "io_error"):
         details = f" (details in {out_dir}/error.txt)" if o.traceback and o.status == "error" else ""
         print(f"taxitest: the run stopped at t = {o.stopped_at:.2f} s: {o.status}: {reason}{details}", file=sys.stderr)

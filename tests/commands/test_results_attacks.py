@@ -202,3 +202,23 @@ def test_a_mismatch_study_with_no_run_leaves_no_old_table(tmp_path, capsys):
     assert main(["mismatch", bad, "--out", str(out)]) == 2
     assert not (out / "mismatch.md").exists()
 
+
+
+def test_a_run_that_filled_the_disk_is_not_plotted_and_says_why_it_stopped(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    FullDisk(out, 48 * 1024, monkeypatch)
+    code = main(["run", write(tmp_path, "s", SAFE.replace("plots = false", "plots = true")), "--out", str(out),
+                 "--quiet"])
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and f"io_error: {out / 'log.csv'}: No space left on device" in err[0], err
+    assert "verdict: FAILED" in captured.out
+    assert json.loads((out / "metrics.json").read_text())["status"] == "io_error"
+    assert not list(out.glob("*.png"))
+
+
+def test_the_report_lists_the_files_the_run_wrote(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", write(tmp_path, "s", SAFE), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    assert f"results in {out}/ (scenario.toml, log.csv, metrics.json)\n" in capsys.readouterr().out
