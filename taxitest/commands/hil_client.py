@@ -32,6 +32,7 @@ def add_parser(sub):
 
 
 def main(args) -> int:
+    from taxitest.commands.serve import refuse_sensors
     from taxitest.mavlink import link
     from taxitest.mavlink.channels import ChannelMap
     from taxitest.mavlink.hil_client import HilClient
@@ -46,7 +47,9 @@ def main(args) -> int:
         raise InputError(f"--idle-timeout {args.idle_timeout}: expected 0..{IDLE_TIMEOUT_MAX_S:g} s")
     check_link(args.link, args.allow_remote)
     signing = SigningGuard(read_key(args.signing_key), link_id=1) if args.signing_key else None
-    parts = build_parts(load_scenario(args.scenario, args.overrides))
+    scenario = load_scenario(args.scenario, args.overrides)
+    refuse_sensors(scenario)
+    parts = build_parts(scenario)
     controller = build_controller(parts)
     conn = link.open_link(args.link, args.sysid, 1, allow_remote=args.allow_remote)
     channels = ChannelMap(parts.aircraft.model, dt=1.0 / parts.scenario.plant.rate_hz)

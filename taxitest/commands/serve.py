@@ -54,8 +54,21 @@ def build_plant_and_run(scenario_path: str, overrides: list[str] = ()):
     from taxitest.scenario import load_scenario
     from taxitest.scenario.build import build_parts, build_plant
 
-    parts = build_parts(load_scenario(scenario_path, overrides))
+    scenario = load_scenario(scenario_path, overrides)
+    refuse_sensors(scenario)
+    parts = build_parts(scenario)
     return build_plant(parts), parts
+
+
+def refuse_sensors(scenario) -> None:
+    """The server sends the plant's true state (and the client steers on it): a [sensors] table other than
+    "perfect" would silently not apply over HIL, so it is refused."""
+    if not scenario.sensors.perfect:
+        raise InputError(
+            f"{scenario.where('sensors.type')}: key sensors.type: serve sends the plant's true state (HIL_STATE_"
+            f"QUATERNION, HIL_GPS without noise), so [sensors] {scenario.sensors.kind!r} would not apply over HIL; "
+            'expected type = "perfect" (`taxitest run` models the sensors and the estimator)'
+        )
 
 
 def check_args(args) -> None:
