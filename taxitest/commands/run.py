@@ -40,6 +40,7 @@ def main(args) -> int:
     from taxitest.results_folder import default_out_dir
     from taxitest.scenario import load_scenario
 
+    _check_streams(args)  # before the (slower) build; `--check` refuses what the run would refuse
     scenario = load_scenario(args.scenario, args.overrides)
     if args.check:
         print(check_scenario(scenario))
@@ -80,6 +81,14 @@ def _report(scenario, result, out_dir):
     if o.status in ("error", "io_error"):
         details = f" (details in {out_dir}/error.txt)" if o.traceback and o.status == "error" else ""
         print(f"taxitest: the run stopped at t = {o.stopped_at:.2f} s: {o.status}: {reason}{details}", file=sys.stderr)
+
+
+def _check_streams(args):
+    try:
+        from taxitest.mavlink.cli_options import check_stream_args
+    except ModuleNotFoundError:
+        return
+    check_stream_args(args)
 
 
 def _streams(args):

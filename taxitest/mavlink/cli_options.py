@@ -37,6 +37,19 @@ def add_stream_arguments(parser: argparse.ArgumentParser) -> None:
                        help="override a stream rate in simulated time, e.g. GLOBAL_POSITION_INT=5 (repeatable)")
 
 
+REALTIME_RANGE = (0.01, 1000.0)  # --realtime FACTOR: 100x slower to 1000x faster than the wall clock
+
+
+def check_stream_args(args: argparse.Namespace) -> None:
+    """Every streaming option checked as a run would (ids, rates, the loopback guard of each link, --realtime),
+    without opening anything: `run --check` says exit 2 exactly where the run would."""
+    from taxitest.mavlink.telemetry import check_sink_options
+
+    check_sink_options(args.mavlink, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
+                       rates=dict(args.mavlink_rate), allow_remote=args.allow_remote)
+    pacer_from_args(args)
+
+
 def sinks_from_args(args: argparse.Namespace) -> list:
     """The sinks the options ask for (empty list when neither --mavlink nor --tlog is given)."""
     from taxitest.mavlink.background import BackgroundSink
@@ -56,6 +69,8 @@ def pacer_from_args(args: argparse.Namespace) -> Pacer | None:
     """A Pacer for --realtime [FACTOR], or None for a headless run at full speed."""
     if args.realtime is None:
         return None
-    if not args.realtime > 0:
-        raise InputError(f"--realtime {args.realtime}: expected a positive factor")
+    low, high = REALTIME_RANGE
+    if not low <= args.realtime <= high:  # NaN fails too
+        raise InputError(f"--realtime {args.realtime:g}: expected a factor from {low:g} to {high:g} "
+                         "(times real time)")
     return Pacer(args.realtime)

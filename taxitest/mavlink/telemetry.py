@@ -273,19 +273,26 @@ class TelemetrySink:
         )
 
 
+def check_sink_options(mavlink_urls: list[str], *, system_id: int = 1, component_id: int = 1,
+                       rates: dict[str, float] | None = None, allow_remote: bool = False) -> None:
+    """The ids, the rates and every URL's loopback guard (urls.check_link), checked before any link is opened."""
+    if not 1 <= system_id <= 255:
+        raise InputError(f"--mavlink-sysid {system_id}: expected 1..255")
+    if not 0 <= component_id <= 255:
+        raise InputError(f"--mavlink-compid {component_id}: expected 0..255 (ground stations expect 1)")
+    resolve_rates(rates)
+    for url in mavlink_urls:
+        check_link(url, allow_remote)
+
+
 def make_sinks(mavlink_urls: list[str], tlog_path: Path | None, *, system_id: int = 1, component_id: int = 1,
                rates: dict[str, float] | None = None, allow_remote: bool = False) -> list:
     """The sinks for `taxitest run --mavlink URL... --tlog FILE`: one TelemetrySink, or none when both are absent.
     Every URL must pass the loopback guard (urls.check_link) unless allow_remote."""
     if not mavlink_urls and tlog_path is None:
         return []
-    if not 1 <= system_id <= 255:
-        raise InputError(f"--mavlink-sysid {system_id}: expected 1..255")
-    if not 0 <= component_id <= 255:
-        raise InputError(f"--mavlink-compid {component_id}: expected 0..255 (ground stations expect 1)")
-    resolve_rates(rates)
-    for url in mavlink_urls:  # every link checked before any is opened
-        check_link(url, allow_remote)
+    check_sink_options(mavlink_urls, system_id=system_id, component_id=component_id, rates=rates,
+                       allow_remote=allow_remote)
     links = [link.open_link(url, system_id, component_id, allow_remote=allow_remote) for url in mavlink_urls]
     tlog = TlogWriter(Path(tlog_path)) if tlog_path is not None else None
     return [TelemetrySink(links, tlog, system_id=system_id, component_id=component_id, rates=rates)]
