@@ -30,6 +30,17 @@ NONSENSE_NUMBER_TEXT = ("nan", "-nan", "inf", "+inf", "-inf", "1e999", "-1e999",
                         '"3"', "[1, 2]", "{a = 1}", "0x7fffffffffffffff", "1e30", "[" * 40 + "1" + "]" * 40)
 # what no string key accepts
 NONSENSE_STRING_TEXT = ("nan", "inf", "true", "[]", "{}", "3", '"a\\u0000b"', '"' + "x" * 20_000 + '"')
+# keys of the sensing tables (issue 13) that take numbers; "region" is a [[surface.regions]] entry
+SENSING_KEYS = {
+    "sensors": ("gnss_sigma_m", "gnss_bias_walk_m_per_sqrt_s", "gnss_rate_hz", "gnss_latency_s",
+                "gnss_velocity_sigma_m_s", "heading_sigma_deg", "heading_rate_hz", "yaw_rate_sigma_deg_s",
+                "yaw_rate_bias_deg_s", "yaw_rate_rate_hz", "speed_sigma_m_s", "speed_bias_m_s", "speed_rate_hz",
+                "ekf_accel_noise", "ekf_yaw_accel_noise"),
+    "actuation": ("delay_s", "throttle_rate", "brake_rate", "steer_rate_deg_s", "force_rate", "torque_rate"),
+    "surface": ("friction_factor", "rolling_factor"),
+    "region": ("friction_factor", "radius_m", "center[0][0]", "center[0][1]"),
+    "loading": ("payload_kg", "payload_forward_m", "payload_right_m", "fuel_fraction"),
+}
 NONSENSE_BOOL_TEXT = ("1", "0", "nan", '"yes"', "[]")
 ODD_STRINGS = ("", " ", "x" * 10_000, "\udcff", "../../etc", "/", "RWY 99", "id:99999", "28L", "名前", "a\tb", "-x",
                "Purdue University Hangar 1", "RWY 28", "RWY 10", "10/28", "Main_Term", "0", "9")
@@ -118,8 +129,36 @@ class Mutator:
     def scenario(self) -> Mutant:
         path, data = self.rng.choice(self.scenarios)
         data = copy.deepcopy(data)
-        kind = self.rng.choice(("value", "value", "value", "set", "set", "text", "structure"))
+        kind = self.rng.choice(("value", "value", "value", "set", "set", "text", "structure", "sensing"))
         return getattr(self, f"_scenario_{kind}")(path, data)
+
+    def _scenario_sensing(self, path, data) -> Mutant:
+        """A key of [sensors], [actuation], [surface] (or one of its regions) or [loading] added to any scenario,
+        in the file or by --set: nonsense (NaN, ±inf, huge, a boolean, a string, a list) or a plausible number."""
+        table = self.rng.choice(list(SENSING_KEYS))
+        key = self.rng.choice(SENSING_KEYS[table])
+        if table == "sensors":
+            data["sensors"] = {"type": "noisy"}
+        if table == "region":
+            data.setdefault("surface", {})["regions"] = [{"condition": "icy", "center": [[0.0, 0.0]], "radius_m": 5.0}]
+            table, key = "surface.regions[0]", key
+        r = self.rng.random()
+        if r < 0.6:
+            value, nonsense = self.rng.choice(NONSENSE_NUMBERS + (True, False, "3", [1.0], {"v": 1.0})), True
+        else:
+            value, nonsense = self.rng.choice((0.0, 0.05, 0.5, 1.0, 2.0, 10.0)), False
+        dotted_key = f"{table}.{key}"
+        if self.rng.random() < 0.5 and "[" not in key:
+            node = data
+            for part in table.replace("[0]", "").split("."):
+                node = node.setdefault(part, {}) if isinstance(node, dict) else node[0]
+            node = node[0] if isinstance(node, list) else node
+            node[key] = value
+            return Mutant(f"{path.name}: {dotted_key} = {value!r}", self._argv(), {"s.toml": toml_text(data).encode()},
+                          nonsense)
+        item = f"{dotted_key}={_value(value)}"
+        return Mutant(f"{path.name}: --set {item[:80]}", self._argv("--set", item),
+                      {"s.toml": toml_text(data).encode()}, nonsense)
 
     def _argv(self, *extra) -> list[str]:
         return ["run", "{dir}/s.toml", "--check", *extra]
