@@ -113,7 +113,7 @@ class Loop:
                     return Outcome("reached_goal", t, "", time_to_goal=t)
                 return Outcome("timeout", t, f"goal not reached within {self.duration:g} s")
             if control:
-                if pending is not None and not self._emit(pending, held_t, held_p):
+                if pending is not None and not self._emit(pending, held_t, held_p, after=(t, p)):
                     return self._non_finite(t)
                 seen = state.x if self.measure is None else self.measure(t, state)
                 if not np.all(np.isfinite(seen)):
@@ -142,13 +142,15 @@ class Loop:
     def _non_finite(self, t: float) -> Outcome:
         return Outcome("non_finite", t, "a barrier value is not finite (NaN or inf)")
 
-    def _emit(self, pending, held_t: list[float], held_p: list[np.ndarray]) -> bool:
-        """Judge the hold's plant states, log and stream its control step; False when a value was not finite."""
+    def _emit(self, pending, held_t: list[float], held_p: list[np.ndarray], after=None) -> bool:
+        """Judge the hold's plant states (and their steps, up to `after`, the next hold's first state), log and
+        stream its control step; False when a value was not finite."""
         t, state, u, cinfo, seen = pending
         held_t, held_p = np.asarray(held_t), np.asarray(held_p)
-        judged = self.monitor.judge(held_t, held_p)
+        judged = self.monitor.judge(held_t, held_p, after=after)
         h_obs_min = judged.h_obs_min
-        robustness = float(self.monitor.robustness(held_t, held_p, judged.ref.p).min()) if judged.finite else -math.inf
+        robustness = (float(self.monitor.robustness(held_t, held_p, judged.ref.p, after=after).min())
+                      if judged.finite else -math.inf)
         stats = StepStats(judged.h_ref_min, math.inf if h_obs_min is None else h_obs_min,
                           float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite, robustness)
         s, cross = self.monitor.reference.project_at(t, state.x[:2])  # the phase's path at t

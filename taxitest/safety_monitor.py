@@ -3,6 +3,13 @@
 h_ref = ½(w² − ‖p − p_ref(t)‖²) and h_o = ½(‖p − p_o(t)‖² − Δ_o²): the run is safe while both are ≥ 0.
 A position or barrier value that is not finite (NaN, ±inf) proves nothing, so it counts as a violation;
 "no obstacles" is a fact of the scenario (h_obs is None), never read from a missing value.
+
+h_obs is judged over each plant step, not only at its states: an obstacle moves on a straight line and
+the aircraft nearly so within a step, so their relative position runs straight from one state to the
+next and its closest approach on that segment is the step's distance. (A fast obstacle and a slow plant
+rate otherwise pass straight through the aircraft between two states that are both far away.) h_ref
+needs no such care: with both positions moving straight, ‖p − p_ref‖² is convex along the step, so its
+largest value is at a state.
 """
 
 from __future__ import annotations
@@ -21,7 +28,9 @@ class Judgement:
     """Safety at k plant states."""
 
     h_ref: np.ndarray  # (k,) [m²]
-    h_obs: np.ndarray | None  # (k,) the smallest over the obstacles [m²]; None: the scenario has no obstacles
+    # (k,) the smallest over the obstacles [m²] at each state and on the way to the next one (when known);
+    # None: the scenario has no obstacles
+    h_obs: np.ndarray | None
     ref: object  # the reference sampled at the k times (taxitest.reference.ReferenceSample)
     unsafe: np.ndarray  # (k,) bool: a condition violated, or a position or barrier value not finite
     finite: bool  # every position and barrier value is finite
@@ -43,15 +52,17 @@ class SafetyMonitor:
     obstacles: Sequence[Obstacle]
     w: float  # corridor half-width [m]
 
-    def judge(self, t, p) -> Judgement:
-        """Safety at times t [s] (k,) and positions p [m] (k, 2)."""
+    def judge(self, t, p, after=None) -> Judgement:
+        """Safety at times t [s] (k,) and positions p [m] (k, 2), each state with the plant step that follows
+        it: to the next state, and from the last one to `after` = (t [s], p [m]) when given (the first state of
+        the next batch, judged itself there)."""
         t = np.asarray(t, dtype=float)
         p = np.asarray(p, dtype=float)
         ref = self.reference.sample(t)
         h_ref = 0.5 * (self.w**2 - np.sum((p - ref.p) ** 2, axis=-1))
         h_obs = None
         for ob in self.obstacles:
-            h = 0.5 * (np.sum((p - ob.position(t)) ** 2, axis=-1) - ob.safe_distance**2)
+            h = 0.5 * (_closest_over_steps(ob, t, p, after) - ob.safe_distance**2)
             h_obs = h if h_obs is None else np.minimum(h_obs, h)  # NaN propagates: a NaN is never hidden
         finite_rows = np.isfinite(h_ref) & np.all(np.isfinite(p), axis=-1)
         if h_obs is not None:
@@ -68,13 +79,38 @@ class SafetyMonitor:
         h_obs = np.full(j.h_ref.shape, np.inf) if j.h_obs is None else j.h_obs
         return j.h_ref, h_obs, j.ref
 
-    def robustness(self, t, p, p_ref):
+    def robustness(self, t, p, p_ref, after=None):
         """The safety margin in metres at times t [s], positions p [m] (k, 2) and reference positions
-        p_ref [m] (k, 2): min(w − ‖p − p_ref‖, min_i ‖p − o_i(t)‖ − Δ_i), shape (k,); negative is a
+        p_ref [m] (k, 2): min(w − ‖p − p_ref‖, min_i ‖p − o_i(t)‖ − Δ_i), shape (k,), each obstacle's distance
+        the closest over the plant step that follows (as in judge(), up to `after`); negative is a
         violation, and a value that is not a number counts as one (−inf)."""
         t = np.asarray(t, dtype=float)
         p = np.asarray(p, dtype=float)
         margin = self.w - np.linalg.norm(p - np.asarray(p_ref, dtype=float), axis=-1)
         for ob in self.obstacles:
-            margin = np.minimum(margin, np.linalg.norm(p - ob.position(t), axis=-1) - ob.safe_distance)
+            margin = np.minimum(margin, np.sqrt(_closest_over_steps(ob, t, p, after)) - ob.safe_distance)
         return np.where(np.isnan(margin), -np.inf, margin)
+
+
+def _closest_over_steps(ob: Obstacle, t: np.ndarray, p: np.ndarray, after) -> np.ndarray:
+    """‖p − p_o‖² [m²] (k,) at each state, or the smallest on the step to the next state (to `after` = (t, p)
+    for the last one when given): the relative position runs straight between two states."""
+    r0 = p - ob.position(t)
+    closest = np.sum(r0**2, axis=-1)
+    t_end = np.append(t[1:], after[0]) if after is not None else t[1:]
+    p_end = np.vstack([p[1:], np.asarray(after[1], dtype=float)[None, :2]]) if after is not None else p[1:]
+    n = len(t_end)
+    if n:
+        closest[:n] = _closest_approach_sq(r0[:n], p_end - ob.position(t_end))
+    return closest
+
+
+def _closest_approach_sq(r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
+    """The smallest ‖r‖² [m²] on each straight segment from r0 to r1 (n, 2); NaN when an end is not finite."""
+    d = r1 - r0
+    dd = np.sum(d**2, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.clip(np.where(dd > 0, -np.sum(r0 * d, axis=-1) / dd, 0.0), 0.0, 1.0)
+    closest = np.sum((r0 + s[:, None] * d) ** 2, axis=-1)
+    bad = ~(np.all(np.isfinite(r0), axis=-1) & np.all(np.isfinite(r1), axis=-1))
+    return np.where(bad, np.nan, closest)

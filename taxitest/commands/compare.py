@@ -14,6 +14,7 @@ TABLE_COLUMNS = (
     ("plant", "plant"),
     ("controller", "controller"),
     ("goal", "reached_goal"),
+    ("safe", "safe"),  # the verdict: both conditions at every plant step (metrics.is_safe)
     ("t goal [s]", "time_to_goal_s"),
     ("rms xtrack [m]", "rms_cross_track_m"),
     ("max xtrack [m]", "max_cross_track_m"),

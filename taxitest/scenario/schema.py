@@ -400,7 +400,7 @@ def _obstacles(top: Table, source: Origin) -> tuple[ObstacleSpec, ...]:
             t.fail("offset", "offset applies to at_sample / at_distance placements only")
         velocity = _pair(t, "velocity", [0.0, 0.0], low=-MAX_OBSTACLE_SPEED, high=MAX_OBSTACLE_SPEED)
         if math.hypot(*velocity) > MAX_OBSTACLE_SPEED:
-            t.fail("velocity", f"{list(velocity)} is {math.hypot(*velocity):.4g} m/s; expected at most "
+            t.fail("velocity", f"{list(velocity)} is {math.hypot(*velocity):.7g} m/s; expected at most "
                                f"{MAX_OBSTACLE_SPEED:g} m/s")
         specs.append(
             ObstacleSpec(

@@ -222,3 +222,12 @@ def test_the_report_lists_the_files_the_run_wrote(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", write(tmp_path, "s", SAFE), "--out", str(out), "--quiet", "--no-plots"]) == 0
     assert f"results in {out}/ (scenario.toml, log.csv, metrics.json)\n" in capsys.readouterr().out
+
+
+def test_the_tables_state_the_verdict(tmp_path):
+    from taxitest.commands.compare import table
+
+    text = table([("unsafe run", {"reached_goal": True, "safe": False, "min_h_ref": 3.0})], markdown=True)
+    header, _, row = text.splitlines()
+    cells = dict(zip([c.strip() for c in header.split("|")], [c.strip() for c in row.split("|")]))
+    assert cells["goal"] == "yes" and cells["safe"] == "no"

@@ -156,3 +156,9 @@ def test_build_errors_name_the_set_flag(tmp_path, capsys, text, items, key):
 def test_a_payload_position_without_a_payload_names_the_key_given(tmp_path, capsys):
     message = check_error(capsys, scenario_file(tmp_path, JSBSIM), "loading.payload_right_m=0.5")
     assert message.startswith("--set loading.payload_right_m=0.5: key loading.payload_right_m: "), message
+
+
+def test_an_obstacle_speed_just_over_the_bound_says_by_how_much(tmp_path, capsys):
+    text = LINE + "[[obstacles]]\nxy = [-1063.7, 164.1]\nvelocity = [-98.5, 17.3]\n"
+    message = check_error(capsys, scenario_file(tmp_path, text))
+    assert "is 100.0077 m/s; expected at most 100 m/s" in message, message
