@@ -40,6 +40,20 @@ def bundled_folder(kind: str) -> Path:
         ) from None
 
 
+def installed_roots() -> list[Path]:
+    """The site-packages folders of this environment (where an installed, not editable, package lives)."""
+    import sysconfig
+
+    return [Path(sysconfig.get_paths()[key]).resolve() for key in ("purelib", "platlib")]
+
+
+def is_installed_copy(path: Path, kind: str) -> bool:
+    """Whether path is one of the bundled files of a package installed into site-packages (a wheel), which
+    the package manager owns, rather than the checkout's own folder (an editable install)."""
+    path, bundled = Path(path).resolve(), bundled_folder(kind).resolve()
+    return path.is_relative_to(bundled) and any(bundled.is_relative_to(root) for root in installed_roots())
+
+
 def search_folders(kind: str) -> list[Path]:
     """Every folder searched for a named airport or aircraft, in order."""
     folders = []

@@ -28,8 +28,14 @@ def run(args) -> int:
     from taxitest.calibration import calibrate, descriptor_text, plot
     from taxitest.errors import InputError
     from taxitest.plants.jsbsim_plant import JsbsimConfig
+    from taxitest.resources import is_installed_copy
 
     aircraft = load_aircraft(args.aircraft)
+    if args.write and is_installed_copy(aircraft.path, "aircraft"):
+        raise InputError(
+            f"--write: {aircraft.path} is the installed package's own copy of {aircraft.name}; copy it to "
+            f"./aircraft/{aircraft.name}.toml (found before the bundled one) and calibrate that, or drop --write"
+        )
     if not aircraft.jsbsim_model:
         raise InputError(f"aircraft {aircraft.name!r} has no jsbsim_model; nothing to calibrate")
     surface, label = _surface(args)
