@@ -28,7 +28,8 @@ RESULTS_ROOT = Path("results")
 MAX_FOLDER_NAME = 100  # characters (all ASCII) of a folder made from a name
 # What an earlier run may have left in a folder; removed when a run claims it, so that nothing of an
 # earlier run passes for this one's.
-RUN_FILES = ("scenario.toml", "log.csv", "metrics.json", "error.txt", "trajectory.png", "barriers.png", "inputs.png")
+RUN_FILES = ("scenario.toml", "log.csv", "columns.csv", "metrics.json", "error.txt", "trajectory.png", "barriers.png",
+             "inputs.png")
 
 
 def folder_name(name: str) -> str:

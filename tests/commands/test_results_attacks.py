@@ -221,7 +221,7 @@ def test_a_run_that_filled_the_disk_is_not_plotted_and_says_why_it_stopped(tmp_p
 def test_the_report_lists_the_files_the_run_wrote(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", write(tmp_path, "s", SAFE), "--out", str(out), "--quiet", "--no-plots"]) == 0
-    assert f"results in {out}/ (scenario.toml, log.csv, metrics.json)\n" in capsys.readouterr().out
+    assert f"results in {out}/ (scenario.toml, log.csv, columns.csv, metrics.json)\n" in capsys.readouterr().out
 
 
 def test_the_tables_state_the_verdict(tmp_path):
@@ -231,3 +231,12 @@ def test_the_tables_state_the_verdict(tmp_path):
     header, _, row = text.splitlines()
     cells = dict(zip([c.strip() for c in header.split("|")], [c.strip() for c in row.split("|")]))
     assert cells["goal"] == "yes" and cells["safe"] == "no"
+
+
+def test_an_earlier_runs_columns_file_is_removed(tmp_path):
+    from taxitest.results_folder import ResultsFolder
+
+    (tmp_path / "columns.csv").write_text("column,unit,meaning\nraw_old,1,an earlier run's\n")
+    with ResultsFolder(tmp_path) as folder:
+        folder.clear()
+    assert not (tmp_path / "columns.csv").exists()
