@@ -59,8 +59,8 @@ class ResultsFolder:
             where = exc.filename or self.path
             if exc.errno in FAULT_ERRNOS:
                 raise RunFault(f"{where}: cannot make the results folder: {exc.strerror}") from None
-            raise InputError(f"{where}: cannot use as a results folder: {exc.strerror}; expected a folder "
-                             f"this user may write (--out)") from None
+            raise InputError(f"{where}: cannot use as a results folder: {_what_is_there(Path(where), exc)}; "
+                             f"expected a folder this user may write (--out)") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -120,6 +120,27 @@ class ResultsFolder:
             os.close(self._fd)
             self._fd = None
         return False
+
+
+def _what_is_there(path: Path, exc: OSError) -> str:
+    """Why a path is not a folder, in words (FileExistsError alone says "File exists")."""
+    if isinstance(exc, FileExistsError):
+        if path.is_symlink() and not path.exists():
+            return "a symbolic link to nothing (its target is missing or links back to itself)"
+        if path.exists() and not path.is_dir():
+            return "a file is there, not a folder"
+    return exc.strerror or str(exc)
+
+
+def check_not_inside(folder: Path, *inputs: str | Path) -> None:
+    """Refuse a results folder in which one of the input files has the name of a run's file: claiming the
+    folder would delete it (e.g. `run d/scenario.toml --out d`)."""
+    for given in inputs:
+        path = Path(given)
+        if path.name in RUN_FILES and path.exists() and folder.exists() and \
+                path.resolve().parent == Path(folder).resolve():
+            raise InputError(f"--out {folder}: {path} is in it and a run's results replace its {path.name}; "
+                             f"expected another folder (or rename the input)")
 
 
 def _read_pid(fd: int) -> str:

@@ -45,6 +45,8 @@ SUMMARY_FILES = ("summary.csv", "summary.md")
 def main(args) -> int:
     from taxitest.results_folder import ResultsFolder
 
+    if not args.out.strip():
+        raise InputError(f"--out {args.out!r}: is empty; expected a folder for the runs and the summary")
     with ResultsFolder(Path(args.out)) as folder:
         folder.clear(SUMMARY_FILES)  # an earlier batch's summary must not pass for this one's
         return _batch(args, folder.path)

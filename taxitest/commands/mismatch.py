@@ -28,6 +28,8 @@ def add_parser(sub):
 def main(args) -> int:
     from taxitest.results_folder import ResultsFolder
 
+    if not args.out.strip():
+        raise InputError(f"--out {args.out!r}: is empty; expected a folder for the runs and the summary")
     with ResultsFolder(Path(args.out)) as claimed:  # the study's folder is its own while it runs
         claimed.clear(("mismatch.md",))  # an earlier study's table must not pass for this one's
         return _mismatch(args, claimed.path)

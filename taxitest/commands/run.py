@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sys
 
-from taxitest.errors import EXIT_OK, EXIT_RUN_FAILED
+from taxitest.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
 
 def add_parser(sub):
@@ -37,7 +37,7 @@ def main(args) -> int:
     from pathlib import Path
 
     from taxitest.experiment import check_scenario, run_scenario
-    from taxitest.results_folder import default_out_dir
+    from taxitest.results_folder import check_not_inside, default_out_dir
     from taxitest.scenario import load_scenario
 
     _check_streams(args)  # before the (slower) build; `--check` refuses what the run would refuse
@@ -45,7 +45,10 @@ def main(args) -> int:
     if args.check:
         print(check_scenario(scenario))
         return EXIT_OK
+    if args.out is not None and not args.out.strip():
+        raise InputError(f"--out {args.out!r}: is empty; expected a folder for the results")
     out_dir = Path(args.out) if args.out else default_out_dir(scenario.name)
+    check_not_inside(out_dir, args.scenario)
     sinks, pacer = _streams(args)
     try:
         result = run_scenario(scenario, out_dir, sinks=sinks, pacer=pacer, plots=False if args.no_plots else None,

@@ -10,6 +10,8 @@ import json
 import os
 from pathlib import Path
 
+import pytest
+
 import taxitest.experiment
 import taxitest.runner
 from taxitest.cli import main
@@ -240,3 +242,36 @@ def test_an_earlier_runs_columns_file_is_removed(tmp_path):
     with ResultsFolder(tmp_path) as folder:
         folder.clear()
     assert not (tmp_path / "columns.csv").exists()
+
+
+# -- --out paths that were misread ------------------------------------------------------------------------
+
+def test_a_scenario_file_inside_its_own_results_folder_is_not_deleted(tmp_path, capsys):
+    folder = tmp_path / "d"
+    folder.mkdir()
+    path = folder / "scenario.toml"
+    path.write_text("# my notes\n" + SAFE)
+    assert main(["run", str(path), "--out", str(folder), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {folder}: {path} is in it" in err and len(err.strip().splitlines()) == 1
+    assert path.read_text().startswith("# my notes")
+
+
+@pytest.mark.parametrize("command", ["run", "batch", "mismatch"])
+def test_an_empty_out_is_refused_not_read_as_the_default_or_the_working_folder(tmp_path, monkeypatch, capsys, command):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "summary.csv").write_text("mine\n")
+    assert main([command, write(tmp_path, "s", SAFE), "--out", " "]) == 2
+    assert "--out ' ': is empty" in capsys.readouterr().err
+    assert (tmp_path / "summary.csv").read_text() == "mine\n" and not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda p: p.symlink_to(p.parent / "nowhere"), "a symbolic link to nothing"),
+    (lambda p: p.write_text(""), "a file is there, not a folder"),
+])
+def test_an_out_that_is_not_a_folder_says_what_is_there(tmp_path, capsys, make, words):
+    out = tmp_path / "out"
+    make(out)
+    assert main(["run", write(tmp_path, "s", SAFE), "--out", str(out), "--quiet"]) == 2
+    assert f"{out}: cannot use as a results folder: {words}" in capsys.readouterr().err
