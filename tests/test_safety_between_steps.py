@@ -77,4 +77,5 @@ def test_a_run_whose_obstacle_tunnels_through_the_aircraft_is_unsafe(tmp_path, c
     assert metrics["reached_goal"] and not metrics["safe"] and code == 1
     assert metrics["min_h_obs"] < -49.0  # passed within 1.4 m of the aircraft's reference point
     assert metrics["time_in_violation_s"] == 1.0  # the one plant step it happened in
+    assert metrics["robustness_m"] < -8.0  # the campaigns' margin agrees: 10 m safe distance, passed within 1.4 m
     assert "unsafe: min h_obs" in capsys.readouterr().out
