@@ -147,9 +147,9 @@ class Loop:
         stream its control step; False when a value was not finite."""
         t, state, u, cinfo, seen = pending
         held_t, held_p = np.asarray(held_t), np.asarray(held_p)
-        judged = self.monitor.judge(held_t, held_p, after=after)
+        judged = self.monitor.judge(held_t, held_p, trajectory=True, after=after)
         h_obs_min = judged.h_obs_min
-        robustness = (float(self.monitor.robustness(held_t, held_p, judged.ref.p, after=after).min())
+        robustness = (float(self.monitor.robustness(held_t, held_p, judged.ref.p, trajectory=True, after=after).min())
                       if judged.finite else -math.inf)
         stats = StepStats(judged.h_ref_min, math.inf if h_obs_min is None else h_obs_min,
                           float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite, robustness)

@@ -52,17 +52,18 @@ class SafetyMonitor:
     obstacles: Sequence[Obstacle]
     w: float  # corridor half-width [m]
 
-    def judge(self, t, p, after=None) -> Judgement:
-        """Safety at times t [s] (k,) and positions p [m] (k, 2), each state with the plant step that follows
-        it: to the next state, and from the last one to `after` = (t [s], p [m]) when given (the first state of
-        the next batch, judged itself there)."""
+    def judge(self, t, p, *, trajectory: bool = False, after=None) -> Judgement:
+        """Safety at times t [s] (k,) and positions p [m] (k, 2). trajectory: they are consecutive plant states
+        of one run, and each is judged with the plant step that follows it: to the next state, and from the
+        last one to `after` = (t [s], p [m]) when given (the first state of the next batch, judged there)."""
         t = np.asarray(t, dtype=float)
         p = np.asarray(p, dtype=float)
         ref = self.reference.sample(t)
         h_ref = 0.5 * (self.w**2 - np.sum((p - ref.p) ** 2, axis=-1))
         h_obs = None
         for ob in self.obstacles:
-            h = 0.5 * (_closest_over_steps(ob, t, p, after) - ob.safe_distance**2)
+            closest = _closest_over_steps(ob, t, p, after) if trajectory else np.sum((p - ob.position(t)) ** 2, -1)
+            h = 0.5 * (closest - ob.safe_distance**2)
             h_obs = h if h_obs is None else np.minimum(h_obs, h)  # NaN propagates: a NaN is never hidden
         finite_rows = np.isfinite(h_ref) & np.all(np.isfinite(p), axis=-1)
         if h_obs is not None:
@@ -79,16 +80,17 @@ class SafetyMonitor:
         h_obs = np.full(j.h_ref.shape, np.inf) if j.h_obs is None else j.h_obs
         return j.h_ref, h_obs, j.ref
 
-    def robustness(self, t, p, p_ref, after=None):
+    def robustness(self, t, p, p_ref, *, trajectory: bool = False, after=None):
         """The safety margin in metres at times t [s], positions p [m] (k, 2) and reference positions
-        p_ref [m] (k, 2): min(w − ‖p − p_ref‖, min_i ‖p − o_i(t)‖ − Δ_i), shape (k,), each obstacle's distance
-        the closest over the plant step that follows (as in judge(), up to `after`); negative is a
+        p_ref [m] (k, 2): min(w − ‖p − p_ref‖, min_i ‖p − o_i(t)‖ − Δ_i), shape (k,); with trajectory, each
+        obstacle's distance is the closest over the plant step that follows (as in judge()); negative is a
         violation, and a value that is not a number counts as one (−inf)."""
         t = np.asarray(t, dtype=float)
         p = np.asarray(p, dtype=float)
         margin = self.w - np.linalg.norm(p - np.asarray(p_ref, dtype=float), axis=-1)
         for ob in self.obstacles:
-            margin = np.minimum(margin, np.sqrt(_closest_over_steps(ob, t, p, after)) - ob.safe_distance)
+            closest = _closest_over_steps(ob, t, p, after) if trajectory else np.sum((p - ob.position(t)) ** 2, -1)
+            margin = np.minimum(margin, np.sqrt(closest) - ob.safe_distance)
         return np.where(np.isnan(margin), -np.inf, margin)
 
 

@@ -23,7 +23,7 @@ def test_a_pass_through_between_two_states_is_unsafe():
     monitor = SafetyMonitor(REF, (crossing,), 8.0)
     alone = monitor.judge([0.0], [[0.0, 0.0]])
     assert alone.h_obs_min > 0  # the first state, by itself, is 60 m away
-    j = monitor.judge([0.0], [[0.0, 0.0]], after=(1.0, [3.0, 0.0]))  # the next state: the obstacle at -40 m
+    j = monitor.judge([0.0], [[0.0, 0.0]], trajectory=True, after=(1.0, [3.0, 0.0]))  # next: the obstacle at -40 m
     assert math.isclose(j.h_obs_min, -50.0) and j.unsafe.all()  # closest approach 0 m: ½(0 − 10²)
 
 
@@ -31,21 +31,27 @@ def test_a_closest_approach_inside_a_step_is_its_value():
     # the obstacle crosses 2 m to the side of the aircraft's path, mid-step
     crossing = Obstacle("side", (5.0, 2.0), velocity=(-10.0, 0.0), safe_distance=1.0)
     monitor = SafetyMonitor(REF, (crossing,), 8.0)
-    j = monitor.judge([0.0, 1.0], [[0.0, 0.0], [0.0, 0.0]], after=(2.0, [0.0, 0.0]))
+    j = monitor.judge([0.0, 1.0], [[0.0, 0.0], [0.0, 0.0]], trajectory=True, after=(2.0, [0.0, 0.0]))
     # step 0: from 5.4 m to 5.4 m, 2 m at t = 0.5 s; step 1: moving away from 5.4 m
     assert np.allclose(j.h_obs, [0.5 * (2.0**2 - 1.0), 0.5 * (29.0 - 1.0)])
     assert not j.unsafe.any()
 
 
+def test_samples_that_are_not_a_trajectory_are_judged_one_by_one():
+    crossing = Obstacle("fast", (60.0, 0.0), velocity=(-100.0, 0.0), safe_distance=10.0)
+    j = SafetyMonitor(REF, (crossing,), 8.0).judge([0.0, 1.0], [[0.0, 0.0], [3.0, 0.0]])
+    assert np.allclose(j.h_obs, [0.5 * (60.0**2 - 100.0), 0.5 * (43.0**2 - 100.0)])
+
+
 def test_without_a_next_state_the_last_step_is_its_state():
     ob = Obstacle("o", (5.0, 0.0), safe_distance=1.0)
-    j = SafetyMonitor(REF, (ob,), 8.0).judge([0.0, 1.0], [[0.0, 0.0], [2.0, 0.0]])
+    j = SafetyMonitor(REF, (ob,), 8.0).judge([0.0, 1.0], [[0.0, 0.0], [2.0, 0.0]], trajectory=True)
     assert np.allclose(j.h_obs, [0.5 * (9.0 - 1.0), 0.5 * (9.0 - 1.0)])  # step 0 ends 3 m away; step 1 is its state
 
 
 def test_a_nan_next_state_makes_the_step_unsafe():
     ob = Obstacle("o", (50.0, 0.0), safe_distance=1.0)
-    j = SafetyMonitor(REF, (ob,), 8.0).judge([0.0], [[0.0, 0.0]], after=(1.0, [math.nan, 0.0]))
+    j = SafetyMonitor(REF, (ob,), 8.0).judge([0.0], [[0.0, 0.0]], trajectory=True, after=(1.0, [math.nan, 0.0]))
     assert not j.finite and j.unsafe.all()
 
 
