@@ -4,7 +4,8 @@ h_ref = ½(w² − ‖p − p_ref(t)‖²) and h_o = ½(‖p − p_o(t)‖² −
 A position or barrier value that is not finite (NaN, ±inf) proves nothing, so it counts as a violation;
 "no obstacles" is a fact of the scenario (h_obs is None), never read from a missing value.
 
-h_obs is judged over each plant step, not only at its states: an obstacle moves on a straight line and
+In a run (judge(..., trajectory=True), as the runner calls it) h_obs is judged over each plant step,
+not only at its states: an obstacle moves on a straight line and
 the aircraft nearly so within a step, so their relative position runs straight from one state to the
 next and its closest approach on that segment is the step's distance. (A fast obstacle and a slow plant
 rate otherwise pass straight through the aircraft between two states that are both far away.) h_ref
