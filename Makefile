@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
-	$(VENV)/bin/pip install --quiet -e '.[test]'
+	$(VENV)/bin/pip install --quiet -e '.[test,nlp]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -19,8 +19,17 @@ test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/python -m pytest -q
 
+# The paper table (README "Results"): each MPC condition at N = 20 and 60, one linearisation, SQP to
+# convergence and IPOPT (scenarios/paper/ holds the variants of each base file), then PID-CBF and the runway
+# pair. Exits 0 when every run's outcome is the one its scenario expects.
+PAPER_MPC := none obstacles crosswind crosswind_obstacles crosswind_no_observer crosswind_obstacles_no_observer \
+	crosswind_paper_bounds crosswind_no_ref_cbf
+PAPER_ROWS := $(foreach c,$(PAPER_MPC),scenarios/klaf_mpc_$(c).toml \
+	$(foreach v,sqp ipopt n60 n60_sqp n60_ipopt,scenarios/paper/klaf_mpc_$(c)_$(v).toml)) \
+	$(wildcard scenarios/klaf_pid_*.toml) $(wildcard scenarios/runway_*.toml)
+
 paper: $(STAMP)
-	$(VENV)/bin/taxitest batch scenarios/klaf_*.toml scenarios/runway_*.toml --out results/paper
+	$(VENV)/bin/taxitest batch $(PAPER_ROWS) --out results/paper
 
 mismatch: $(STAMP)
 	$(VENV)/bin/taxitest mismatch $(foreach c,none obstacles crosswind crosswind_obstacles,scenarios/jsbsim/klaf_c172p_mpc_$(c).toml) --out results/mismatch

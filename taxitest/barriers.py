@@ -13,16 +13,21 @@ reference ḣ_r = (p − p_ref)ᵀ(v_ref − v), ḧ_r = (p − p_ref)ᵀ(a_ref 
 HOCBF: ψ0 = h, ψ1 = ḣ + α0 h, condition ψ̇1 + α1 ψ1 = ḧ + (α0 + α1) ḣ + α0 α1 h ≥ 0, which is affine in u
 and free of u_τ: a·u + b ≥ 0 with a = [σ rᵀe(θ)/m, 0]. The disturbance d defaults to 0: the controller
 does not know it. All functions take x (..., 6), u (..., 2) and t (...) and broadcast.
+
+condition_terms and h_terms are the written form (arithmetic only, v̇ from taxitest.dynamics.vector_field)
+that condition_value and h evaluate on numpy and the nonlinear MPC traces with CasADi; condition and
+condition_gradients are its affine form and exact derivative for the convex MPC, checked against it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-from taxitest.dynamics import ModelParams, acceleration, heading_vector
+from taxitest.dynamics import ModelParams, acceleration, heading_vector, vector_field
 from taxitest.interfaces import Reference
 
 CenterFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -56,8 +61,27 @@ class DiscBarrier:
 
     def h(self, x, t):
         """h(x, t) [m²]."""
-        r, _, _ = self._relative(x, t)
-        return self.sign * 0.5 * (_dot(r, r) - self.radius**2)
+        center = self.center(np.asarray(t, dtype=float))
+        return self.h_terms(_components(x), tuple(_components(c) for c in center))
+
+    def h_terms(self, x, center):
+        """h from components: x indexed by component (x[0] is p_x), center = (c, ċ, c̈) likewise; arithmetic
+        only, so x may be a CasADi symbol."""
+        r0, r1 = x[0] - center[0][0], x[1] - center[0][1]
+        return self.sign * 0.5 * (r0 * r0 + r1 * r1 - self.radius**2)
+
+    def condition_terms(self, x, u, center, params: ModelParams, d=(0.0, 0.0), *, cos=math.cos, sin=math.sin):
+        """ψ̇1 + α1 ψ1 = ḧ + (α0 + α1) ḣ + α0 α1 h from components (as in h_terms; u and d likewise), with v̇
+        from taxitest.dynamics.vector_field; cos, sin: the functions matching the components' kind."""
+        c, c_dot, c_ddot = center
+        f = vector_field(x, u, params, d, cos=cos, sin=sin)
+        r0, r1 = x[0] - c[0], x[1] - c[1]
+        q0, q1 = x[2] - c_dot[0], x[3] - c_dot[1]
+        a0, a1 = f[2] - c_ddot[0], f[3] - c_ddot[1]
+        h = self.sign * 0.5 * (r0 * r0 + r1 * r1 - self.radius**2)
+        h_dot = self.sign * (r0 * q0 + r1 * q1)
+        h_ddot = self.sign * (q0 * q0 + q1 * q1 + r0 * a0 + r1 * a1)
+        return h_ddot + (self.alpha0 + self.alpha1) * h_dot + self.alpha0 * self.alpha1 * h
 
     def h_dot(self, x, t):
         """ḣ [m²/s]."""
@@ -91,9 +115,10 @@ class DiscBarrier:
         return a, b
 
     def condition_value(self, x, u, t, params: ModelParams, d=(0.0, 0.0)):
-        """ψ̇1 + α1 ψ1 at (x, u): must be ≥ 0."""
-        a, b = self.condition(x, t, params, d)
-        return _dot(a, np.asarray(u, dtype=float)) + b
+        """ψ̇1 + α1 ψ1 at (x, u): must be ≥ 0 (condition_terms on numpy)."""
+        center = tuple(_components(c) for c in self.center(np.asarray(t, dtype=float)))
+        return self.condition_terms(_components(x), _components(u), center, params, _components(d),
+                                    cos=np.cos, sin=np.sin)
 
     def condition_gradients(self, x, u, t, params: ModelParams, d=(0.0, 0.0), center=None):
         """(value, ∂/∂x (..., 6), ∂/∂u (..., 2)) of the condition, for linearising it in the MPC.
@@ -138,6 +163,11 @@ class DiscBarrier:
         grad = np.zeros(x.shape[:-1] + (6,))
         grad[..., 0:2] = self.sign * r
         return self.sign * 0.5 * (_dot(r, r) - self.radius**2), grad
+
+
+def _components(a):
+    """A numpy array with its last (component) axis first, as condition_terms and h_terms index it."""
+    return np.moveaxis(np.asarray(a, dtype=float), -1, 0)
 
 
 def obstacle_barrier(obstacle, alpha0: float = 10.0, alpha1: float = 10.0) -> DiscBarrier:

@@ -10,7 +10,9 @@ State x = [p_x, p_y, v_x, v_y, θ, ω] ([m], [m/s], [rad], [rad/s]); input u = [
 d [N] is the disturbance force (crosswind) that the plant applies and the controller does not know.
 Every function takes its parameters explicitly and works on one state or on a batch: x (..., 6),
 u (..., 2), so a whole MPC horizon is linearised in one call. v̇ is written once, in acceleration();
-the barriers, the controllers, the plants and the JSBSim adapter call it.
+the barriers, the controllers, the plants and the JSBSim adapter call it. vector_field gives the whole ẋ
+from it and rk4 the RK4 tableau, both in arithmetic only, so the nonlinear MPC traces the same model
+with CasADi symbols.
 """
 
 from __future__ import annotations
@@ -69,6 +71,26 @@ def acceleration(v, e, u_f, params: ModelParams, d=0.0):
     return -k * v + (u_f / params.mass) * e + d / params.mass
 
 
+def vector_field(x, u, params: ModelParams, d=(0.0, 0.0), *, cos=math.cos, sin=math.sin):
+    """ẋ = f(x, u, d) as a tuple of its six components, from acceleration().
+
+    x, u, d are indexed by component only (x[4] is θ), so they may be lists of floats, numpy arrays with the
+    component axis first, or CasADi symbols; cos and sin are the matching functions (math, numpy, casadi).
+    """
+    return (x[2], x[3], acceleration(x[2], cos(x[4]), u[0], params, d[0]),
+            acceleration(x[3], sin(x[4]), u[0], params, d[1]), x[5], u[1] / params.yaw_inertia)
+
+
+def rk4(f, x, dt: float):
+    """One classical Runge-Kutta step of ẋ = f(x) over dt [s], in the stage arithmetic only (x and f(x)
+    support + and * by a float: numpy arrays, CasADi symbols)."""
+    k1 = f(x)
+    k2 = f(x + 0.5 * dt * k1)
+    k3 = f(x + 0.5 * dt * k2)
+    k4 = f(x + dt * k3)
+    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
 def heading_vector(theta):
     """e(θ) = [cos θ, sin θ] with shape theta.shape + (2,)."""
     theta = np.asarray(theta, dtype=float)
@@ -120,11 +142,7 @@ def rk4_step(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
     x = np.asarray(x, dtype=float)
     if x.shape == (STATE_SIZE,) and np.shape(u) == (INPUT_SIZE,) and np.shape(d) == (2,):
         return _rk4_step_single(x, u, dt, params, d)
-    k1 = derivative(x, u, params, d)
-    k2 = derivative(x + 0.5 * dt * k1, u, params, d)
-    k3 = derivative(x + 0.5 * dt * k2, u, params, d)
-    k4 = derivative(x + dt * k3, u, params, d)
-    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return rk4(lambda s: derivative(s, u, params, d), x, dt)
 
 
 def _rk4_step_single(x: np.ndarray, u, dt: float, params: ModelParams, d) -> np.ndarray:

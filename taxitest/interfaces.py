@@ -129,6 +129,7 @@ class ControlInfo:
     slack: float = 0.0  # largest slack used on a CBF row (0 when feasible)
     active: tuple[str, ...] = ()  # names of barriers whose condition was active (binding)
     correction: float = 0.0  # ‖u − u_nominal‖ for safety filters
+    iterations: int = 0  # the step's outer iterations: SQP rounds (convex MPC-CBF), IPOPT iterations (nonlinear)
 
 
 class Controller(Protocol):

@@ -47,6 +47,7 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "phase": ("-", "pushback (towed) | hold (braked, tug gone) | taxi (the controller drives)"),
     "robustness_min_hold": ("m", "least safety margin over the plant steps of the hold: min(w − |p − p_ref(t)|, "
                             "|p − o_i| − Δ_i); negative is a violation, −inf a value that was not finite"),
+    "iterations": ("-", "the step's SQP rounds (Clarabel MPC-CBF) or IPOPT iterations; 0 for PID-CBF"),
     # plant values (raw_<name>); only the plant's own appear
     "raw_u_F_applied": ("{F}", "unicycle: u_F after the actuator bounds"),
     "raw_u_tau_applied": ("{T}", "unicycle: u_τ after the actuator bounds"),

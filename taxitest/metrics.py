@@ -58,6 +58,9 @@ def compute_metrics(log: dict[str, list], outcome: dict, dt_control: float, *, o
         "solve_ms_p95": _pct(solve, 95),
         "solve_ms_max": _max(solve),
         "infeasible_steps": int(np.sum(feasible == 0)),
+        "max_along_track_lead_m": _max(_along_track(col) + 0.0),  # + 0.0: no −0 when it never leads
+        "iterations_median": _pct(col("iterations"), 50),
+        "iterations_max": _max(col("iterations")),
         "cbf_active_steps": int(sum(1 for a in active if isinstance(a, str) and a.strip())),
         "control_effort_force": float(np.nansum(u_f**2) * dt_control) if n else 0.0,
         "control_effort_torque": float(np.nansum(u_tau**2) * dt_control) if n else 0.0,
@@ -71,6 +74,12 @@ def compute_metrics(log: dict[str, list], outcome: dict, dt_control: float, *, o
             metrics[f"{raw[4:]}_max"] = _max(np.abs(values))
     metrics["safe"] = is_safe(metrics)
     return metrics
+
+
+def _along_track(col) -> np.ndarray:
+    """(p − p_ref(t))·T(θ_ref) per control step [m]: positive when the aircraft is ahead of its reference point."""
+    theta = col("theta_ref")
+    return (col("x") - col("x_ref")) * np.cos(theta) + (col("y") - col("y_ref")) * np.sin(theta)
 
 
 def is_safe(metrics: dict) -> bool:

@@ -26,6 +26,7 @@ BASE_COLUMNS = (
     "x_ref", "y_ref", "theta_ref", "h_ref", "h_obs_min", "h_ref_min_hold", "h_obs_min_hold", "violation_s",
     "cross_track", "tracking_error", "solve_ms", "status", "feasible", "slack", "correction", "active", "phase",
     "robustness_min_hold",
+    "iterations",
 )
 TEXT_COLUMNS = ("status", "active", "phase")
 FLUSH_INTERVAL_S = 0.5  # [s] wall time a logged row may wait in memory before it is written
@@ -67,6 +68,7 @@ class CsvRecorder:
             info.solve_ms, info.status, int(info.feasible), info.slack, info.correction, " ".join(info.active),
             record.raw.get("phase", "taxi"),  # pushback | hold | taxi (taxitest.pushback)
             stats.robustness_min,
+            info.iterations,
         ]
         row += [record.raw.get(k, "") for k in self._raw_keys]
         cells = [_fmt(v) for v in row]

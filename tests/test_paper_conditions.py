@@ -55,3 +55,18 @@ def test_on_a_straight_runway_the_reference_cbf_keeps_mpc_inside_where_mpc_alone
     without = _run("runway_crosswind_no_ref_cbf", tmp_path_factory)
     assert without["min_h_ref"] < 0.0 and without["time_in_violation_s"] > 1.0
     assert with_cbf["min_h_ref"] >= 0.0 and with_cbf["time_in_violation_s"] == 0.0
+
+
+def test_three_linearisations_per_step_keep_the_papers_controller_inside(tmp_path):
+    """The issue's acceptance command: the no-observer file fails at N = 20 with one linearisation per step
+    (min h_ref −10.1) and passes with three (measured +5.5); log.csv says three rounds every step."""
+    from taxitest.cli import main
+    from taxitest.recorder import read_log
+
+    out = tmp_path / "run"
+    code = main(["run", str(SCENARIOS / "klaf_mpc_crosswind_no_observer.toml"), "--set", "controller.sqp_iterations=3",
+                 "--out", str(out), "--no-plots"])
+    assert code == 0
+    log = read_log(out / "log.csv")
+    assert min(log["h_ref_min_hold"]) >= 0.0
+    assert set(log["iterations"]) <= {1.0, 2.0, 3.0} and max(log["iterations"]) == 3.0

@@ -1,21 +1,26 @@
 """`taxitest batch SCENARIO... --out DIR`: run many scenario files headless, one results folder each,
 and write a summary table (summary.csv and summary.md) of their metrics.
 
-Bad input in one scenario is reported with its file and the batch goes on; a failed run says why in
-one line; the exit code is the worst of the runs (2 bad input, 1 a failed or unsafe run, 0 all reached
-their goal safely). Ctrl-C or SIGTERM stops the batch after the run it interrupts (that run keeps its
-log and metrics), wherever it arrives (building, running, plotting), and writes the summary of the runs
-so far; exit 1. A batch removes an earlier batch's summary from its folder first. The batch holds the lock on its
---out folder, and each run on its own out/<name>/ (taxitest.results_folder).
+Each scenario says what it expects of its run (key `expect`: "safe", the default, "unsafe" or "no_goal"),
+so a documented failure is a finding, not a broken batch. Bad input in one scenario is reported with its
+file and the batch goes on; a failed run says why in one line, and whether that was expected. The exit
+code is 2 if any scenario was bad input, else 1 if any run's outcome was not the one its scenario
+expects (each named at the end) or the batch was interrupted, else 0. Ctrl-C or SIGTERM stops the batch
+after the run it interrupts (that run keeps its log and metrics), wherever it arrives (building,
+running, plotting), and writes the summary of the runs so far. A batch removes an earlier batch's summary
+from its folder first. The batch holds the lock on its --out folder, and each run on its own
+out/<name>/ (taxitest.results_folder).
 """
 
 from __future__ import annotations
 
 import csv
+import math
 import sys
 from pathlib import Path
 
 from taxitest.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, InputError, RunFault
+from taxitest.metrics import is_safe
 
 SUMMARY_KEYS = (
     "scenario", "plant", "controller", "aircraft", "status", "reached_goal", "safe", "time_to_goal_s",
@@ -23,6 +28,18 @@ SUMMARY_KEYS = (
     "time_in_violation_s",
     "infeasible_steps", "cbf_active_steps", "control_effort_force", "control_effort_torque",
     "solve_ms_median", "solve_ms_p95", "real_time_factor",
+    "horizon", "solver", "sqp_iterations", "observer_gain", "force_min", "force_max", "max_along_track_lead_m",
+    "iterations_median", "iterations_max", "expect", "outcome",
+)
+# the summary table: (heading, key of a summary row)
+TABLE_COLUMNS = (
+    ("run", None), ("plant", "plant"), ("controller", "controller_setting"), ("N", "horizon"),
+    ("observer", "observer_gain"), ("u_F [N]", "force_bounds"), ("goal", "reached_goal"),
+    ("rms xtrack [m]", "rms_cross_track_m"), ("max xtrack [m]", "max_cross_track_m"),
+    ("max lead [m]", "max_along_track_lead_m"), ("min h_ref", "min_h_ref"), ("min h_obs", "min_h_obs"),
+    ("violation [s]", "time_in_violation_s"), ("infeasible", "infeasible_steps"),
+    ("iterations med/max", "iterations"), ("solve med [ms]", "solve_ms_median"), ("expect", "expect"),
+    ("outcome", "outcome"),
 )
 
 
@@ -59,6 +76,7 @@ def _batch(args, out: Path) -> int:
     worst = EXIT_OK
     rows: list[dict] = []
     seen: dict[str, str] = {}
+    unexpected: list[str] = []
     loaded = []
     for path in args.scenarios:
         try:
@@ -80,12 +98,14 @@ def _batch(args, out: Path) -> int:
                 print(f"taxitest: error: {result}", file=sys.stderr)
                 worst = max(worst, EXIT_BAD_INPUT if isinstance(result, InputError) else EXIT_RUN_FAILED)
                 continue
-            m = result.metrics
-            rows.append({k: m.get(k) for k in SUMMARY_KEYS})
+            rows.append(summary_row(scenario, result))
+            miss = expectation_mismatch(scenario.expect, result.metrics)
             when = f" ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)" if result.ok else ""
-            print(f"{scenario.name}: {result.verdict()}{when}")
-            if not result.ok and worst == EXIT_OK:
-                worst = EXIT_RUN_FAILED
+            judged = "" if miss is None and result.ok else (
+                f"; as expected ({scenario.expect})" if miss is None else f"; NOT AS EXPECTED: {miss}")
+            print(f"{scenario.name}: {result.verdict()}{when}{judged}")
+            if miss is not None:
+                unexpected.append(f"{scenario.name} ({miss})")
             if result.outcome.status == "interrupted":
                 print(f"taxitest: batch stopped after run {i}/{total}: {result.outcome.reason}", file=sys.stderr)
                 worst = max(worst, EXIT_RUN_FAILED)
@@ -93,10 +113,15 @@ def _batch(args, out: Path) -> int:
     except KeyboardInterrupt as exc:  # while a run was built or plotted: stop, keep the summary so far
         done = getattr(exc, "result", None)
         if done is not None:
-            rows.append({k: done.metrics.get(k) for k in SUMMARY_KEYS})
+            rows.append(summary_row(scenario, done))
         print(f"taxitest: batch stopped at run {i + 1}/{total}: {str(exc) or 'interrupted'}", file=sys.stderr)
         worst = max(worst, EXIT_RUN_FAILED)
+    if unexpected and worst == EXIT_OK:
+        worst = EXIT_RUN_FAILED
     _summary(out, rows)
+    if rows:
+        print(f"{len(rows) - len(unexpected)} of {len(rows)} runs as their scenarios expect"
+              + (f"; not as expected: {'; '.join(unexpected)}" if unexpected else ""))
     return worst
 
 
@@ -109,12 +134,12 @@ def _summary(out: Path, rows: list[dict]) -> None:
         return
     with deferred():  # a second Ctrl-C does not cut the summary short
         with open(out / "summary.csv", "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=SUMMARY_KEYS)
+            writer = csv.DictWriter(fh, fieldnames=SUMMARY_KEYS, extrasaction="ignore")
             writer.writeheader()
             writer.writerows(rows)
-        md = table([(r["scenario"], r) for r in rows], markdown=True)
+        md = table([(r["scenario"], r) for r in rows], markdown=True, columns=TABLE_COLUMNS)
         (out / "summary.md").write_text(md + "\n")
-    print(table([(r["scenario"], r) for r in rows], markdown=False))
+    print(table([(r["scenario"], r) for r in rows], markdown=False, columns=TABLE_COLUMNS))
     print(f"summary: {out / 'summary.csv'}, {out / 'summary.md'}")
 
 
@@ -137,3 +162,80 @@ def _results(loaded, out: Path, args):
                                          label=f"run {i}/{len(loaded)} {scenario.name}")
         except (InputError, RunFault) as exc:
             yield scenario, exc
+
+
+def run_outcome(metrics: dict) -> str:
+    """What a run came to, from its metrics: "safe" (reached the goal with both conditions held at every
+    plant step), "unsafe" (a condition failed at some plant step, goal or not), "no_goal" (safe, but the
+    time ran out first), or "failed" (it stopped with an error, was interrupted, its plant stopped, or it
+    logged nothing). "failed" is never what a scenario expects."""
+    status = metrics.get("status")
+    if status not in ("reached_goal", "timeout") or not metrics.get("control_steps"):
+        return "failed"
+    if is_safe(metrics):
+        return "safe" if status == "reached_goal" and metrics.get("reached_goal") else "no_goal"
+    return "unsafe" if _violated(metrics) else "failed"  # not safe, yet no violation measured: a gap in the record
+
+
+def _violated(metrics: dict) -> bool:
+    """A safety condition measurably failed: a barrier below 0, time in violation, or a non-finite barrier value."""
+    def number(key):
+        v = metrics.get(key)
+        return v if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else None
+
+    h_ref, h_obs, violation, nonfinite = (number(k) for k in ("min_h_ref", "min_h_obs", "time_in_violation_s",
+                                                              "nonfinite_barrier_steps"))
+    return ((h_ref is not None and h_ref < 0) or (h_obs is not None and h_obs < 0)
+            or (violation is not None and violation > 0) or (nonfinite is not None and nonfinite > 0))
+
+
+def expectation_mismatch(expect: str, metrics: dict) -> str | None:
+    """None when the run's outcome is the one its scenario expects; else one line saying what happened."""
+    got = run_outcome(metrics)
+    if got == expect:
+        return None
+    detail = [f"min h_ref {metrics['min_h_ref']:.3g}" if metrics.get("min_h_ref") is not None else None,
+              f"min h_obs {metrics['min_h_obs']:.3g}" if metrics.get("min_h_obs") is not None else None,
+              f"{metrics.get('status')}" + (f": {metrics['reason']}" if metrics.get("reason") else "")]
+    return f"expected {expect}, got {got} ({', '.join(d for d in detail if d)})"
+
+
+def summary_row(scenario, result) -> dict:
+    """One row of the summary: the run's metrics, the settings that tell rows apart, expectation and outcome."""
+    m = result.metrics
+    c = scenario.controller
+    model = _model_of(scenario, result)
+    mpc = c.kind == "mpc_cbf"
+    row = {k: m.get(k) for k in SUMMARY_KEYS}
+    row.update(
+        horizon=c.horizon if mpc else None, solver=c.solver if mpc else None,
+        sqp_iterations=c.sqp_iterations if mpc and c.solver == "clarabel" else None,
+        observer_gain=c.observer_gain if mpc else None, force_min=model.force_min,
+        force_max=model.force_max, expect=scenario.expect, outcome=run_outcome(m),
+    )
+    row["controller_setting"] = _controller_setting(c)
+    row["force_bounds"] = f"[{model.force_min:g}, {model.force_max:g}]"
+    median, most = m.get("iterations_median"), m.get("iterations_max")
+    row["iterations"] = "-" if median is None else f"{median:g}/{most:g}"
+    return row
+
+
+def _model_of(scenario, result):
+    """The run's unicycle model: from its parts, or (a run on the parallel executor comes back without them)
+    the aircraft's [model] with the scenario's overrides, as taxitest.scenario.build composes it."""
+    parts = getattr(result, "parts", None)
+    if parts is not None:
+        return parts.aircraft.model
+    import dataclasses
+
+    from taxitest.aircraft import load_aircraft
+
+    return dataclasses.replace(load_aircraft(scenario.aircraft).model, **scenario.model)
+
+
+def _controller_setting(c) -> str:
+    if c.kind != "mpc_cbf":
+        return c.kind
+    if c.solver == "ipopt":
+        return "mpc_cbf IPOPT"
+    return "mpc_cbf 1 lin." if c.sqp_iterations == 1 else f"mpc_cbf SQP ≤{c.sqp_iterations}"

@@ -51,12 +51,13 @@ def load_result(folder: Path) -> tuple[dict, dict, Path]:
     return read_log(folder / "log.csv"), metrics, folder / "scenario.toml"
 
 
-def table(rows: list[tuple[str, dict]], markdown: bool) -> str:
-    header = [name for name, _ in TABLE_COLUMNS]
+def table(rows: list[tuple[str, dict]], markdown: bool, columns=TABLE_COLUMNS) -> str:
+    """rows of (label, metrics) as a table of columns: (heading, metrics key) pairs, the first the label's."""
+    header = [name for name, _ in columns]
     body = []
     for label, m in rows:
         cells = [label]
-        for _, key in TABLE_COLUMNS[1:]:
+        for _, key in columns[1:]:
             v = m.get(key)
             if isinstance(v, bool):
                 cells.append("yes" if v else "no")

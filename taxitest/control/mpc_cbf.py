@@ -1,13 +1,24 @@
 """MPC-CBF (paper eq. MPC-CBF) as a linear-time-varying MPC solved with cvxpy + Clarabel.
 
-The unicycle dynamics and the CBF conditions are nonlinear, so each step linearises them about the
-shifted previous solution (one real-time SQP iteration; the first step iterates a few times from a
-rollout) and solves the convex QP/SOCP
+The unicycle dynamics and the CBF conditions are nonlinear, so each step linearises them about a
+plan and solves the convex QP/SOCP
 
     min  Σ_{k=1..N} (x_k − x_ref,k)ᵀQ(x_k − x_ref,k) + Σ_{k=0..N−1} u_kᵀRu_k + ρ Σ s
     s.t. x_0 = x(t),  x_{k+1} = A_k x_k + B_k u_k + c_k           (RK4 step, exact Jacobians)
          g_jk·x_k + f_jk u_F,k + b_jk + s_jk ≥ 0,  s ≥ 0           (HOCBF row of barrier j at step k)
          u_min ≤ u_k ≤ u_max,  |ω_k| ≤ ω_max,  ‖v_k‖ ≤ v_max      (k ≥ 1 for the states)
+
+Real-time SQP: the first linearisation point is the shifted previous plan (a rollout on the first
+step); with sqp_iterations = n the step re-linearises about the new plan and solves again, up to n
+rounds, and stops early once the plan moved by at most sqp_tolerance (the largest change of any planned
+state or input, in their SI units). n = 1 is one linearisation per step; the first step always makes
+at least first_iterations rounds. A converged plan is a fixed point of the linearisation: a local
+solution of the nonlinear problem (taxitest.control.nonlinear_mpc_cbf solves that with IPOPT). Full
+steps can cycle between two plans when CBF rows need slack (the L1 penalty is not smooth), so a round
+that does not contract the change (by SQP_CONTRACTION) halves the step: the next linearisation point
+lies that fraction of the way to the new plan. The applied plan is always the last QP's solution. A
+round whose QP fails ends the iteration and the step keeps the last solved plan (status
+"<status>:sqp_<why>").
 
 The problem is built once; every quantity that changes per step is a cvxpy Parameter and the
 formulation is DPP (Parameter @ Variable, multiply(Parameter, Variable)), so problem.solve reuses
@@ -17,24 +28,18 @@ allocated for a fixed number of obstacles; unused rows are disabled by zero para
 With discrete_cbf=True each row is the discrete-time CBF h(x_{k+1}) ≥ (1 − γ) h(x_k) linearised
 about the same trajectory instead of the continuous HOCBF condition.
 
-Row scaling (numerics, not a change of the problem): a CBF row far inside its safe set, e.g. an
-obstacle 200 m away, has a value of order 10⁶ next to rows of order 1, and Clarabel then declared the
-QP infeasible although every row has a slack (seen on the JSBSim c172p with two obstacles: removing
-any one row made it solve). Each row whose value at the linearisation point exceeds ROW_SCALE is
-divided by value / ROW_SCALE. Dividing by a positive number leaves the row's feasible set unchanged;
-rows near or past their boundary (value ≤ ROW_SCALE) are untouched, so their slack and its penalty
-mean what they did.
+Row scaling (numerics, not a change of the problem; taxitest.control.mpc_parts.ROW_SCALE): seen on the
+JSBSim c172p with two obstacles, a row far inside its safe set next to rows of order 1 made Clarabel
+declare the QP infeasible although every row has a slack.
 
-Disturbance observer (ours, off by default as in the paper): with observer_gain L ∈ (0, 1] the
-controller estimates the unknown force d from how the measured velocity departs from its own
-one-step prediction, d̂ ← d̂ + L m (v_meas − v_pred)/dt, and predicts (dynamics and CBF rows) with
-d̂: offset-free MPC. It absorbs a constant crosswind and, on a real aircraft, the lumped
-longitudinal and lateral mismatch of the unicycle model.
+Disturbance observer (ours, off by default as in the paper; mpc_parts.DisturbanceObserver): with
+observer_gain L ∈ (0, 1] the controller estimates the unknown force d from how the measured velocity
+departs from its own one-step prediction and predicts (dynamics and CBF rows) with d̂: offset-free MPC.
+It absorbs a constant crosswind and, on a real aircraft, the lumped mismatch of the unicycle model.
 
-Failure policy (never silent): if Clarabel does not return an optimal (or optimal_inaccurate)
-solution, the step applies the next input of the shifted previous plan and reports
-"<status>:previous_plan"; after N consecutive failures (no plan left) it brakes: u_F = force_min,
-u_τ opposing the yaw rate, reported "<status>:brake". Either way ControlInfo.feasible is False.
+Failure policy (never silent; mpc_parts.PlanKeeper): if Clarabel does not return an optimal (or
+optimal_inaccurate) solution, the step applies the next input of the shifted previous plan, then brakes
+once that plan is used up; ControlInfo.feasible is False either way.
 """
 
 from __future__ import annotations
@@ -47,20 +52,27 @@ import numpy as np
 
 from taxitest.control.barrier_set import make_barriers
 from taxitest.control.clarabel_direct import DirectClarabel
-from taxitest.dynamics import ModelParams, rk4_step, rk4_step_jacobians
-from taxitest.frames import unwrap_near
+from taxitest.control.mpc_parts import (
+    DEFAULT_Q,
+    DEFAULT_R,
+    DisturbanceObserver,
+    PlanKeeper,
+    check_weights,
+    reference_targets,
+    rollout_guess,
+    row_scale,
+    unwrap_heading,
+)
+from taxitest.dynamics import ModelParams, rk4_step_jacobians
 from taxitest.interfaces import ControlInfo, Reference
 from taxitest.obstacles import Obstacle
 
-DEFAULT_Q = (1e3, 1e3, 1e3, 1e3, 1e3, 1e3)  # paper: Q = 10³ I (the authors' code weights θ by 10⁵)
-DEFAULT_R = (1e3, 1e3)  # paper: R = 10³ I
 _ACCEPTED = ("optimal", "optimal_inaccurate")
-# A CBF row whose value at the linearisation point exceeds this [m²/s², discrete m²] is divided by
-# value / ROW_SCALE (see the module docstring: row scaling).
-ROW_SCALE = 100.0
 # Iterative refinement roughly doubles Clarabel's time on this problem without changing the solution
 # measurably (checked against refinement on in the tests); the step is re-linearised anyway.
 DEFAULT_SOLVER_OPTIONS = {"iterative_refinement_enable": False}
+DEFAULT_SQP_TOLERANCE = 1e-3  # [SI units of each planned state and input]: the plan moved by at most this
+SQP_CONTRACTION = 0.9  # a round that moves the plan by more than this times the last one halves the step
 
 
 class MpcCbf:
@@ -71,15 +83,16 @@ class MpcCbf:
     Q (6 diagonal weights), R (2); w: corridor half-width [m]; alpha_ref, alpha_obs: (α0, α1) [1/s];
     reference_cbf: enforce the corridor barrier; discrete_cbf, gamma: use the discrete-time CBF with
     decay γ ∈ (0, 1]; slack_weight ρ: L1 weight of CBF slacks (exact penalty: zero slack whenever the
-    rows can be met); max_obstacles: rows allocated (default len(obstacles)); first_iterations:
-    SQP iterations of the first step; active_tol: a CBF row whose value is at most this [m²/s²
-    continuous, m² discrete] counts as active; solver_options: Clarabel settings (default
-    DEFAULT_SOLVER_OPTIONS); backend: "direct" maps the Parameters into Clarabel's data with
-    cvxpy's compiled map and calls Clarabel itself (taxitest.control.clarabel_direct, fast),
-    "cvxpy" calls problem.solve (the same problem, slower per step); input_reference: penalise
-    u − u_ref (u_ref: the force that holds the reference against friction) instead of the paper's u,
-    which removes the paper cost's steady along-track lag; observer_gain: L of the disturbance
-    observer (0 = off, the paper's controller that never learns the wind).
+    rows can be met); max_obstacles: rows allocated (default len(obstacles)); sqp_iterations: most
+    linearise-and-solve rounds per step (1: one linearisation, the default); sqp_tolerance: stop the
+    rounds once the plan moved by at most this; first_iterations: the first step's least rounds;
+    active_tol: a CBF row whose value is at most this [m²/s² continuous, m² discrete] counts as active;
+    solver_options: Clarabel settings (default DEFAULT_SOLVER_OPTIONS); backend: "direct" maps the
+    Parameters into Clarabel's data with cvxpy's compiled map and calls Clarabel itself
+    (taxitest.control.clarabel_direct, fast), "cvxpy" calls problem.solve (the same problem, slower per
+    step); input_reference: penalise u − u_ref (u_ref: the force that holds the reference against
+    friction) instead of the paper's u, which removes the paper cost's steady along-track lag;
+    observer_gain: L of the disturbance observer (0 = off, the paper's controller that never learns the wind).
     """
 
     def __init__(
@@ -100,6 +113,8 @@ class MpcCbf:
         gamma: float = 0.2,
         slack_weight: float = 1e6,
         max_obstacles: int | None = None,
+        sqp_iterations: int = 1,
+        sqp_tolerance: float = DEFAULT_SQP_TOLERANCE,
         first_iterations: int = 3,
         active_tol: float = 1e-3,
         solver_options: dict | None = None,
@@ -107,14 +122,13 @@ class MpcCbf:
         input_reference: bool = False,
         observer_gain: float = 0.0,
     ):
-        q = np.asarray(Q, dtype=float).reshape(-1)
-        r = np.asarray(R, dtype=float).reshape(-1)
-        if q.shape != (6,) or r.shape != (2,) or np.any(q < 0) or np.any(r <= 0):
-            raise ValueError("Q must be 6 non-negative diagonal weights and R 2 positive ones")
+        q, r = check_weights(Q, R)
         if int(horizon) < 1 or not dt > 0:
             raise ValueError(f"horizon must be ≥ 1 and dt > 0, got {horizon}, {dt}")
         if discrete_cbf and not 0.0 < gamma <= 1.0:
             raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        if int(sqp_iterations) < 1 or not sqp_tolerance >= 0.0:
+            raise ValueError(f"sqp_iterations must be ≥ 1 and sqp_tolerance ≥ 0, got {sqp_iterations}, {sqp_tolerance}")
         self.model = model
         self.reference = reference
         self.obstacles = list(obstacles)
@@ -123,6 +137,8 @@ class MpcCbf:
         self.discrete_cbf = bool(discrete_cbf)
         self.gamma = float(gamma)
         self.active_tol = float(active_tol)
+        self.sqp_iterations = int(sqp_iterations)
+        self.sqp_tolerance = float(sqp_tolerance)
         self.first_iterations = max(1, int(first_iterations))
         n_obs = len(self.obstacles) if max_obstacles is None else int(max_obstacles)
         if n_obs < len(self.obstacles):
@@ -137,15 +153,15 @@ class MpcCbf:
         self.backend = backend
         self.input_reference = bool(input_reference)
         self.solver_options = dict(DEFAULT_SOLVER_OPTIONS if solver_options is None else solver_options)
-        if not 0.0 <= observer_gain <= 1.0:
-            raise ValueError(f"observer_gain must be in [0, 1], got {observer_gain}")
-        self.observer_gain = float(observer_gain)
-        self.disturbance = np.zeros(2)  # d̂ [N], the observer's estimate (stays 0 when it is off)
-        self._last: tuple[np.ndarray, np.ndarray] | None = None  # (x, u) of the previous step
+        self._observer = DisturbanceObserver(model, self.dt, observer_gain)
+        self._plan = PlanKeeper(model, self.horizon, self.dt)
+        self._rows: np.ndarray | None = None  # the accepted plan's CBF rows before scaling, (barriers, N)
         self._build(q, r, float(slack_weight))
-        self._plan_x: np.ndarray | None = None
-        self._plan_u: np.ndarray | None = None
-        self._plan_age = 0
+
+    @property
+    def disturbance(self) -> np.ndarray:
+        """d̂ [N], the observer's estimate (stays 0 when it is off)."""
+        return self._observer.estimate
 
     # ----------------------------------------------------------------- problem, built once
     def _build(self, q: np.ndarray, r: np.ndarray, slack_weight: float) -> None:
@@ -211,7 +227,8 @@ class MpcCbf:
         self._variables = [z, u] + ([self._s] if rows else [])
         self._values: dict[int, np.ndarray] = {}
         self._solution: dict = {}
-        self.iterations = 0
+        self._scale = np.ones((rows, n))
+        self.solver_iterations = 0  # Clarabel's iterations in the last QP
         if self.backend == "direct":
             for param in self.problem.parameters():  # any value: only the map's structure is compiled
                 param.value = np.zeros(param.shape)
@@ -220,87 +237,81 @@ class MpcCbf:
     # ----------------------------------------------------------------- one control step
     def make_step(self, t: float, x) -> tuple[np.ndarray, ControlInfo]:
         start = time.perf_counter()
-        x = np.array(x, dtype=float).reshape(6)
         times = t + self.dt * np.arange(self.horizon + 1)
         ref = self.reference.sample(times)
-        x[4] = unwrap_near(x[4], ref.theta[0])  # the measured θ unwrapped near θ_ref
-        self._observe(x)
-        self._set_reference(ref)
+        x = unwrap_heading(x, ref.theta[0])
+        d = self._observer.update(x)
+        x_ref, u_ref = reference_targets(ref, self.model, self.input_reference)
+        self._set(self._qxref, (x_ref * self._q_scaled[None, :]).reshape(-1))
+        self._set(self._rus, (u_ref * self._r_scaled[None, :]).reshape(-1))
         self._set(self._x0, x)
-        if self._plan_u is None:
-            x_bar, u_bar = self._rollout_guess(x, ref)
-            iterations = self.first_iterations
+        guess = self._plan.warm_start(x, d)
+        if guess is None:
+            x_bar, u_bar = rollout_guess(x, ref, self.horizon, self.dt, self.model, d)
+            rounds = max(self.first_iterations, self.sqp_iterations)
         else:
-            x_bar, u_bar = self._shifted_plan(x)
-            iterations = 1
+            x_bar, u_bar = guess
+            rounds = self.sqp_iterations
+        accepted = None
         status = "not_solved"
-        for _ in range(iterations):
-            self._linearise(x_bar, u_bar, times, ref)
+        made = 0
+        step, last_change = 1.0, np.inf
+        for _ in range(rounds):
+            self._linearise(x_bar, u_bar, times, ref, d)
             status = self._solve()
+            made += 1
             if status not in _ACCEPTED:
                 break
-            x_bar = np.vstack([x[None, :], self._solution[self._z].reshape(self.horizon, 6)])
-            u_bar = self._solution[self._u].reshape(self.horizon, 2).copy()
-        if status in _ACCEPTED:
-            self._plan_x, self._plan_u, self._plan_age = x_bar, u_bar, 0
-            u = u_bar[0].copy()
-            slack = float(self._solution[self._s].max()) if self._n_rows else 0.0
-            info = ControlInfo(status=status, feasible=slack <= 1e-6, slack=slack, active=self._active_names())
+            x_new = np.vstack([x[None, :], self._solution[self._z].reshape(self.horizon, 6)])
+            u_new = self._solution[self._u].reshape(self.horizon, 2).copy()
+            change = max(float(np.max(np.abs(x_new - x_bar))), float(np.max(np.abs(u_new - u_bar))))
+            accepted = (x_new, u_new, self._accepted_info(status))
+            if change <= self.sqp_tolerance:
+                break
+            if change > SQP_CONTRACTION * last_change:  # not contracting (full steps can cycle): damp
+                step *= 0.5
+            last_change = change
+            x_bar, u_bar = x_bar + step * (x_new - x_bar), u_bar + step * (u_new - u_bar)
+        if accepted is not None:
+            x_plan, u_plan, info = accepted
+            if status not in _ACCEPTED:  # a later round failed: keep the last solved plan, and say so
+                info.status = f"{info.status}:sqp_{status}"
+            self._plan.accept(x_plan, u_plan)
+            u = u_plan[0].copy()
         else:
-            u, info = self._fallback(x, status)
+            self._rows = None
+            u, info = self._plan.fallback(x, status, d)
+        info.iterations = made
         info.solve_ms = 1e3 * (time.perf_counter() - start)
-        self._last = (x, u.copy())
+        self._observer.remember(x, u)
         return u, info
-
-    def _observe(self, x: np.ndarray) -> None:
-        """Update d̂ from the velocity the model predicted for this step and the one measured."""
-        if self.observer_gain == 0.0 or self._last is None:
-            return
-        x_prev, u_prev = self._last
-        x_prev = x_prev.copy()
-        x_prev[4] = unwrap_near(x_prev[4], x[4])  # same branch of θ as the measurement
-        predicted = rk4_step(x_prev, u_prev, self.dt, self.model, self.disturbance)
-        self.disturbance = self.disturbance + self.observer_gain * self.model.mass * (x[2:4] - predicted[2:4]) / self.dt
 
     def predicted(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The last accepted plan (states (N+1, 6), inputs (N, 2)), e.g. for plots; None before the first."""
-        if self._plan_x is None:
-            return None
-        return self._plan_x.copy(), self._plan_u.copy()
+        return self._plan.predicted()
 
-    def _set_reference(self, ref) -> None:
-        omega = np.asarray(ref.curvature) * np.asarray(ref.speed)
-        x_ref = np.column_stack([ref.p[1:], ref.velocity[1:], ref.theta[1:], omega[1:]])
-        self._set(self._qxref, (x_ref * self._q_scaled[None, :]).reshape(-1))
-        u_ref = np.zeros((self.horizon, 2))
-        if self.input_reference:  # the force that keeps the model on the reference: m (a_ref + (f0/m) v_ref)·T
-            m = self.model
-            tangent = np.column_stack([np.cos(ref.theta[:-1]), np.sin(ref.theta[:-1])])
-            drive = m.mass * np.asarray(ref.acceleration[:-1]) + m.friction * np.asarray(ref.velocity[:-1])
-            u_ref[:, 0] = np.clip(np.sum(drive * tangent, axis=1), m.force_min, m.force_max)
-        self._set(self._rus, (u_ref * self._r_scaled[None, :]).reshape(-1))
+    def cbf_rows(self) -> np.ndarray | None:
+        """The last accepted plan's CBF rows as the QP had them, before row scaling and without slack:
+        (barriers, N), row k of barrier j evaluated at the plan's x_k, u_k (continuous: the linearised
+        ψ̇1 + α1 ψ1 [m²/s²]; discrete: the linearised h(x_{k+1}) − (1 − γ) h(x_k) [m²]). None after a failure."""
+        return None if self._rows is None else self._rows.copy()
 
-    def _rollout_guess(self, x: np.ndarray, ref) -> tuple[np.ndarray, np.ndarray]:
-        """First step: hold the force that balances friction at the reference speed, no torque."""
-        m = self.model
-        force = np.clip(m.friction * float(np.max(ref.speed)), m.force_min, m.force_max)
-        u_bar = np.tile([force, 0.0], (self.horizon, 1))
-        x_bar = [x]
-        for k in range(self.horizon):
-            x_bar.append(rk4_step(x_bar[-1], u_bar[k], self.dt, m, self.disturbance))
-        return np.array(x_bar), u_bar
+    def _accepted_info(self, status: str) -> ControlInfo:
+        """ControlInfo of a solved round; keeps its unscaled rows for cbf_rows."""
+        if not self._n_rows:
+            self._rows = np.zeros((0, self.horizon))
+            return ControlInfo(status=status, feasible=True, slack=0.0)
+        rows = self._row_values()
+        slack = self._solution[self._s].reshape(self._n_rows, self.horizon)
+        self._rows = (rows / self._scale)[: len(self.barriers)]
+        values = rows + slack
+        active = tuple(b.name for j, b in enumerate(self.barriers) if values[j].min() <= self.active_tol)
+        worst = float(slack.max())
+        return ControlInfo(status=status, feasible=worst <= 1e-6, slack=worst, active=active)
 
-    def _shifted_plan(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        px, pu = self._plan_x, self._plan_u
-        u_bar = np.vstack([pu[1:], pu[-1:]])
-        tail = rk4_step(px[-1], pu[-1], self.dt, self.model, self.disturbance)
-        x_bar = np.vstack([x[None, :], px[2:], tail[None, :]])
-        return x_bar, u_bar
-
-    def _linearise(self, x_bar: np.ndarray, u_bar: np.ndarray, times: np.ndarray, ref) -> None:
+    def _linearise(self, x_bar: np.ndarray, u_bar: np.ndarray, times: np.ndarray, ref, d: np.ndarray) -> None:
         """Set the dynamics and CBF Parameters about (x_bar, u_bar); ref: the reference sampled at times."""
         n = self.horizon
-        d = self.disturbance
         f_bar, a, b = rk4_step_jacobians(x_bar[:n], u_bar, self.dt, self.model, d)
         self._set(self._pa, a[:, self._varying_a_index[0], self._varying_a_index[1]])
         self._set(self._pb, b[:, self._varying_b_index[0], self._varying_b_index[1]])
@@ -326,8 +337,9 @@ class MpcCbf:
         value = np.sum(g0 * x_bar[None, :n], axis=2) + bb + f * u_bar[None, :, 0]
         if self.discrete_cbf:
             value += np.sum(g1 * x_bar[None, 1:], axis=2)
-        scale = 1.0 / np.maximum(1.0, value / ROW_SCALE)[:, :, None]  # rows far inside their safe set
-        g0, g1, f, bb = g0 * scale, g1 * scale, f * scale[:, :, 0], bb * scale[:, :, 0]
+        self._scale = row_scale(value)
+        scale = self._scale[:, :, None]
+        g0, g1, f, bb = g0 * scale, g1 * scale, f * self._scale, bb * self._scale
         self._set(self._g0, g0.reshape(-1, 6))
         self._set(self._b, bb.reshape(-1))
         if self.discrete_cbf:
@@ -342,7 +354,7 @@ class MpcCbf:
         """Solve for the current parameter values; afterwards self._solution holds z, u and s."""
         if self.backend == "direct":
             status = self._direct.solve(self._values)
-            self.iterations = self._direct.iterations
+            self.solver_iterations = self._direct.iterations
             if status in _ACCEPTED:
                 self._solution = {v: self._direct.value(v) for v in self._variables}
         else:
@@ -353,17 +365,15 @@ class MpcCbf:
             except cp.error.SolverError:
                 return "solver_error"
             status = str(self.problem.status)
-            self.iterations = self.problem.solver_stats.num_iters
+            self.solver_iterations = self.problem.solver_stats.num_iters
             if status in _ACCEPTED:
                 self._solution = {v: v.value for v in self._variables}
         if status in _ACCEPTED and not all(np.all(np.isfinite(v)) for v in self._solution.values()):
             return "solver_error"
         return status
 
-    def _active_names(self) -> tuple[str, ...]:
-        """Barriers with a row (at any predicted step) at or below active_tol, slack included."""
-        if not self._n_rows:
-            return ()
+    def _row_values(self) -> np.ndarray:
+        """The CBF rows (scaled, without slack) at the current solution, (rows, N)."""
         n = self.horizon
         x_all = np.vstack([self._values[self._x0.id], self._solution[self._z].reshape(n, 6)])
         u_force = self._solution[self._u].reshape(n, 2)[:, 0]
@@ -373,22 +383,7 @@ class MpcCbf:
             values += np.sum(self._values[self._g1.id].reshape(self._n_rows, n, 6) * x_all[None, 1:], axis=2)
         else:
             values += self._values[self._f.id].reshape(self._n_rows, n) * u_force[None, :]
-        values += self._solution[self._s].reshape(self._n_rows, n)
-        return tuple(b.name for j, b in enumerate(self.barriers) if values[j].min() <= self.active_tol)
-
-    def _fallback(self, x: np.ndarray, status: str) -> tuple[np.ndarray, ControlInfo]:
-        m = self.model
-        if self._plan_u is not None and self._plan_age + 1 < self.horizon:
-            self._plan_age += 1
-            self._plan_x, self._plan_u = self._shifted_plan(x)
-            u = self._plan_u[0].copy()
-            outcome = "previous_plan"
-        else:
-            self._plan_x = self._plan_u = None
-            torque = np.clip(-m.yaw_inertia * x[5] / self.dt, m.torque_min, m.torque_max)
-            u = np.array([m.force_min, torque])
-            outcome = "brake"
-        return u, ControlInfo(status=f"{status}:{outcome}", feasible=False, slack=float("nan"))
+        return values
 
 
 def _jacobian_structure(dt: float, model: ModelParams):

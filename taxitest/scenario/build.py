@@ -367,14 +367,17 @@ def _controller(parts: RunParts):
     reference = parts.reference if parts.control_reference is None else parts.control_reference
     dt = 1.0 / c.rate_hz
     if c.kind == "mpc_cbf":
-        from taxitest.control.mpc_cbf import MpcCbf
-
-        return MpcCbf(
-            model, reference, obstacles, horizon=c.horizon, dt=dt, Q=c.q_diag, R=c.r_diag,
-            w=c.w, alpha_ref=c.alpha_ref, alpha_obs=c.alpha_obs, reference_cbf=c.reference_cbf,
-            discrete_cbf=c.discrete_cbf, gamma=c.gamma, slack_weight=c.slack_weight,
+        problem = dict(
+            horizon=c.horizon, dt=dt, Q=c.q_diag, R=c.r_diag, w=c.w, alpha_ref=c.alpha_ref, alpha_obs=c.alpha_obs,
+            reference_cbf=c.reference_cbf, discrete_cbf=c.discrete_cbf, gamma=c.gamma, slack_weight=c.slack_weight,
             observer_gain=c.observer_gain, input_reference=c.input_reference,
         )
+        if c.solver == "ipopt":
+            return _nonlinear_controller(s.source)(model, reference, obstacles, **problem)
+        from taxitest.control.mpc_cbf import MpcCbf
+
+        return MpcCbf(model, reference, obstacles, sqp_iterations=c.sqp_iterations,
+                      sqp_tolerance=c.sqp_tolerance, **problem)
     from taxitest.control.pid_cbf import PidCbf, PidGains
 
     g = c.pid_gains
@@ -384,3 +387,17 @@ def _controller(parts: RunParts):
     )
     return PidCbf(model, reference, obstacles, dt=dt, gains=gains, w=c.w, alpha_ref=c.alpha_ref,
                   alpha_obs=c.alpha_obs, reference_cbf=c.reference_cbf)
+
+
+def _nonlinear_controller(source: str):
+    """The IPOPT MPC-CBF class; CasADi is an optional extra, so its absence is bad input, not a crash."""
+    try:
+        from taxitest.control.nonlinear_mpc_cbf import NonlinearMpcCbf
+    except ModuleNotFoundError as exc:
+        if exc.name != "casadi":
+            raise
+        raise InputError(
+            f"{source}: key controller.solver: \"ipopt\" needs CasADi, which is not installed; expected "
+            "pip install -e '.[nlp]' (or solver = \"clarabel\")"
+        ) from None
+    return NonlinearMpcCbf

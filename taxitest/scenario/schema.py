@@ -26,6 +26,8 @@ from taxitest.toml_input import Origin, Table, check_number, check_text, loads_t
 CONTROLLERS = ("mpc_cbf", "pid_cbf")
 PLANTS = ("unicycle", "jsbsim")
 WIND_MODELS = ("none", "side_force", "jsbsim")
+SOLVERS = ("clarabel", "ipopt")  # MPC-CBF: convex QP per linearisation | the nonlinear problem (needs CasADi)
+EXPECTATIONS = ("safe", "unsafe", "no_goal")  # what `taxitest batch` expects of a run (taxitest.commands.batch)
 
 PAPER_Q = [1e3, 1e3, 1e3, 1e3, 1e3, 1e3]
 PAPER_R = [1e3, 1e3]
@@ -84,6 +86,9 @@ class ControllerSpec:
     obstacle_margin: float  # [m] the controller keeps Δ + margin; safety is still judged with Δ
     input_reference: bool  # MPC penalises u − u_ref instead of the paper's u
     pid_gains: dict[str, float]
+    solver: str = "clarabel"  # MPC-CBF: "clarabel" (linearised, convex) or "ipopt" (nonlinear, CasADi)
+    sqp_iterations: int = 1  # convex MPC-CBF: most linearise-and-solve rounds per step (1 = one linearisation)
+    sqp_tolerance: float = 1e-3  # stop the rounds once no planned state or input moved by more [SI units]
 
 
 @dataclass(frozen=True)
@@ -134,6 +139,7 @@ class Scenario:
     actuation: ActuationSpec = ActuationSpec()
     surface: SurfaceSpec = SurfaceSpec()
     loading: LoadingSpec = LoadingSpec()
+    expect: str = "safe"  # the outcome a batch expects: safe | unsafe | no_goal (a documented failure is a finding)
     resolved: dict = field(repr=False, compare=False, default_factory=dict)
     origin: Origin | None = field(repr=False, compare=False, default=None)
 
@@ -168,6 +174,7 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
         top.fail("airport", 'missing; expected an airport name (e.g. airport = "KLAF") or the path of an airport file')
     airport = top.take("airport", str, max_chars=MAX_PATH_CHARS)
     aircraft = top.take("aircraft", str, "unicycle", max_chars=MAX_PATH_CHARS)
+    expect = top.take("expect", str, "safe", choices=EXPECTATIONS)
 
     route = _route(top.table("route", required=True))
     controller = _controller(top.table("controller"))
@@ -228,6 +235,7 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
         plots=plots,
         **sensing,
         origin=origin,
+        expect=expect,
     )
     object.__setattr__(scenario, "resolved", resolved_dict(scenario))
     return scenario
@@ -332,6 +340,15 @@ def _controller(t: Table) -> ControllerSpec:
     observer_gain = t.take("observer_gain", float, 0.0, low=0.0, high=1.0)
     obstacle_margin = t.take("obstacle_margin", float, 0.0, low=0.0, high=50.0)
     input_reference = t.take("input_reference", bool, False)
+    solver = t.take("solver", str, "clarabel", choices=SOLVERS)
+    sqp_iterations = t.take("sqp_iterations", int, 1, low=1, high=100)
+    sqp_tolerance = t.take("sqp_tolerance", float, 1e-3, low=0.0, high=1e3)
+    if solver == "ipopt" and kind != "mpc_cbf":
+        t.fail("solver", f"\"ipopt\" is a solver of type = \"mpc_cbf\", not of {kind!r}; "
+               f"expected \"clarabel\" or no solver")
+    if solver == "ipopt" and sqp_iterations != 1:
+        t.fail("sqp_iterations", f"{sqp_iterations} applies to solver = \"clarabel\" (IPOPT solves the nonlinear "
+               f"problem to convergence); expected 1 or no sqp_iterations")
     pid = t.table("pid")
     gains = {
         name: pid.take(name, float, default, low=0.0, high=1e6)
@@ -346,6 +363,7 @@ def _controller(t: Table) -> ControllerSpec:
         kind, rate_hz, w, alpha_ref, alpha_obs, reference_cbf, obstacle_cbf, horizon,
         tuple(float(v) for v in q_diag), tuple(float(v) for v in r_diag), discrete_cbf, gamma, slack_weight,
         observer_gain, obstacle_margin, input_reference, gains,
+        solver=solver, sqp_iterations=sqp_iterations, sqp_tolerance=sqp_tolerance,
     )
 
 
@@ -452,7 +470,7 @@ def _resolved(s: Scenario) -> dict:
     ]
     return {
         "name": s.name, "description": s.description, "duration": s.duration or 0.0, "seed": s.seed,
-        "goal_tolerance": s.goal_tolerance, "airport": s.airport, "aircraft": s.aircraft,
+        "goal_tolerance": s.goal_tolerance, "airport": s.airport, "aircraft": s.aircraft, "expect": s.expect,
         "route": route,
         "controller": {
             "type": c.kind, "rate_hz": c.rate_hz, "w": c.w, "alpha_ref": list(c.alpha_ref),
@@ -460,7 +478,8 @@ def _resolved(s: Scenario) -> dict:
             "horizon": c.horizon, "q_diag": list(c.q_diag), "r_diag": list(c.r_diag),
             "discrete_cbf": c.discrete_cbf, "gamma": c.gamma, "slack_weight": c.slack_weight,
             "observer_gain": c.observer_gain, "obstacle_margin": c.obstacle_margin,
-            "input_reference": c.input_reference,
+            "input_reference": c.input_reference, "solver": c.solver, "sqp_iterations": c.sqp_iterations,
+            "sqp_tolerance": c.sqp_tolerance,
             "pid": dict(c.pid_gains),
         },
         "plant": {"type": s.plant.kind, "rate_hz": s.plant.rate_hz},

@@ -130,3 +130,18 @@ def test_a_fifo_or_device_is_refused_at_once(tmp_path, capsys):
     for target in (fifo, "/dev/zero"):
         assert main(["run", str(target)]) == 2
         assert "not a regular file" in capsys.readouterr().err
+
+
+def test_ipopt_without_casadi_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    """CasADi is an optional extra: a scenario asking for IPOPT without it is bad input, not a traceback,
+    and nothing is run or logged. The missing package is simulated (None in sys.modules)."""
+    monkeypatch.setitem(sys.modules, "casadi", None)
+    monkeypatch.delitem(sys.modules, "taxitest.control.nonlinear_mpc_cbf", raising=False)
+    path = tmp_path / "s.toml"
+    path.write_text('airport = "KLAF"\n[route]\nline = [[-1122.8, 174.5], [-1063.7, 164.1]]\n')
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--set", 'controller.solver="ipopt"']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert str(path) in err[0] and "controller.solver" in err[0] and "CasADi" in err[0] and ".[nlp]" in err[0]
+    assert not (out / "log.csv").exists() and not (out / "metrics.json").exists()

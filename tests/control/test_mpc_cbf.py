@@ -183,3 +183,69 @@ def test_oncoming_moving_obstacle_beside_the_reference_is_passed_at_the_safe_dis
     assert h_obs.min() >= 0.0
     assert h_ref.min() >= 0.0
     assert any("oncoming" in i.active for i in infos)
+
+
+def test_first_step_barrier_rows_equal_the_continuous_conditions_at_the_measured_state():
+    """x_0 is pinned to the measurement and the condition is affine in u, so the k = 0 rows are no
+    approximation: they equal ψ̇1 + α1 ψ1 of taxitest.barriers at (x, u_0), row scaling undone. The far
+    obstacle's row is scaled (value ≫ ROW_SCALE), the near one's and the corridor's are not."""
+    ref = Reference.straight((0.0, 0.0), (100.0, 0.0), 3.0)
+    obstacles = [Obstacle("near", (14.0, 8.5)), Obstacle("far", (300.0, 40.0))]
+    mpc = MpcCbf(MODEL, ref, obstacles, horizon=12)
+    for t, x in ((0.0, [0.0, 1.5, 2.0, 0.3, 0.2, 0.1]), (0.1, [0.3, 1.7, 2.2, 0.4, 0.25, 0.05])):
+        x = np.array(x)
+        u, info = mpc.make_step(t, x)
+        assert info.status == "optimal"
+        rows = mpc.cbf_rows()
+        assert rows.shape == (3, 12)
+        exact = [b.condition_value(x, u, t, MODEL) for b in mpc.barriers]
+        np.testing.assert_allclose(rows[:, 0], exact, rtol=1e-9, atol=1e-9)
+    assert exact[2] > 100 * 100.0  # the far obstacle's row was scaled
+
+
+def test_default_is_one_linearisation_per_step_and_the_log_says_so():
+    ref = Reference.straight((0.0, 0.0), (100.0, 0.0), 3.0)
+    mpc = MpcCbf(MODEL, ref, horizon=10, sqp_tolerance=0.0)
+    counts = [mpc.make_step(0.1 * k, np.array([0.3 * k, 0.5, 3.0, 0.0, 0.1, 0.0]))[1].iterations for k in range(4)]
+    assert counts == [3, 1, 1, 1]  # the first step keeps its three rounds from the rollout
+
+
+def test_sqp_to_convergence_gives_a_plan_of_the_nonlinear_model():
+    """A converged plan is a fixed point of the linearisation: its states follow RK4 of its inputs exactly;
+    one linearisation about a straight rollout, on a state that must turn hard, does not."""
+    from taxitest.dynamics import rk4_step
+
+    ref = Reference.straight((0.0, 0.0), (100.0, 0.0), 3.0)
+    x = np.array([0.0, 3.0, 2.0, 1.0, 0.5, 0.0])  # 3 m left, heading 29° off the line
+    defects, rounds = {}, {}
+    for n in (1, 30):
+        mpc = MpcCbf(MODEL, ref, horizon=20, first_iterations=1, sqp_iterations=n, sqp_tolerance=1e-6)
+        _, info = mpc.make_step(0.0, x)
+        assert info.status == "optimal"
+        plan_x, plan_u = mpc.predicted()
+        defects[n] = np.max(np.abs(rk4_step(plan_x[:-1], plan_u, mpc.dt, MODEL) - plan_x[1:]))
+        rounds[n] = info.iterations
+    assert rounds[1] == 1 and 2 < rounds[30] < 30  # stopped by the tolerance, not by the cap
+    assert defects[1] > 1e-2
+    assert defects[30] < 1e-8
+
+
+def test_sqp_that_would_cycle_is_damped_into_convergence():
+    """4 m off and heading 69° away, the corridor rows need slack; full steps alternate between two plans
+    (measured: the plan moves by 5.07 every round); the halved steps converge to a plan of the model."""
+    from taxitest.dynamics import rk4_step
+
+    ref = Reference.straight((0.0, 0.0), (100.0, 0.0), 3.0)
+    x = np.array([0.0, 4.0, 1.0, 2.5, 1.2, 0.0])
+    mpc = MpcCbf(MODEL, ref, horizon=20, first_iterations=1, sqp_iterations=100, sqp_tolerance=1e-6)
+    _, info = mpc.make_step(0.0, x)
+    plan_x, plan_u = mpc.predicted()
+    assert info.status == "optimal" and info.slack > 100.0
+    assert np.max(np.abs(rk4_step(plan_x[:-1], plan_u, mpc.dt, MODEL) - plan_x[1:])) < 1e-8
+
+
+def test_bad_sqp_settings_are_rejected():
+    ref = Reference.straight((0.0, 0.0), (100.0, 0.0), 3.0)
+    for bad in ({"sqp_iterations": 0}, {"sqp_tolerance": -1.0}, {"sqp_tolerance": float("nan")}):
+        with pytest.raises(ValueError):
+            MpcCbf(MODEL, ref, **bad)

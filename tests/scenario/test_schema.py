@@ -104,7 +104,7 @@ FULL = {
               "max_lateral_accel": 0.5, "decel": 0.3, "sample_dt": 0.1},
     "controller": {"rate_hz": 10.0, "w": 8.0, "alpha_ref": [10.0, 10.0], "alpha_obs": [10.0, 10.0], "horizon": 20,
                    "q_diag": [1e3] * 6, "r_diag": [1e3] * 2, "gamma": 0.2, "slack_weight": 1e6, "observer_gain": 0.3,
-                   "obstacle_margin": 0.5,
+                   "obstacle_margin": 0.5, "sqp_iterations": 3, "sqp_tolerance": 1e-3,
                    "pid": {k: 1.0 for k in ("k_s", "k_a", "k_pf", "k_if", "k_al", "k_t", "k_pt", "k_dt")}},
     "plant": {"rate_hz": 100.0},
     "disturbance": {"force": [-1.5, 0.0], "wind_speed": 0.0, "wind_from_deg": 90.0},
@@ -207,3 +207,32 @@ def test_set_errors_name_the_flag_not_the_file(tmp_path):
         load_scenario(path, ["controller.horizon=" + "[" * 40 + "]" * 40])
     with pytest.raises(InputError, match="expected dotted.key=value"):
         load_scenario(path, ["..=3"])
+
+
+@pytest.mark.parametrize(
+    "controller, words",
+    [
+        ({"solver": "gurobi"}, ["controller.solver", "'clarabel'", "'ipopt'"]),
+        ({"sqp_iterations": 0}, ["controller.sqp_iterations", "out of range", "from 1 to 100"]),
+        ({"sqp_iterations": 10**9}, ["controller.sqp_iterations", "out of range", "from 1 to 100"]),
+        ({"sqp_iterations": 2.5}, ["controller.sqp_iterations", "integer"]),
+        ({"sqp_tolerance": -1.0}, ["controller.sqp_tolerance", "from 0 to 1000"]),
+        ({"sqp_tolerance": float("inf")}, ["controller.sqp_tolerance", "not finite"]),
+        ({"sqp_tolerance": float("nan")}, ["controller.sqp_tolerance", "not a number"]),
+        ({"solver": "ipopt", "sqp_iterations": 3}, ["controller.sqp_iterations", "clarabel"]),
+        ({"type": "pid_cbf", "solver": "ipopt"}, ["controller.solver", "mpc_cbf"]),
+    ],
+)
+def test_solver_keys_are_checked(controller, words):
+    message = _error({**MINIMAL, "controller": controller})
+    for word in words:
+        assert word in message, (word, message)
+
+
+def test_expect_key():
+    assert parse_scenario(MINIMAL, "s.toml").expect == "safe"
+    s = parse_scenario({**MINIMAL, "expect": "no_goal"}, "s.toml")
+    assert s.expect == "no_goal" and s.resolved["expect"] == "no_goal"
+    assert s.resolved["controller"]["solver"] == "clarabel" and s.resolved["controller"]["sqp_iterations"] == 1
+    message = _error({**MINIMAL, "expect": "ok"})
+    assert "key expect" in message and "'unsafe'" in message
