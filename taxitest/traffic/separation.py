@@ -1,0 +1,163 @@
+"""Separation between every pair on plant states: the traffic part of the safety verdict.
+
+The loop feeds each aircraft's plant states (time [s], position [m]) as they happen; scripted vehicles are
+known at any time. For each pair (at least one of them an aircraft) the distance is evaluated at every plant
+step of either member, the other's position linearly interpolated between its own plant steps (exact when
+both step together; an aircraft not yet started stands at its start, one that has finished at its last
+state). A distance below the pair's safe distance Δ, or one that is not finite, is a violation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from taxitest.traffic.sizes import pair_key
+
+
+@dataclass
+class PairRecord:
+    """What one pair did: least distance [m] and when [s], its Δ [m], time spent closer than Δ [s]."""
+
+    a: str
+    b: str
+    safe_distance: float
+    min_distance: float = math.inf
+    at: float | None = None
+    violation_s: float = 0.0
+    non_finite: bool = False
+
+    @property
+    def margin(self) -> float:
+        """Least distance − Δ [m]; −inf when a distance was not finite."""
+        return -math.inf if self.non_finite else self.min_distance - self.safe_distance
+
+    def as_dict(self) -> dict:
+        finite = math.isfinite(self.min_distance)
+        return {
+            "min_distance_m": self.min_distance if finite else None,
+            "safe_distance_m": self.safe_distance,
+            "margin_m": self.margin if math.isfinite(self.margin) else None,
+            "at_s": self.at,
+            "violation_s": self.violation_s,
+            "non_finite": self.non_finite,
+        }
+
+
+class _Samples:
+    def __init__(self):
+        self.t: list[float] = []
+        self.x: list[float] = []
+        self.y: list[float] = []
+
+    def add(self, t: float, x: float, y: float):
+        self.t.append(t)
+        self.x.append(x)
+        self.y.append(y)
+
+    def trim(self, before: float):
+        """Drop samples older than the last one at or before `before` (kept for interpolation)."""
+        k = int(np.searchsorted(self.t, before, side="right")) - 1
+        if k > 0:
+            del self.t[:k], self.x[:k], self.y[:k]
+
+    def at(self, t: np.ndarray) -> np.ndarray:
+        if not self.t:
+            return np.full(t.shape + (2,), np.nan)
+        return np.column_stack([np.interp(t, self.t, self.x), np.interp(t, self.t, self.y)])
+
+
+class SeparationMonitor:
+    """Pairwise distances on plant states, in windows of window_s [s] for the log and plots.
+
+    aircraft: names fed by add(); vehicles: name -> track with position(t) (exact); safe[(a, b)]: Δ [m].
+    """
+
+    def __init__(self, aircraft: list[str], vehicles: dict[str, object], safe: dict[tuple[str, str], float],
+                 window_s: float = 0.1):
+        self.vehicles = dict(vehicles)
+        self.window_s = float(window_s)
+        self._samples = {name: _Samples() for name in aircraft}
+        names = list(aircraft) + list(vehicles)
+        self.pairs: dict[str, PairRecord] = {}
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                if a in self._samples or b in self._samples:
+                    d = safe[(a, b)] if (a, b) in safe else safe[(b, a)]
+                    self.pairs[pair_key(a, b)] = PairRecord(a, b, float(d))
+        self._done = -math.inf  # distances are evaluated up to here
+        self._last_t: dict[str, float] = {}
+        self._pending: dict[str, tuple[list[float], list[float]]] = {k: ([], []) for k in self.pairs}
+        self.windows: list[tuple[float, dict[str, float]]] = []  # (window start [s], {pair: least distance [m]})
+
+    def add(self, name: str, t: float, p) -> None:
+        self._samples[name].add(float(t), float(p[0]), float(p[1]))
+
+    def flush(self, until: float) -> None:
+        """Evaluate every pair at the plant steps in (last flush, until] [s]."""
+        if until <= self._done:
+            return
+        for rec in self.pairs.values():
+            times = self._times(rec, until)
+            if times.size:
+                self._evaluate(rec, times)
+        self._window(until)
+        self._done = until
+        for s in self._samples.values():
+            s.trim(until)
+
+    def _times(self, rec: PairRecord, until: float) -> np.ndarray:
+        parts = [np.asarray(self._samples[n].t) for n in (rec.a, rec.b) if n in self._samples]
+        times = np.unique(np.concatenate(parts)) if parts else np.empty(0)
+        return times[(times > self._done) & (times <= until)]
+
+    def _position(self, name: str, t: np.ndarray) -> np.ndarray:
+        if name in self._samples:
+            return self._samples[name].at(t)
+        return np.asarray(self.vehicles[name].position(t), dtype=float).reshape(t.shape + (2,))
+
+    def _evaluate(self, rec: PairRecord, t: np.ndarray) -> None:
+        d = np.hypot(*(self._position(rec.a, t) - self._position(rec.b, t)).T)
+        key = pair_key(rec.a, rec.b)
+        prev = self._last_t.get(key)
+        spans = np.diff(np.concatenate([[t[0] if prev is None else prev], t]))
+        self._last_t[key] = float(t[-1])
+        bad = ~np.isfinite(d)
+        if bad.any():
+            rec.non_finite = True
+        unsafe = bad | (d < rec.safe_distance)
+        rec.violation_s += float(np.sum(spans[unsafe]))
+        finite = np.where(bad, np.inf, d)
+        k = int(np.argmin(finite))
+        if finite[k] < rec.min_distance:
+            rec.min_distance, rec.at = float(finite[k]), float(t[k])
+        self._pending[key][0].extend(t.tolist())
+        self._pending[key][1].extend(np.where(bad, np.nan, d).tolist())
+
+    def _window(self, until: float) -> None:
+        """Fold the evaluated distances into the windows [k w, (k+1) w) that have ended by `until`."""
+        w = self.window_s
+        complete = math.floor(until / w + 1e-9)
+        rows: dict[int, dict[str, float]] = {}
+        for key, (ts, ds) in self._pending.items():
+            if not ts:
+                continue
+            t, d = np.asarray(ts), np.asarray(ds)
+            k = np.floor(t / w + 1e-9).astype(int)
+            done = k < complete
+            for window in np.unique(k[done]):
+                vals = d[k == window]
+                rows.setdefault(int(window), {})[key] = float(np.nan if np.isnan(vals).any() else vals.min())
+            self._pending[key] = (t[~done].tolist(), d[~done].tolist())
+        self.windows += [(k * w, rows[k]) for k in sorted(rows)]
+
+    def close(self, until: float) -> None:
+        """Evaluate what is left and fold the last, partial window."""
+        self.flush(until)
+        self._window(until + self.window_s)
+
+    def least(self) -> PairRecord | None:
+        """The pair with the least margin (distance − Δ)."""
+        return min(self.pairs.values(), key=lambda r: r.margin, default=None)

@@ -1,0 +1,92 @@
+"""Separation on plant states: known least distances, plants at different rates, vehicles, non-finite values."""
+
+import math
+
+import numpy as np
+import pytest
+
+from taxitest.traffic.separation import SeparationMonitor
+from taxitest.traffic.sizes import aircraft_radius, pair_key, pair_safe_distance, vehicle_radius
+from taxitest.traffic.vehicles import GroundVehicle, VehicleSpec
+
+
+def feed(monitor, name, t, xy):
+    for ti, p in zip(t, xy):
+        monitor.add(name, ti, p)
+
+
+def test_two_aircraft_crossing_at_different_plant_rates():
+    """a east along y = 0 at 3 m/s, b north along x = 10 at 3 m/s, both at the origin line at t = 10 s: least
+    distance 10/√2 at t = 10 + 10/6 s (a at 100 Hz, b at 120 Hz)."""
+    mon = SeparationMonitor(["a", "b"], {}, {("a", "b"): 5.0})
+    ta, tb = np.arange(0, 2001) / 100.0, np.arange(0, 2401) / 120.0
+    feed(mon, "a", ta, np.column_stack([-30 + 3 * ta, 0 * ta]))
+    feed(mon, "b", tb, np.column_stack([10 + 0 * tb, -30 + 3 * tb]))
+    for until in (3.0, 7.77, 12.0, 20.0):
+        mon.flush(until)
+    rec = mon.pairs[pair_key("a", "b")]
+    assert rec.min_distance == pytest.approx(10 / math.sqrt(2), abs=1e-3)
+    assert rec.at == pytest.approx(10 + 10 / 6, abs=0.01)
+    assert rec.violation_s == 0.0 and rec.margin > 0
+
+
+def test_time_closer_than_the_safe_distance_is_a_violation():
+    mon = SeparationMonitor(["a", "b"], {}, {("a", "b"): 20.0})
+    t = np.arange(0, 2001) / 100.0
+    feed(mon, "a", t, np.column_stack([-30 + 3 * t, 0 * t]))
+    feed(mon, "b", t, np.column_stack([30 - 3 * t, 0 * t]))  # head-on: d = |60 − 6t| < 20 for t in (6.67, 13.33)
+    mon.close(20.0)
+    rec = mon.least()
+    assert rec.min_distance == pytest.approx(0.0, abs=1e-9)
+    assert rec.violation_s == pytest.approx(40 / 6, abs=0.02)
+    assert rec.margin == pytest.approx(-20.0)
+
+
+def test_an_aircraft_before_its_first_state_stands_where_it_starts_and_after_its_last_where_it_stopped():
+    mon = SeparationMonitor(["a", "b"], {}, {("a", "b"): 1.0})
+    t = np.arange(0, 1001) / 100.0
+    feed(mon, "a", t, np.column_stack([t, 0 * t]))
+    feed(mon, "b", [5.0, 6.0], [(50.0, 0.0), (40.0, 0.0)])  # b: parked at 50 until 5 s, then stands at 40
+    mon.close(10.0)
+    assert mon.least().min_distance == pytest.approx(30.0)
+
+
+def test_vehicles_are_evaluated_at_the_aircraft_plant_steps():
+    tug = GroundVehicle(VehicleSpec("tug", ((0, -50), (0, 50)), speed=5.0))
+    mon = SeparationMonitor(["a"], {"tug": tug}, {("a", "tug"): 4.0})
+    t = np.arange(0, 3001) / 100.0
+    feed(mon, "a", t, np.column_stack([8.0 + 0 * t, 0 * t]))
+    mon.close(30.0)
+    assert mon.least().min_distance == pytest.approx(8.0, abs=1e-6)
+
+
+def test_a_non_finite_position_is_a_violation():
+    mon = SeparationMonitor(["a", "b"], {}, {("a", "b"): 5.0})
+    feed(mon, "a", [0.0, 0.01, 0.02], [(0, 0), (float("nan"), 0), (0, 0)])
+    feed(mon, "b", [0.0, 0.01, 0.02], [(100, 0), (100, 0), (100, 0)])
+    mon.close(0.02)
+    rec = mon.least()
+    assert rec.non_finite and rec.margin == -math.inf and rec.violation_s > 0
+    assert rec.as_dict()["margin_m"] is None
+
+
+def test_windows_hold_the_least_distance_of_each_window():
+    mon = SeparationMonitor(["a", "b"], {}, {("a", "b"): 1.0}, window_s=1.0)
+    t = np.arange(0, 401) / 100.0
+    feed(mon, "a", t, np.column_stack([t, 0 * t]))
+    feed(mon, "b", t, np.column_stack([0 * t + 10, 0 * t]))
+    mon.flush(2.5)
+    mon.close(4.0)
+    starts = [w for w, _ in mon.windows]
+    assert starts == [0.0, 1.0, 2.0, 3.0, 4.0]
+    least = [row["a~b"] for _, row in mon.windows]
+    np.testing.assert_allclose(least, [10 - 0.99, 10 - 1.99, 10 - 2.99, 10 - 3.99, 6.0], atol=1e-9)
+
+
+def test_safe_distances_from_sizes():
+    c172 = aircraft_radius(10.9, 8.2)  # JSBSim c172p wingspan 35.8 ft; C172P length 26 ft 11 in
+    b737 = aircraft_radius(28.9, 33.4)  # JSBSim 737 wingspan 94.7 ft; 737-300 length 109 ft 7 in
+    assert c172 == pytest.approx(6.82, abs=0.01) and b737 == pytest.approx(22.08, abs=0.01)
+    assert pair_safe_distance(c172, b737, 3.0) == pytest.approx(31.9, abs=0.01)
+    assert vehicle_radius(6.0, 2.5) == pytest.approx(3.25)
+    assert pair_key("tug", "ego") == pair_key("ego", "tug") == "ego~tug"
