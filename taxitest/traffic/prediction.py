@@ -1,7 +1,8 @@
 """The others as moving obstacles: predictions of where another vehicle will be over a controller's horizon.
 
 A controller's barriers ask an obstacle for position(t), velocity_at(t) and acceleration_at(t) (like
-taxitest.obstacles.Obstacle); a MovingObstacle answers from the latest prediction the loop gave it:
+taxitest.obstacles.Obstacle); a MovingObstacle answers from the latest plan in its feed, which the loop
+replaces as news arrives (one feed per vehicle, shared by everyone who watches it):
 
 - a broadcast plan (cooperative = true, like an intent message): the other's planned positions and
   velocities at times t_k, interpolated by cubic Hermite pieces (position and velocity match at every
@@ -45,22 +46,30 @@ class Plan:
         return Plan(np.asarray(t, dtype=float), states[:, 0:2].copy(), states[:, 2:4].copy())
 
 
-class MovingObstacle:
-    """An obstacle whose motion is a Plan that the loop replaces as news arrives.
+class PlanFeed:
+    """The latest plan of one vehicle, as broadcast to (or observed by) everyone else; the loop updates it."""
 
-    name: for logs and barriers; safe_distance Δ [m] the controller keeps from it."""
-
-    def __init__(self, name: str, safe_distance: float, plan: Plan):
-        self.name = name
-        self.safe_distance = float(safe_distance)
+    def __init__(self, plan: Plan):
         self.plan = plan
 
     def update(self, plan: Plan) -> None:
         self.plan = plan
 
+
+@dataclass(frozen=True)
+class MovingObstacle:
+    """Another vehicle as an obstacle: its motion is the feed's current plan.
+
+    name: for logs and barriers; safe_distance Δ [m] the controller keeps from it (a copy made by
+    dataclasses.replace with another Δ shares the feed)."""
+
+    name: str
+    safe_distance: float
+    feed: PlanFeed
+
     def _evaluate(self, t):
         t = np.asarray(t, dtype=float)
-        plan = self.plan
+        plan = self.feed.plan
         tk, pk, vk = plan.t, plan.p, plan.v
         if len(tk) == 1:
             dt = (t - tk[0])[..., None]

@@ -1,11 +1,13 @@
 """Predictions of the others: Hermite pieces through a broadcast plan, constant velocity, standing still."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from taxitest.aircraft import ModelParams
 from taxitest.barriers import obstacle_barrier
-from taxitest.traffic.prediction import MovingObstacle, Plan
+from taxitest.traffic.prediction import MovingObstacle, Plan, PlanFeed
 
 
 def quadratic(t):
@@ -18,7 +20,7 @@ def quadratic(t):
 def test_a_plan_sampled_from_a_constant_acceleration_motion_is_reproduced_exactly():
     tk = np.arange(0.0, 2.01, 0.1)
     p, v, _ = quadratic(tk)
-    ob = MovingObstacle("b", 20.0, Plan(tk, p, v))
+    ob = MovingObstacle("b", 20.0, PlanFeed(Plan(tk, p, v)))
     t = np.random.default_rng(0).uniform(0.0, 2.0, 200)
     pos, vel, acc = ob.motion(t)
     p_true, v_true, a_true = quadratic(t)
@@ -29,17 +31,19 @@ def test_a_plan_sampled_from_a_constant_acceleration_motion_is_reproduced_exactl
 
 def test_past_its_end_a_plan_continues_at_its_last_velocity_and_before_it_at_its_first():
     tk = np.array([1.0, 2.0])
-    ob = MovingObstacle("b", 20.0, Plan(tk, np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[1.0, 0.0], [1.0, 0.0]])))
+    plan = Plan(tk, np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[1.0, 0.0], [1.0, 0.0]]))
+    ob = MovingObstacle("b", 20.0, PlanFeed(plan))
     np.testing.assert_allclose(ob.position([4.0, 0.0]), [[3.0, 0.0], [-1.0, 0.0]])
     np.testing.assert_allclose(ob.acceleration_at([4.0, 0.0]), 0.0)
 
 
 def test_constant_velocity_and_standing():
-    ob = MovingObstacle("b", 20.0, Plan.constant_velocity(10.0, (5.0, 5.0), (2.0, -1.0)))
+    ob = MovingObstacle("b", 20.0, PlanFeed(Plan.constant_velocity(10.0, (5.0, 5.0), (2.0, -1.0))))
     np.testing.assert_allclose(ob.position(12.5), [10.0, 2.5])
     np.testing.assert_allclose(ob.velocity_at(np.array([0.0, 30.0])), [[2.0, -1.0], [2.0, -1.0]])
-    ob.update(Plan.standing(3.0, (1.0, 2.0)))
-    np.testing.assert_allclose(ob.position(np.array([0.0, 100.0])), [[1.0, 2.0], [1.0, 2.0]])
+    wider = dataclasses.replace(ob, safe_distance=25.0)  # as the controller's margin makes it: same feed
+    ob.feed.update(Plan.standing(3.0, (1.0, 2.0)))
+    np.testing.assert_allclose(wider.position(np.array([0.0, 100.0])), [[1.0, 2.0], [1.0, 2.0]])
     np.testing.assert_allclose(ob.velocity_at(7.0), [0.0, 0.0])
 
 
@@ -55,7 +59,7 @@ def test_the_obstacle_barrier_on_a_moving_obstacle_has_consistent_derivatives():
     tk = np.linspace(0.0, 3.0, 31)
     pk = np.column_stack([20 * np.cos(tk / 2), 20 * np.sin(tk / 2)])
     vk = np.column_stack([-10 * np.sin(tk / 2), 10 * np.cos(tk / 2)])
-    barrier = obstacle_barrier(MovingObstacle("b", 15.0, Plan(tk, pk, vk)))
+    barrier = obstacle_barrier(MovingObstacle("b", 15.0, PlanFeed(Plan(tk, pk, vk))))
     x = np.array([1.0, 2.0, 1.5, -0.5, 0.3, 0.0])
     t, h = 1.23, 1e-6
     moved = x.copy()
