@@ -2,7 +2,8 @@
 and the plant need.
 
 Sections:
-  [aircraft]  name, description, wingspan_m, jsbsim_model ("" for the pure unicycle)
+  [aircraft]  name, description, wingspan_m, length_m (the footprint, for traffic's safe distances),
+              jsbsim_model ("" for the pure unicycle)
   [routing]   turn_radius_m q [m] of the reference fillets, max_turn_deg: largest heading change at a node,
               pushback_radius_m: the tightest radius a tug turns it through on a pushback [m] (default q)
   [model]     the paper's unicycle parameters the controller designs on: mass m [kg], yaw_inertia I [kg m²],
@@ -41,6 +42,7 @@ class Aircraft:
     model: ModelParams
     jsbsim: dict = field(default_factory=dict)
     path: Path | None = None
+    length_m: float = 0.0
 
     @property
     def input_units(self) -> tuple[str, str]:
@@ -114,6 +116,7 @@ def load_aircraft(name_or_path: str) -> Aircraft:
     name = head.take("name", str)
     description = head.take("description", str, "")
     wingspan = head.take("wingspan_m", float, low=0.0)
+    length = head.take("length_m", float, 0.0, low=0.0)
     jsbsim_model = head.take("jsbsim_model", str, "")
     head.finish()
 
@@ -132,4 +135,4 @@ def load_aircraft(name_or_path: str) -> Aircraft:
     model = read_model(top.table("model", required=True), ModelParams(), str(path))
     jsbsim = top.take("jsbsim", dict, {})
     top.finish()
-    return Aircraft(name, description, wingspan, jsbsim_model, routing, model, jsbsim, path)
+    return Aircraft(name, description, wingspan, jsbsim_model, routing, model, jsbsim, path, length)

@@ -92,7 +92,10 @@ class MpcCbf:
     (taxitest.control.clarabel_direct, fast), "cvxpy" calls problem.solve (the same problem, slower per
     step); input_reference: penalise u − u_ref (u_ref: the force that holds the reference against
     friction) instead of the paper's u, which removes the paper cost's steady along-track lag;
-    observer_gain: L of the disturbance observer (0 = off, the paper's controller that never learns the wind).
+    observer_gain: L of the disturbance observer (0 = off, the paper's controller that never learns the wind);
+    obstacle_slack_weight: the slack weight of the obstacle rows (None: slack_weight, as every row); above
+    slack_weight it makes the corridor give way first when both conditions cannot hold (traffic: separation
+    before tracking).
     """
 
     def __init__(
@@ -121,6 +124,7 @@ class MpcCbf:
         backend: str = "direct",
         input_reference: bool = False,
         observer_gain: float = 0.0,
+        obstacle_slack_weight: float | None = None,
     ):
         q, r = check_weights(Q, R)
         if int(horizon) < 1 or not dt > 0:
@@ -156,6 +160,9 @@ class MpcCbf:
         self._observer = DisturbanceObserver(model, self.dt, observer_gain)
         self._plan = PlanKeeper(model, self.horizon, self.dt)
         self._rows: np.ndarray | None = None  # the accepted plan's CBF rows before scaling, (barriers, N)
+        if obstacle_slack_weight is not None and not obstacle_slack_weight >= 0.0:
+            raise ValueError(f"obstacle_slack_weight must be ≥ 0, got {obstacle_slack_weight}")
+        self._obstacle_slack_weight = None if obstacle_slack_weight is None else float(obstacle_slack_weight)
         self._build(q, r, float(slack_weight))
 
     @property
@@ -210,7 +217,13 @@ class MpcCbf:
         if rows:
             self._s = cp.Variable(rows * n)  # no nonneg attribute: it would hide the variable from DirectClarabel
             cons.append(self._s >= 0)
-            cost += (slack_weight / scale) * cp.sum(self._s)
+            if self._obstacle_slack_weight is None:
+                cost += (slack_weight / scale) * cp.sum(self._s)
+            else:  # obstacle rows weigh more: when both cannot hold, the corridor gives way, not the separation
+                weights = np.full(rows, self._obstacle_slack_weight)
+                if self._reference_row is not None:
+                    weights[self._reference_row] = slack_weight
+                cost += cp.sum(cp.multiply(np.repeat(weights / scale, n), self._s))
             self._g0 = cp.Parameter((rows * n, 6))  # on x_k
             self._b = cp.Parameter(rows * n)
             self._row_expr = cp.sum(cp.multiply(self._g0, cp.vstack([prev] * rows)), axis=1) + self._b

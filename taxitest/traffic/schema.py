@@ -16,6 +16,7 @@
     path = [[x, y], ...]         # local [m]; or latlon = [[lat, lon], ...]; or nodes = [...] (airport nodes);
                                  # or service_roads = "FILE.apt.dat" with from/to (1201 node ids or names)
     speed = 3.0; start_time = 0.0; accel = 1.0; turn_radius = 3.0; length_m = 6.0; width_m = 2.5
+    cooperative = false          # true: the aircraft know its scripted path (else: constant velocity)
 
     [coordination]
     resolution = true            # re-time references to clear conflicts before the barriers must act
@@ -86,6 +87,7 @@ class VehicleEntrySpec:
     turn_radius: float
     length_m: float
     width_m: float
+    cooperative: bool  # it broadcasts its scripted path (else the aircraft predict it at constant velocity)
     key: str
 
 
@@ -256,6 +258,7 @@ def _vehicle_entry(t: Table, seen: dict) -> VehicleEntrySpec:
         turn_radius=_finite(t, "turn_radius", t.take("turn_radius", float, 3.0, low=0.1, high=500.0)),
         length_m=_finite(t, "length_m", t.take("length_m", float, 6.0, low=0.0, high=100.0)),
         width_m=_finite(t, "width_m", t.take("width_m", float, 2.5, low=0.0, high=100.0)),
+        cooperative=t.take("cooperative", bool, False),
         key=t.prefix,
     )
     t.finish()
@@ -323,7 +326,8 @@ def resolved_traffic(spec: TrafficSpec, resolved_route: Callable, resolved_contr
              "latlon": [list(p) for p in v.latlon] if v.latlon else None,
              "nodes": list(v.nodes) if v.nodes else None, "service_roads": v.service_roads, "from": v.start,
              "to": v.goal, "speed": v.speed, "start_time": v.start_time, "accel": v.accel,
-             "turn_radius": v.turn_radius, "length_m": v.length_m, "width_m": v.width_m}
+             "turn_radius": v.turn_radius, "length_m": v.length_m, "width_m": v.width_m,
+             "cooperative": v.cooperative}
             for v in spec.vehicles
         ],
         "coordination": {

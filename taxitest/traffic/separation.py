@@ -89,8 +89,10 @@ class SeparationMonitor:
                     self.pairs[pair_key(a, b)] = PairRecord(a, b, float(d))
         self._done = -math.inf  # distances are evaluated up to here
         self._last_t: dict[str, float] = {}
-        self._pending: dict[str, tuple[list[float], list[float]]] = {k: ([], []) for k in self.pairs}
-        self.windows: list[tuple[float, dict[str, float]]] = []  # (window start [s], {pair: least distance [m]})
+        # per pair: evaluated times [s], distances [m] (NaN: not finite), unsafe time of each sample [s]
+        self._pending: dict[str, tuple[list, list, list]] = {k: ([], [], []) for k in self.pairs}
+        # (window start [s], {pair: (least distance [m] or NaN when one was not finite, time unsafe [s])})
+        self.windows: list[tuple[float, dict[str, tuple[float, float]]]] = []
 
     def add(self, name: str, t: float, p) -> None:
         self._samples[name].add(float(t), float(p[0]), float(p[1]))
@@ -135,22 +137,25 @@ class SeparationMonitor:
             rec.min_distance, rec.at = float(finite[k]), float(t[k])
         self._pending[key][0].extend(t.tolist())
         self._pending[key][1].extend(np.where(bad, np.nan, d).tolist())
+        self._pending[key][2].extend(np.where(unsafe, spans, 0.0).tolist())
 
     def _window(self, until: float) -> None:
         """Fold the evaluated distances into the windows [k w, (k+1) w) that have ended by `until`."""
         w = self.window_s
         complete = math.floor(until / w + 1e-9)
-        rows: dict[int, dict[str, float]] = {}
-        for key, (ts, ds) in self._pending.items():
+        rows: dict[int, dict[str, tuple[float, float]]] = {}
+        for key, (ts, ds, us) in self._pending.items():
             if not ts:
                 continue
-            t, d = np.asarray(ts), np.asarray(ds)
+            t, d, unsafe = np.asarray(ts), np.asarray(ds), np.asarray(us)
             k = np.floor(t / w + 1e-9).astype(int)
             done = k < complete
             for window in np.unique(k[done]):
-                vals = d[k == window]
-                rows.setdefault(int(window), {})[key] = float(np.nan if np.isnan(vals).any() else vals.min())
-            self._pending[key] = (t[~done].tolist(), d[~done].tolist())
+                sel = k == window
+                vals = d[sel]
+                least = float(np.nan if np.isnan(vals).any() else vals.min())
+                rows.setdefault(int(window), {})[key] = (least, float(unsafe[sel].sum()))
+            self._pending[key] = (t[~done].tolist(), d[~done].tolist(), unsafe[~done].tolist())
         self.windows += [(k * w, rows[k]) for k in sorted(rows)]
 
     def close(self, until: float) -> None:

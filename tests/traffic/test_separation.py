@@ -39,6 +39,7 @@ def test_time_closer_than_the_safe_distance_is_a_violation():
     rec = mon.least()
     assert rec.min_distance == pytest.approx(0.0, abs=1e-9)
     assert rec.violation_s == pytest.approx(40 / 6, abs=0.02)
+    assert sum(row["a~b"][1] for _, row in mon.windows) == pytest.approx(rec.violation_s)
     assert rec.margin == pytest.approx(-20.0)
 
 
@@ -79,7 +80,7 @@ def test_windows_hold_the_least_distance_of_each_window():
     mon.close(4.0)
     starts = [w for w, _ in mon.windows]
     assert starts == [0.0, 1.0, 2.0, 3.0, 4.0]
-    least = [row["a~b"] for _, row in mon.windows]
+    least = [row["a~b"][0] for _, row in mon.windows]
     np.testing.assert_allclose(least, [10 - 0.99, 10 - 1.99, 10 - 2.99, 10 - 3.99, 6.0], atol=1e-9)
 
 
@@ -90,3 +91,37 @@ def test_safe_distances_from_sizes():
     assert pair_safe_distance(c172, b737, 3.0) == pytest.approx(31.9, abs=0.01)
     assert vehicle_radius(6.0, 2.5) == pytest.approx(3.25)
     assert pair_key("tug", "ego") == pair_key("ego", "tug") == "ego~tug"
+
+
+def test_separation_csv_round_trip_and_metrics_from_it(tmp_path):
+    from taxitest.traffic.results import SeparationWriter, read_separation, separation_metrics
+
+    mon = SeparationMonitor(["a", "b", "c"], {}, {("a", "b"): 20.0, ("a", "c"): 5.0, ("b", "c"): 5.0})
+    t = np.arange(0, 2001) / 100.0
+    feed(mon, "a", t, np.column_stack([-30 + 3 * t, 0 * t]))
+    feed(mon, "b", t, np.column_stack([30 - 3 * t, 0 * t]))
+    feed(mon, "c", t, np.column_stack([0 * t, 100 + 0 * t]))
+    writer = SeparationWriter(tmp_path / "separation.csv", list(mon.pairs))
+    for until in (5.0, 12.3, 20.0):
+        mon.flush(until)
+        writer.write(mon.windows)
+    mon.close(20.0)
+    writer.write(mon.windows)
+    writer.close()
+    cols = read_separation(tmp_path / "separation.csv")
+    m = separation_metrics(cols, {k: r.safe_distance for k, r in mon.pairs.items()})
+    ab = m["separation"]["a~b"]
+    assert ab["min_distance_m"] == pytest.approx(mon.pairs["a~b"].min_distance, abs=1e-4)
+    assert ab["violation_s"] == pytest.approx(mon.pairs["a~b"].violation_s, rel=1e-4)
+    assert m["min_separation_m"] == pytest.approx(0.0, abs=1e-4) and not m["separation_safe"]
+    assert m["min_separation_margin_m"] == pytest.approx(-20.0, abs=1e-4)
+    assert m["separation"]["a~c"]["min_distance_m"] == pytest.approx(100.0, abs=1e-3)
+
+
+def test_metrics_call_a_pair_never_evaluated_or_not_finite_unsafe():
+    from taxitest.traffic.results import separation_metrics
+
+    m = separation_metrics({"t": [0.0, 0.1], "a~b": [30.0, math.nan], "a~b violation_s": [0.0, 0.01]},
+                           {"a~b": 10.0, "a~c": 10.0})
+    assert not m["separation_safe"] and m["min_separation_margin_m"] is None
+    assert m["separation"]["a~b"]["finite"] is False and m["separation"]["a~c"]["evaluated"] is False

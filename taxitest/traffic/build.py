@@ -1,0 +1,212 @@
+"""Turns a scenario's traffic into parts: one set of run parts per aircraft, the ground vehicles, the safe
+distance of every pair, the resolved (re-timed) references, and each controller's view of the others.
+
+Each traffic aircraft is built exactly like the ego (taxitest.scenario.build) from a scenario derived from
+the ego's: its own name, aircraft, route, controller, plant and [model], the same airport, disturbance and
+static obstacles (placed where the ego's scenario puts them). After conflict resolution every aircraft's
+reference is a RetimedReference on the run's clock (a late start and holds); the controllers and safety
+monitors are then made on those references, each controller with a MovingObstacle per other vehicle.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from taxitest.errors import InputError
+from taxitest.safety_monitor import SafetyMonitor
+from taxitest.traffic.prediction import MovingObstacle, Plan, PlanFeed
+from taxitest.traffic.priority import PriorityRule
+from taxitest.traffic.resolution import Agent, Resolution, resolve_conflicts
+from taxitest.traffic.schema import EGO, TrafficSpec, VehicleEntrySpec
+from taxitest.traffic.sizes import aircraft_radius, pair_key, pair_safe_distance
+from taxitest.traffic.timing import RetimedReference
+from taxitest.traffic.vehicles import GroundVehicle, VehicleSpec
+
+DURATION_FACTOR, DURATION_MARGIN_S = 1.3, 30.0  # a run may take this long: factor × its timed reference + margin
+
+
+@dataclass
+class Member:
+    """One aircraft: its run parts (reference: the re-timed one), and what traffic needs to know of it."""
+
+    name: str
+    parts: object  # taxitest.scenario.build.RunParts
+    start_time: float  # [s]
+    cooperative: bool
+    radius: float  # [m] bounding disc
+    corridor: float  # [m] its controller's w
+    hold_points: list[tuple[float, str]]
+    runway_spans: list[tuple[float, float, str]]
+    obstacles: list[MovingObstacle] = field(default_factory=list)  # the others, as its controller sees them
+
+    @property
+    def reference(self) -> RetimedReference:
+        return self.parts.reference
+
+
+@dataclass
+class TrafficParts:
+    members: list[Member]  # the ego first
+    vehicles: dict[str, GroundVehicle]
+    cooperative_vehicles: set[str]
+    safe: dict[tuple[str, str], float]  # Δ of every pair [m]
+    required: dict[tuple[str, str], float]  # what their timed tracks must keep [m]
+    resolution: Resolution | None
+    feeds: dict[str, PlanFeed]  # the latest plan of every vehicle, one per broadcaster
+    duration: float  # [s] the longest the run may take
+
+    def member(self, name: str) -> Member:
+        return next(m for m in self.members if m.name == name)
+
+
+def build_traffic(scenario, traffic: TrafficSpec, ego_parts, build_parts) -> TrafficParts:
+    """Traffic parts for a scenario whose ego is already built (ego_parts); build_parts: the scenario builder."""
+    source = scenario.source
+    airport = ego_parts.airport
+    static_specs = _absolute_obstacles(scenario, ego_parts)
+    members = [_member(EGO, ego_parts, 0.0, traffic.coordination.cooperative)]
+    for i, entry in enumerate(traffic.aircraft):
+        derived = dataclasses.replace(
+            scenario, name=f"{scenario.name}/{entry.name}", source=f"{source}: traffic[{i}]", aircraft=entry.aircraft,
+            route=entry.route, controller=entry.controller, plant=entry.plant, model=entry.model,
+            obstacles=static_specs, seed=scenario.seed + 1009 * (i + 1), resolved=copy.deepcopy(scenario.resolved),
+        )
+        parts = build_parts(derived)
+        members.append(_member(entry.name, parts, entry.start_time, entry.cooperative))
+    vehicles = {v.name: _vehicle(v, airport, source) for v in traffic.vehicles}
+    safe, required = _separations(members, vehicles, traffic)
+    _check_starts(members, vehicles, safe, source)
+    resolution = None
+    if traffic.coordination.resolution:
+        c = traffic.coordination
+        rule = PriorityRule(order=c.priority, runway_first=c.runway_first)
+        agents = [Agent(m.name, m.reference, m.hold_points, rank, m.runway_spans) for rank, m in enumerate(members)]
+        resolution = resolve_conflicts(agents, vehicles, required, rule, max_hold_s=c.max_hold_s)
+        for m in members:
+            _retime(m, resolution.references[m.name])
+    feeds = {m.name: PlanFeed(Plan.standing(0.0, (m.parts.start.x, m.parts.start.y))) for m in members}
+    feeds.update({name: PlanFeed(Plan.standing(0.0, v.position(0.0))) for name, v in vehicles.items()})
+    for m in members:
+        margin = m.parts.scenario.controller.obstacle_margin
+        m.obstacles = [MovingObstacle(other, safe[_key(m.name, other)] + margin, feeds[other])
+                       for other in feeds if other != m.name]
+    longest = max([DURATION_FACTOR * m.reference.duration + DURATION_MARGIN_S for m in members]
+                  + [v.duration + DURATION_MARGIN_S for v in vehicles.values()])
+    duration = scenario.duration or longest
+    cooperative = {v.name for v in traffic.vehicles if v.cooperative}
+    return TrafficParts(members, vehicles, cooperative, safe, required, resolution, feeds, duration)
+
+
+def _key(a: str, b: str) -> tuple[str, str]:
+    return (a, b) if a <= b else (b, a)
+
+
+def _member(name: str, parts, start_time: float, cooperative: bool) -> Member:
+    base = parts.reference
+    aircraft = parts.aircraft
+    radius = aircraft_radius(aircraft.wingspan_m, aircraft.length_m)
+    points = [(0.0, "start")]
+    spans = []
+    route = parts.route
+    if route is not None:
+        airport = parts.airport
+        ids = list(route.taxi_nodes)
+        s_of = {}
+        for node_id in ids:
+            s, _ = base.project(airport.xy(node_id))
+            s_of[node_id] = float(s)
+            points.append((float(s), airport.nodes[node_id].name or node_id))
+        edges = {frozenset((e.a, e.b)): e for e in airport.edges}
+        for a, b in zip(ids[:-1], ids[1:]):
+            edge = edges.get(frozenset((a, b)))
+            if edge is not None and edge.runway:
+                spans.append((s_of[a], s_of[b], edge.runway))
+    timed = RetimedReference(base, start_delay=start_time)
+    member = Member(name, parts, start_time, cooperative, radius, parts.scenario.controller.w, points, spans)
+    _retime(member, timed)
+    return member
+
+
+def _retime(member: Member, reference: RetimedReference) -> None:
+    """Put a (re-timed) reference into a member's parts, with the safety monitor judging against it."""
+    p = member.parts
+    member.parts = dataclasses.replace(p, reference=reference,
+                                       monitor=SafetyMonitor(reference, p.monitor.obstacles, p.monitor.w))
+
+
+def _absolute_obstacles(scenario, ego_parts) -> tuple:
+    """The ego's static obstacles where its scenario placed them, as xy specs for the other aircraft."""
+    return tuple(dataclasses.replace(spec, at_sample=None, at_distance=None, offset=0.0, latlon=None,
+                                     xy=tuple(float(v) for v in ob.position(0.0)))
+                 for spec, ob in zip(scenario.obstacles, ego_parts.obstacles))
+
+
+def _vehicle(v: VehicleEntrySpec, airport, source: str) -> GroundVehicle:
+    if v.path is not None:
+        points = v.path
+    elif v.latlon is not None:
+        points = tuple(tuple(float(c) for c in airport.frame.to_local_point(lat, lon)) for lat, lon in v.latlon)
+    elif v.nodes is not None:
+        try:
+            points = tuple(tuple(float(c) for c in airport.xy(airport.find_node(n).id)) for n in v.nodes)
+        except InputError as exc:
+            raise InputError(f"{source}: key {v.key}.nodes: {exc}") from None
+    else:
+        from taxitest.traffic.service_roads import read_service_roads
+
+        try:
+            roads = read_service_roads(v.service_roads)
+            latlon = roads.path(v.start, v.goal)
+        except InputError as exc:
+            raise InputError(f"{source}: key {v.key}.service_roads: {exc}") from None
+        points = tuple(tuple(float(c) for c in airport.frame.to_local_point(lat, lon)) for lat, lon in latlon)
+    try:
+        return GroundVehicle(VehicleSpec(v.name, points, v.speed, v.start_time, v.accel, v.turn_radius, v.length_m,
+                                         v.width_m))
+    except InputError as exc:
+        raise InputError(f"{source}: key {v.key}: {exc}") from None
+
+
+def _separations(members: list[Member], vehicles: dict[str, GroundVehicle], traffic: TrafficSpec):
+    """(Δ per pair, required track separation per pair) [m]: pairs table > separation_m > the sizes."""
+    c = traffic.coordination
+    named = dict(c.pairs)
+    radius = {m.name: m.radius for m in members} | {n: v.radius for n, v in vehicles.items()}
+    corridor = {m.name: m.corridor for m in members} | {n: 0.0 for n in vehicles}
+    names = list(radius)
+    safe, required = {}, {}
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            key = pair_key(a, b)
+            if key in named:
+                delta = named[key]
+            elif c.separation_m is not None:
+                delta = c.separation_m
+            else:
+                delta = pair_safe_distance(radius[a], radius[b], c.clearance_m)
+            buffer = c.buffer_m if c.buffer_m is not None else corridor[a] + corridor[b]
+            safe[_key(a, b)] = delta
+            required[_key(a, b)] = delta + buffer
+    return safe, required
+
+
+def _check_starts(members: list[Member], vehicles: dict[str, GroundVehicle], safe, source: str) -> None:
+    """Two aircraft (or an aircraft and a vehicle) may not start closer than their Δ: the run would begin unsafe."""
+    where = {m.name: (np.array([m.parts.start.x, m.parts.start.y]), m.name) for m in members}
+    where |= {n: (np.asarray(v.position(0.0)), n) for n, v in vehicles.items()}
+    names = list(where)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if a in vehicles and b in vehicles:
+                continue
+            gap = float(np.linalg.norm(where[a][0] - where[b][0]))
+            delta = safe[_key(a, b)]
+            if gap < delta:
+                raise InputError(
+                    f"{source}: {a} and {b} start {gap:.1f} m apart, inside their safe distance {delta:.1f} m; "
+                    f"expected starts at least that far apart (or a smaller [coordination] pairs value)"
+                )
