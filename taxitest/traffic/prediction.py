@@ -16,7 +16,7 @@ measurements, are what can be wrong. The separation is always judged on the plan
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -66,6 +66,7 @@ class MovingObstacle:
     name: str
     safe_distance: float
     feed: PlanFeed
+    _cache: list = field(default_factory=lambda: [None, None, None], compare=False, repr=False)
 
     def _evaluate(self, t):
         t = np.asarray(t, dtype=float)
@@ -90,15 +91,22 @@ class MovingObstacle:
         acc = np.where(before | after, 0.0, acc)
         return pos, vel, acc
 
+    def motion(self, t):
+        """(position, velocity, acceleration) at t; the last answer is kept, as a barrier asks for all three
+        at the same times in a row."""
+        t = np.asarray(t, dtype=float)
+        plan, key, value = self._cache
+        if plan is self.feed.plan and key is not None and key.shape == t.shape and np.array_equal(key, t):
+            return value
+        value = self._evaluate(t)
+        self._cache[:] = [self.feed.plan, t.copy(), value]
+        return value
+
     def position(self, t) -> np.ndarray:
-        return self._evaluate(t)[0]
+        return self.motion(t)[0].copy()
 
     def velocity_at(self, t) -> np.ndarray:
-        return self._evaluate(t)[1]
+        return self.motion(t)[1].copy()
 
     def acceleration_at(self, t) -> np.ndarray:
-        return self._evaluate(t)[2]
-
-    def motion(self, t):
-        """(position, velocity, acceleration) at t in one evaluation."""
-        return self._evaluate(t)
+        return self.motion(t)[2].copy()

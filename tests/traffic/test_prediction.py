@@ -74,3 +74,15 @@ def test_the_obstacle_barrier_on_a_moving_obstacle_has_consistent_derivatives():
     nxt[2:4] += accel * h
     fd2 = (barrier.h_dot(nxt, t + h) - barrier.h_dot(x, t)) / h
     assert barrier.h_ddot(x, u, t, params) == pytest.approx(fd2, rel=1e-4)
+
+
+def test_answers_follow_the_feed_even_for_the_same_times():
+    feed = PlanFeed(Plan.constant_velocity(0.0, (0.0, 0.0), (1.0, 0.0)))
+    ob = MovingObstacle("b", 10.0, feed)
+    t = np.array([1.0, 2.0])
+    np.testing.assert_allclose(ob.position(t), [[1.0, 0.0], [2.0, 0.0]])
+    feed.update(Plan.standing(0.0, (5.0, 5.0)))
+    np.testing.assert_allclose(ob.position(t), [[5.0, 5.0], [5.0, 5.0]])
+    got = ob.position(t)
+    got[0, 0] = 99.0  # a caller changing its copy does not change the next answer
+    np.testing.assert_allclose(ob.position(t), [[5.0, 5.0], [5.0, 5.0]])
