@@ -74,13 +74,19 @@ class RateSchedule:
 
 
 class TelemetrySink:
-    """A Sink streaming to open pymavlink links and/or a TlogWriter (both optional)."""
+    """A Sink streaming to open pymavlink links and/or a TlogWriter (both optional).
+
+    shared: the links and tlog belong to an owner that several sinks (several systems on the same links,
+    e.g. traffic) share: this sink packs with its own system id and sequence numbers on every link, leaves
+    reading the links to the owner (which hands it requests through answer()) and closing them too."""
 
     def __init__(self, links: list, tlog: TlogWriter | None, *, system_id: int = 1, component_id: int = 1,
-                 rates: dict[str, float] | None = None):
+                 rates: dict[str, float] | None = None, shared: bool = False):
         self.ml = link.dialect()
         self.links = list(links)
         self.tlog = tlog
+        self.shared = shared
+        self._link_encoders = [_own_encoder(conn, system_id, component_id) for conn in self.links] if shared else []
         self.system_id = system_id
         self.component_id = component_id
         self.schedule = RateSchedule(resolve_rates(rates))
@@ -114,7 +120,8 @@ class TelemetrySink:
         if self._info is None:
             raise RuntimeError("TelemetrySink.update before start")
         self._t = t = float(record.t)
-        self._answer_requests()
+        if not self.shared:
+            self._answer_requests()
         ml, due = self.ml, self.schedule.due
         if due("HEARTBEAT", t):
             self._emit(messages.heartbeat(ml), t)
@@ -148,6 +155,8 @@ class TelemetrySink:
         if self._info is not None:
             self._emit(messages.statustext(self.ml, f"taxitest run {self._info.name} finished"), self._t)
         self._flush()
+        if self.shared:  # the owner closes what it shares
+            return
         for conn in self.links:
             try:
                 conn.close()
@@ -156,6 +165,17 @@ class TelemetrySink:
         self.links = []
         if self.tlog is not None:
             self.tlog.close()
+
+    def emit(self, msg, t: float) -> None:
+        """Send a message built elsewhere (e.g. ADSB_VEHICLE traffic) from this system, at once."""
+        self._emit(msg, t)
+        self._flush()
+
+    def answer(self, conn, msg, t: float) -> None:
+        """Answer a request that the owner of shared links read (requests for other systems are ignored)."""
+        self._t = max(self._t, float(t))
+        self._answer(conn, msg)
+        self._flush()
 
     # -- sending -------------------------------------------------------------------------------
     def _emit(self, msg, t: float, to=None) -> None:
@@ -174,7 +194,7 @@ class TelemetrySink:
 
     def _queue(self, index: int, conn, msg) -> bytes:
         """Pack msg as conn.mav.send would (its sequence number and signing) and add it to the link's batch."""
-        mav = conn.mav
+        mav = self._link_encoders[index] if self.shared else conn.mav
         packet = msg.pack(mav)
         mav.seq = (mav.seq + 1) % 256
         mav.total_packets_sent += 1
@@ -283,6 +303,13 @@ def check_sink_options(mavlink_urls: list[str], *, system_id: int = 1, component
     resolve_rates(rates)
     for url in mavlink_urls:
         check_link(url, allow_remote)
+
+
+def _own_encoder(conn, system_id: int, component_id: int):
+    """A packer for this system on a link another system also uses: its own sequence numbers, the link's signing."""
+    mav = link.encoder(system_id, component_id)
+    mav.signing = conn.mav.signing
+    return mav
 
 
 def make_sinks(mavlink_urls: list[str], tlog_path: Path | None, *, system_id: int = 1, component_id: int = 1,
