@@ -6,8 +6,9 @@ a hold of the aircraft that gives way (taxitest.traffic.priority): it stops at t
 begins, and stands there for the shortest time (to HOLD_RESOLUTION_S) after which its track no longer
 conflicts with the other's on the stretch from that hold point through the old conflict. If no hold point
 of the one that should give way works, the other one is tried; a conflict neither can resolve is kept as
-unresolved (the barriers must then act). Holds only delay, so new conflicts that a hold makes with a third
-party are found and resolved in later rounds.
+unresolved (the barriers must then act), and so are later conflicts of that pair at the same place. Holds
+only delay, so new conflicts that a hold makes with a third party are found and resolved in later rounds;
+an aircraft is held at most max_hold_s in all (which ends any ping-pong of holds between several).
 
 The required separation of a pair's tracks is its safe distance Δ plus a buffer: with the default buffer
 w_a + w_b (both corridor half-widths) and both aircraft inside their corridors (h_ref ≥ 0), tracks that
@@ -28,6 +29,7 @@ from taxitest.traffic.timing import Hold, RetimedReference
 HOLD_RESOLUTION_S = 0.5  # [s] holds are found to within this
 DEFAULT_MAX_HOLD_S = 600.0  # [s] the longest single hold tried
 TAIL_S = 5.0  # [s] the check runs this long past the last track's end (everything stands still after it)
+SKIP_GRID_M = 20.0  # [m] conflicts of one pair within this of an unresolvable one are the same, unresolvable
 
 
 @dataclass
@@ -100,7 +102,7 @@ def resolve_conflicts(agents: list[Agent], vehicles: Mapping[str, object], requi
         t = time_grid(max(tr.duration for tr in tracks.values()) + TAIL_S, step)
         positions = sample_tracks(tracks, t)
         open_conflicts = [c for c in find_conflicts(tracks, required, t, pairs, positions)
-                          if (c.a, c.b, _slot(c)) not in skipped]
+                          if _where(c) not in skipped]
         if not open_conflicts:
             break
         if round_ == rounds:  # out of rounds: what is left stays for the barriers
@@ -116,7 +118,11 @@ def resolve_conflicts(agents: list[Agent], vehicles: Mapping[str, object], requi
                 order.append((decision.keeps_going, decision.yielder,
                               f"{decision.yielder} has no hold point clear of {decision.keeps_going}"))
             for yielder, other, why in order:
-                found = _plan_hold(by_name[yielder], refs[yielder], other, c, required, t, positions, max_hold_s)
+                budget = max_hold_s - sum(h.duration for h in holds if h.aircraft == yielder)
+                if budget < HOLD_RESOLUTION_S:
+                    continue  # held as long as it may be in all
+                found = _plan_hold(by_name[yielder], refs[yielder], other, tracks[other], c, required, t, step,
+                                   budget)
                 if found is not None:
                     hold, node, t_stop = found
                     refs[yielder] = refs[yielder].with_hold(hold)
@@ -124,12 +130,13 @@ def resolve_conflicts(agents: list[Agent], vehicles: Mapping[str, object], requi
                     break
         if found is None:
             unresolved.append(c)
-            skipped.add((c.a, c.b, _slot(c)))
+            skipped.add(_where(c))
     return Resolution(refs, holds, unresolved)
 
 
-def _slot(c: Conflict) -> int:
-    return int(round(c.t_start))
+def _where(c: Conflict) -> tuple[str, str, int, int]:
+    """A conflict's pair and place (to SKIP_GRID_M): an unresolvable one stays so when holds move it in time."""
+    return c.a, c.b, round(c.point[0] / SKIP_GRID_M), round(c.point[1] / SKIP_GRID_M)
 
 
 def _party(name: str, by_name: dict[str, Agent], refs: dict, names: list[str]) -> Party:
@@ -143,28 +150,31 @@ def _required(required, a: str, b: str) -> float:
     return required[(a, b)] if (a, b) in required else required[(b, a)]
 
 
-def _plan_hold(agent: Agent, ref: RetimedReference, other: str, c: Conflict, required, t: np.ndarray,
-               positions: dict[str, np.ndarray], max_hold_s: float):
-    """(Hold, node name, stop time [s]) at the last hold point before the conflict that clears it, or None."""
+def _plan_hold(agent: Agent, ref: RetimedReference, other: str, other_track, c: Conflict, required, t: np.ndarray,
+               step: float, max_hold_s: float):
+    """(Hold, node name, stop time [s]) at the last hold point before the conflict that clears it, or None.
+
+    Each trial is checked on a grid that runs past its own (longer) end, against the other's track sampled
+    on that grid: a hold that only pushes the conflict beyond the round's grid does not count."""
     me = agent.name
     s_track = np.asarray(ref.sample(t).s)
     s_enter = float(s_track[np.searchsorted(t, c.t_start)])
     s_exit = float(s_track[min(np.searchsorted(t, c.t_end), len(t) - 1)])
     need = _required(required, me, other)
-    p_other = positions[other]
     candidates = sorted({(round(s, 6), name) for s, name in agent.hold_points if s < s_enter - 1e-6}, reverse=True)
-    p_old = positions[me]
+    others_end = float(t[-1])
 
     def clear(s_hold: float, duration: float, for_good: bool) -> bool:
         """No conflict with the other begins on the stretch the hold changes (for_good: to the end of the
         route; else up to the old conflict's exit)."""
         trial = ref.with_hold(Hold(s_hold, duration))
-        p_me = trial.position(t)
-        changed = np.flatnonzero(np.any(np.abs(p_me - p_old) > 1e-6, axis=1))
-        first = int(changed[0]) if changed.size else len(t)
-        s_me = np.asarray(trial.sample(t).s)
-        for k in pair_conflicts(me, p_me, other, p_other, t, need):
-            i = int(np.searchsorted(t, k.t_start))
+        grid = time_grid(max(others_end, trial.duration + TAIL_S), step)
+        p_me = trial.position(grid)
+        changed = np.flatnonzero(np.any(np.abs(p_me - ref.position(grid)) > 1e-6, axis=1))
+        first = int(changed[0]) if changed.size else len(grid)
+        s_me = np.asarray(trial.sample(grid).s)
+        for k in pair_conflicts(me, p_me, other, np.asarray(other_track.position(grid)), grid, need):
+            i = int(np.searchsorted(grid, k.t_start))
             if i >= first - 1 and (for_good or s_me[i] <= s_exit + 1e-6):
                 return False
         return True
@@ -174,7 +184,8 @@ def _plan_hold(agent: Agent, ref: RetimedReference, other: str, c: Conflict, req
             duration = _shortest(lambda d, s_hold=s_hold, for_good=for_good: clear(s_hold, d, for_good), max_hold_s)
             if duration is not None:
                 trial = ref.with_hold(Hold(s_hold, duration))
-                t_stop = float(t[np.flatnonzero(np.asarray(trial.sample(t).s) >= s_hold - 1e-6)[0]])
+                grid = time_grid(trial.duration + TAIL_S, step)
+                t_stop = float(grid[np.flatnonzero(np.asarray(trial.sample(grid).s) >= s_hold - 1e-6)[0]])
                 return Hold(s_hold, duration, f"gives way to {other}"), node, t_stop
     return None
 
