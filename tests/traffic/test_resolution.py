@@ -128,3 +128,22 @@ def test_pair_conflicts_splits_separate_encounters():
     pb = np.column_stack([np.where((t < 2) | (t > 7), t, 100.0), np.zeros_like(t)])
     found = pair_conflicts("a", pa, "b", pb, t, 1.0)
     assert [(c.t_start, c.t_end) for c in found] == [(0.0, 1.5), (7.5, 9.5)]
+
+
+def test_when_a_goal_lies_on_another_path_the_one_parking_there_waits_until_the_other_has_passed():
+    """g ends at the crossing point (it parks there for good); x passes it later. Holding x can never clear
+    the parked g, so g holds before its goal until x is through (and no hold grows without end)."""
+    x = agent("x", (-150, 0), (150, 0), rank=1)  # at (0, 0) at t = 50 s
+    g = agent("g", (0, -140), (0, 0), rank=0)  # parks at (0, 0) from t = 47 s
+    res = resolve_conflicts([g, x], {}, {("g", "x"): 30.0})
+    assert res.unresolved == [] and [h.aircraft for h in res.holds] == ["g"]
+    assert res.holds[0].duration < 60.0
+    assert least_distance(res.references) >= 30.0 - 0.2
+
+
+def test_an_aircraft_is_held_at_most_max_hold_s_in_all():
+    lead = agent("lead", (0, 0), (300, 0), speed=2.0, rank=0)
+    follower = agent("follow", (-40, 0), (300, 0), speed=2.0, rank=1, delay=5.0)
+    res = resolve_conflicts([lead, follower], {}, {("follow", "lead"): 25.0}, max_hold_s=30.0)
+    assert sum(h.duration for h in res.holds if h.aircraft == "follow") <= 30.0
+    assert res.unresolved
