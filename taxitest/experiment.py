@@ -75,13 +75,32 @@ def unsafe_text(m: dict) -> str:
         parts.append("a value was not finite")
     if m.get("status") == "io_error":
         parts.append("the record is incomplete")
+    parts += _traffic_unsafe(m)
     return ", ".join(parts) or "not shown safe"
+
+
+def _traffic_unsafe(m: dict) -> list[str]:
+    """What broke in a traffic run besides the ego: another aircraft's conditions, a pair's separation."""
+    parts = [f"{name}: {unsafe_text(each)}" for name, each in m.get("traffic", {}).items() if not is_safe(each)]
+    for pair, rec in m.get("separation", {}).items():
+        if rec["margin_m"] is None:
+            parts.append(f"separation {pair} not shown (a distance was not finite or never evaluated)")
+        elif rec["margin_m"] < 0 or rec["violation_s"] > 0:
+            parts.append(f"separation {pair} {rec['min_distance_m']:.2f} m < Δ {rec['safe_distance_m']:.2f} m "
+                         f"({rec['violation_s']:.2f} s)")
+    return parts
 
 
 def check_scenario(scenario: Scenario) -> str:
     """Build every part of a run (airport, route, reference, obstacles, plant, controller) without
     running it or writing anything; a one-line summary. Bad input raises InputError as a run would."""
     parts = build_parts(scenario)
+    if scenario.traffic is not None:
+        from taxitest.traffic.experiment import check_traffic
+
+        traffic = check_traffic(scenario, parts)
+        return (f"{scenario.name}: ok: {parts.reference.length:.0f} m for the ego, obstacles: {len(parts.obstacles)}, "
+                f"{scenario.controller.kind} on {scenario.plant.kind}; {traffic}")
     plant, _ = build_sensing(parts, build_plant(parts))
     try:
         controller = build_controller(parts)
@@ -95,11 +114,18 @@ def check_scenario(scenario: Scenario) -> str:
 
 
 def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, progress: bool | None = None,
-                 plots: bool | None = None, label: str | None = None) -> RunResult:
-    """Run a scenario into out_dir. label: what the progress bar says (e.g. "run 3/11 name")."""
+                 plots: bool | None = None, label: str | None = None, telemetry=None) -> RunResult:
+    """Run a scenario into out_dir. label: what the progress bar says (e.g. "run 3/11 name"). A scenario with
+    traffic runs in taxitest.traffic.experiment, streaming to telemetry (a TrafficTelemetry) if given."""
+    from taxitest.traffic.experiment import clear_traffic, run_traffic
+
     parts = build_parts(scenario)
     with ResultsFolder(out_dir) as folder:
         folder.clear()
+        if scenario.traffic is not None:
+            return run_traffic(scenario, parts, folder, telemetry=telemetry, pacer=pacer, progress=progress,
+                               plots=plots, label=label)
+        clear_traffic(folder)
         out = folder.path
         plant, measure = build_sensing(parts, build_plant(parts))
         try:

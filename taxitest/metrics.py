@@ -86,7 +86,8 @@ def is_safe(metrics: dict) -> bool:
     """Both safety conditions held at every plant step, and every value that says so is there and finite.
 
     Anything missing (no h_ref, an unknown obstacle count, a NaN barrier value, a record cut short by an
-    OS error) is not safe."""
+    OS error) is not safe. A traffic run's metrics (taxitest.traffic.experiment) are safe only when every
+    other aircraft's are and every pair kept its separation (separation_safe)."""
     h_ref, h_obs, obstacles = metrics.get("min_h_ref"), metrics.get("min_h_obs"), metrics.get("obstacles")
     if not _number(h_ref) or not h_ref >= 0:
         return False
@@ -97,7 +98,13 @@ def is_safe(metrics: dict) -> bool:
     if metrics.get("nonfinite_barrier_steps") != 0 or metrics.get("status") in ("non_finite", "io_error"):
         return False
     violation = metrics.get("time_in_violation_s")
-    return _number(violation) and violation == 0
+    if not (_number(violation) and violation == 0):
+        return False
+    if "traffic" in metrics or "separation" in metrics:  # a traffic run: every aircraft and every pair too
+        if metrics.get("separation_safe") is not True:
+            return False
+        return all(is_safe(each) for each in metrics.get("traffic", {}).values())
+    return True
 
 
 def _number(v) -> bool:

@@ -46,7 +46,149 @@ class StepStats:
 
 
 @dataclass
+class Stack:
+    """One vehicle's closed loop, one plant step at a time: plant, controller (with what it sees, measure),
+    safety monitor, recorder (on_step) and sinks. Loop runs one; taxitest.traffic.loop runs several.
+
+    begin() resets the plant at the start pose; advance() does one plant step (and the control step when one
+    is due, then the pacer), judging each control interval's plant states when it ends; it returns an Outcome
+    when this vehicle's run ends: reached_goal, timeout (after n_steps plant steps), plant_stopped or
+    non_finite. abort() judges and logs the interval in progress when the run stops for another reason.
+    Times are on the run's clock: the stack's state at plant step k is at start_time + k dt.
+    """
+
+    plant: Plant
+    controller: Controller
+    monitor: SafetyMonitor
+    start: Pose
+    goal: np.ndarray  # [m]
+    goal_tolerance: float  # [m]
+    n_steps: int  # plant steps at most
+    info: RunInfo
+    start_time: float = 0.0  # [s] on the run's clock
+    earliest_goal_time: float = 0.0  # [s] the goal counts only after this (a route may pass near its end)
+    measure: Callable[[float, PlantState], np.ndarray] | None = None  # what the controller sees; None: the truth
+    on_step: Callable[[StepRecord, StepStats], None] | None = None  # the recorder
+    sinks: Sequence[Sink] = ()
+    progress: Callable[[float, float], None] | None = None  # called with t [s] and the route progress s [m]
+    pacer: object | None = None  # has wait_until(t_sim)
+    duration: float | None = None  # [s] the run's time limit, for the timeout's reason (default: n_steps dt)
+    state: PlantState | None = field(default=None, init=False)
+    k: int = field(default=0, init=False)  # plant steps done
+    t_control: float = field(default=0.0, init=False)  # [s] of the last control step
+    _hold: int = field(default=1, init=False)
+    _pending: tuple | None = field(default=None, init=False)
+    _held_t: list = field(default_factory=list, init=False)  # the plant states of the current hold, judged together
+    _held_p: list = field(default_factory=list, init=False)
+    _u: np.ndarray = field(default_factory=lambda: np.zeros(2), init=False)
+
+    @property
+    def t(self) -> float:
+        """[s] on the run's clock, of the current state."""
+        return self.start_time + self.k * self.plant.dt
+
+    def begin(self) -> Outcome | None:
+        """Reset the plant at the start pose; an Outcome when that fails."""
+        self._hold = max(1, round(self.controller.dt / self.plant.dt))
+        self.state = state = self.plant.reset(self.start)
+        if state.status:
+            return Outcome("plant_stopped", state.t, state.status)
+        if not np.all(np.isfinite(state.x)):
+            return Outcome("non_finite", state.t, "the plant's initial state is not finite (NaN or inf)")
+        return None
+
+    def control_due(self) -> bool:
+        return self.k % self._hold == 0
+
+    def advance(self) -> Outcome | None:
+        """One plant step (after the control step when one is due); an Outcome when this vehicle's run ends."""
+        k, state, t = self.k, self.state, self.t
+        p = state.x[:2]
+        control = k % self._hold == 0
+        goal_x, goal_y = float(self.goal[0]), float(self.goal[1])
+        reached = t >= self.earliest_goal_time and math.hypot(p[0] - goal_x, p[1] - goal_y) <= self.goal_tolerance
+        final = reached or k == self.n_steps
+        if self._pending is not None and (not control or final):
+            self._held_t.append(t)
+            self._held_p.append(p)
+        if final:
+            if self._pending is not None and not self._emit():
+                return _non_finite(t)
+            if reached:
+                return Outcome("reached_goal", t, "", time_to_goal=t)
+            limit = self.duration if self.duration is not None else self.n_steps * self.plant.dt
+            return Outcome("timeout", t, f"goal not reached within {limit:g} s")
+        if control:
+            if self._pending is not None and not self._emit(after=(t, p)):
+                return _non_finite(t)
+            seen = state.x if self.measure is None else self.measure(t, state)
+            if not np.all(np.isfinite(seen)):
+                return Outcome("non_finite", t, "the state the controller sees (the estimate) is not finite")
+            u, cinfo = self.controller.make_step(t, seen.copy())
+            self._u, self.t_control = u, t
+            self._pending = (t, state, u, cinfo, seen)
+            self._held_t, self._held_p = [t], [p]
+            if not np.all(np.isfinite(u)):
+                self._emit()
+                return Outcome("non_finite", t, f"the controller's command {list(map(float, u))} is not finite")
+            if self.pacer is not None:
+                self.pacer.wait_until(t)
+        self.state = state = self.plant.step(self._u)
+        self.k += 1
+        x = state.x
+        finite = math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])
+        if state.status or not finite:
+            self._held_t.append(state.t + self.start_time)  # the last state is judged too (a non-finite one is a
+            self._held_p.append(state.x[:2])  # violation)
+            self._emit()
+            if not finite:
+                return Outcome("non_finite", state.t + self.start_time, "the plant's state is not finite (NaN or inf)")
+            return Outcome("plant_stopped", state.t + self.start_time, state.status)
+        return None
+
+    def abort(self) -> None:
+        """The run stops for another reason (another vehicle, a deadlock): judge and log the interval in progress."""
+        if self._pending is not None and self.state is not None:
+            if self._held_t[-1] < self.t:
+                self._held_t.append(self.t)
+                self._held_p.append(self.state.x[:2])
+            self._emit()
+
+    def _emit(self, after=None) -> bool:
+        """Judge the hold's plant states (and their steps, up to `after`, the next hold's first state), log and
+        stream its control step; False when a value was not finite."""
+        t, state, u, cinfo, seen = self._pending
+        self._pending = None
+        held_t, held_p = np.asarray(self._held_t), np.asarray(self._held_p)
+        judged = self.monitor.judge(held_t, held_p, trajectory=True, after=after)
+        h_obs_min = judged.h_obs_min
+        robustness = (float(self.monitor.robustness(held_t, held_p, judged.ref.p, trajectory=True, after=after).min())
+                      if judged.finite else -math.inf)
+        stats = StepStats(judged.h_ref_min, math.inf if h_obs_min is None else h_obs_min,
+                          float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite, robustness)
+        s, cross = self.monitor.reference.project_at(t, state.x[:2])  # the phase's path at t
+        record = StepRecord(
+            t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=judged.ref.p[0], theta_ref=float(judged.ref.theta[0]),
+            h_ref=float(judged.h_ref[0]), h_obs_min=math.inf if judged.h_obs is None else float(judged.h_obs[0]),
+            cross_track=float(cross), info=cinfo, raw=state.raw, x_est=seen,
+        )
+        if self.on_step is not None:
+            self.on_step(record, stats)
+        for sink in self.sinks:
+            sink.update(record)
+        if self.progress is not None:
+            self.progress(t, s)
+        return judged.finite
+
+
+def _non_finite(t: float) -> Outcome:
+    return Outcome("non_finite", t, "a barrier value is not finite (NaN or inf)")
+
+
+@dataclass
 class Loop:
+    """One vehicle's run: its Stack stepped from the start until it ends, sinks started and closed around it."""
+
     plant: Plant
     controller: Controller
     monitor: SafetyMonitor
@@ -83,86 +225,17 @@ class Loop:
         return outcome
 
     def _loop(self) -> Outcome:
-        plant, controller = self.plant, self.controller
-        hold = max(1, round(controller.dt / plant.dt))
-        state = plant.reset(self.start)
-        if state.status:
-            return Outcome("plant_stopped", state.t, state.status)
-        if not np.all(np.isfinite(state.x)):
-            return Outcome("non_finite", state.t, "the plant's initial state is not finite (NaN or inf)")
-        n_steps = int(math.ceil(self.duration / plant.dt - 1e-9))
-        pending: tuple | None = None
-        held_t: list[float] = []  # the plant states of the current hold, judged together when it ends
-        held_p: list[np.ndarray] = []
-        u = np.zeros(2)
-        goal_x, goal_y = float(self.goal[0]), float(self.goal[1])
-        for k in range(n_steps + 1):
-            t = k * plant.dt
-            self._t = t
-            p = state.x[:2]
-            control = k % hold == 0
-            reached = t >= self.earliest_goal_time and math.hypot(p[0] - goal_x, p[1] - goal_y) <= self.goal_tolerance
-            final = reached or k == n_steps
-            if pending is not None and (not control or final):
-                held_t.append(t)
-                held_p.append(p)
-            if final:
-                if pending is not None and not self._emit(pending, held_t, held_p):
-                    return self._non_finite(t)
-                if reached:
-                    return Outcome("reached_goal", t, "", time_to_goal=t)
-                return Outcome("timeout", t, f"goal not reached within {self.duration:g} s")
-            if control:
-                if pending is not None and not self._emit(pending, held_t, held_p, after=(t, p)):
-                    return self._non_finite(t)
-                seen = state.x if self.measure is None else self.measure(t, state)
-                if not np.all(np.isfinite(seen)):
-                    return Outcome("non_finite", t, "the state the controller sees (the estimate) is not finite")
-                u, cinfo = controller.make_step(t, seen.copy())
-                pending = (t, state, u, cinfo, seen)
-                held_t, held_p = [t], [p]
-                if not np.all(np.isfinite(u)):
-                    self._emit(pending, held_t, held_p)
-                    return Outcome("non_finite", t, f"the controller's command {list(map(float, u))} is not finite")
-                if self.pacer is not None:
-                    self.pacer.wait_until(t)
-            state = plant.step(u)
-            x = state.x
-            finite = math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])
-            if state.status or not finite:
-                self._t = state.t
-                held_t.append(state.t)  # the last state is judged too (a non-finite one is a violation)
-                held_p.append(state.x[:2])
-                self._emit(pending, held_t, held_p)
-                if not finite:
-                    return Outcome("non_finite", state.t, "the plant's state is not finite (NaN or inf)")
-                return Outcome("plant_stopped", state.t, state.status)
-        raise AssertionError("unreachable: the loop returns at its last step")
-
-    def _non_finite(self, t: float) -> Outcome:
-        return Outcome("non_finite", t, "a barrier value is not finite (NaN or inf)")
-
-    def _emit(self, pending, held_t: list[float], held_p: list[np.ndarray], after=None) -> bool:
-        """Judge the hold's plant states (and their steps, up to `after`, the next hold's first state), log and
-        stream its control step; False when a value was not finite."""
-        t, state, u, cinfo, seen = pending
-        held_t, held_p = np.asarray(held_t), np.asarray(held_p)
-        judged = self.monitor.judge(held_t, held_p, trajectory=True, after=after)
-        h_obs_min = judged.h_obs_min
-        robustness = (float(self.monitor.robustness(held_t, held_p, judged.ref.p, trajectory=True, after=after).min())
-                      if judged.finite else -math.inf)
-        stats = StepStats(judged.h_ref_min, math.inf if h_obs_min is None else h_obs_min,
-                          float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite, robustness)
-        s, cross = self.monitor.reference.project_at(t, state.x[:2])  # the phase's path at t
-        record = StepRecord(
-            t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=judged.ref.p[0], theta_ref=float(judged.ref.theta[0]),
-            h_ref=float(judged.h_ref[0]), h_obs_min=math.inf if judged.h_obs is None else float(judged.h_obs[0]),
-            cross_track=float(cross), info=cinfo, raw=state.raw, x_est=seen,
+        stack = Stack(
+            plant=self.plant, controller=self.controller, monitor=self.monitor, start=self.start, goal=self.goal,
+            goal_tolerance=self.goal_tolerance, n_steps=int(math.ceil(self.duration / self.plant.dt - 1e-9)),
+            info=self.info, earliest_goal_time=self.earliest_goal_time, measure=self.measure, on_step=self.on_step,
+            sinks=self.sinks, progress=self.progress, pacer=self.pacer, duration=self.duration,
         )
-        if self.on_step is not None:
-            self.on_step(record, stats)
-        for sink in self.sinks:
-            sink.update(record)
-        if self.progress is not None:
-            self.progress(t, s)
-        return judged.finite
+        failed = stack.begin()
+        if failed is not None:
+            return failed
+        while True:
+            self._t = stack.t
+            outcome = stack.advance()
+            if outcome is not None:
+                return outcome

@@ -3,7 +3,9 @@
 Exit codes: 0 reached the goal safely; 1 finished but violated a safety condition, missed the goal,
 stopped early (a value not finite, a full disk: status io_error, Ctrl-C or SIGTERM); 2 bad input.
 `--check` reads and builds everything (airport, route, reference, obstacles, plant, controller) and
-writes nothing: exit 0 when the scenario would run.
+writes nothing: exit 0 when the scenario would run. A scenario with traffic exits 1 when any aircraft
+breaks a condition or any pair its separation; with --mavlink/--tlog every aircraft streams as its own
+system (ids from --mavlink-sysid on) and the ego reports the others as ADSB_VEHICLE traffic.
 """
 
 from __future__ import annotations
@@ -49,13 +51,20 @@ def main(args) -> int:
         raise InputError(f"--out {args.out!r}: is empty; expected a folder for the results")
     out_dir = Path(args.out) if args.out else default_out_dir(scenario.name)
     check_not_inside(out_dir, args.scenario)
-    sinks, pacer = _streams(args)
+    telemetry = None
+    if scenario.traffic is not None:  # every aircraft its own MAVLink system on the same links
+        sinks, pacer = [], _pacer(args)
+        telemetry = _traffic_telemetry(args, scenario)
+    else:
+        sinks, pacer = _streams(args)
     try:
         result = run_scenario(scenario, out_dir, sinks=sinks, pacer=pacer, plots=False if args.no_plots else None,
-                              progress=False if args.quiet else None)
+                              progress=False if args.quiet else None, telemetry=telemetry)
     except BaseException:
         for sink in sinks:  # started sinks were closed by the run; these never started
             sink.close()
+        if telemetry is not None:
+            telemetry.close()
         raise
     code = EXIT_OK if result.ok else EXIT_RUN_FAILED
     try:
@@ -76,6 +85,8 @@ def _report(scenario, result, out_dir):
         f"violation {m['time_in_violation_s']:.2f} s; solve median {_f(m['solve_ms_median'])} ms; "
         f"{_f(m['real_time_factor'], 1)}x real time"
     )
+    if "traffic" in m:
+        _report_traffic(m)
     print(f"  verdict: {result.verdict()}")
     from taxitest.results_folder import RUN_FILES
 
@@ -92,6 +103,42 @@ def _check_streams(args):
     except ModuleNotFoundError:
         return
     check_stream_args(args)
+
+
+def _report_traffic(m: dict) -> None:
+    """One line per other aircraft, the closest pair and the planned holds."""
+    for name, a in m["traffic"].items():
+        print(f"  {name}: {a['status']} at t = {a['stopped_at_s']:.1f} s; max cross-track "
+              f"{_f(a['max_cross_track_m'])} m, min h_ref {_f(a['min_h_ref'])}; "
+              f"violation {a['time_in_violation_s']:.2f} s")
+    pairs = m.get("separation", {})
+    if pairs:
+        pair, rec = min(pairs.items(), key=lambda kv: -1e9 if kv[1]["margin_m"] is None else kv[1]["margin_m"])
+        print(f"  least separation {_f(rec['min_distance_m'])} m ({pair}, Δ {rec['safe_distance_m']:.1f} m); "
+              f"holds planned: {len(m['resolution']['holds'])}, conflicts left to the barriers: "
+              f"{len(m['resolution']['unresolved'])}")
+
+
+def _pacer(args):
+    try:
+        from taxitest.mavlink.cli_options import pacer_from_args
+    except ModuleNotFoundError:
+        return None
+    return pacer_from_args(args)
+
+
+def _traffic_telemetry(args, scenario):
+    """A TrafficTelemetry for --mavlink/--tlog on a scenario with traffic (None without them)."""
+    if not getattr(args, "mavlink", None) and getattr(args, "tlog", None) is None:
+        return None
+    from taxitest.aircraft import load_aircraft
+    from taxitest.traffic.telemetry import make_traffic_telemetry
+
+    aircraft = [("ego", load_aircraft(scenario.aircraft).wingspan_m)]
+    aircraft += [(a.name, load_aircraft(a.aircraft).wingspan_m) for a in scenario.traffic.aircraft]
+    return make_traffic_telemetry(args.mavlink, args.tlog, aircraft, [v.name for v in scenario.traffic.vehicles],
+                                  system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
+                                  rates=dict(args.mavlink_rate), allow_remote=args.allow_remote)
 
 
 def _streams(args):

@@ -88,6 +88,7 @@ class NonlinearMpcCbf:
         input_reference: bool = False,
         observer_gain: float = 0.0,
         ipopt_options: dict | None = None,
+        obstacle_slack_weight: float | None = None,
     ):
         q, r = check_weights(Q, R)
         if int(horizon) < 1 or not dt > 0:
@@ -115,6 +116,9 @@ class NonlinearMpcCbf:
         self._observer = DisturbanceObserver(model, self.dt, observer_gain)
         self._plan = PlanKeeper(model, self.horizon, self.dt)
         self._rows: np.ndarray | None = None
+        if obstacle_slack_weight is not None and not obstacle_slack_weight >= 0.0:
+            raise ValueError(f"obstacle_slack_weight must be ≥ 0, got {obstacle_slack_weight}")
+        self._obstacle_slack_weight = None if obstacle_slack_weight is None else float(obstacle_slack_weight)
         options = dict(DEFAULT_IPOPT_OPTIONS)
         options.update(ipopt_options or {})
         self._build(q, r, float(slack_weight), options)
@@ -165,7 +169,13 @@ class NonlinearMpcCbf:
         lbg = [np.zeros(6 * n)]
         ubg = [np.zeros(6 * n)]
         if rows:
-            cost += (slack_weight / scale) * ca.sum1(ca.vec(S))
+            if self._obstacle_slack_weight is None:
+                cost += (slack_weight / scale) * ca.sum1(ca.vec(S))
+            else:  # obstacle rows weigh more (as MpcCbf): the corridor gives way first
+                weights = np.full(rows, self._obstacle_slack_weight)
+                if self._reference_row is not None:
+                    weights[self._reference_row] = slack_weight
+                cost += ca.sum1(ca.vec(ca.DM(weights / scale)[:, [0] * n] * S))
             rows_matrix = ca.reshape(ca.vertcat(*row_values), n, rows).T  # (rows, N)
             g.append(ca.vec(sym["factor"][:rows, :] * rows_matrix + S))
             lbg.append(np.zeros(rows * n))

@@ -371,6 +371,7 @@ def _controller(parts: RunParts):
             horizon=c.horizon, dt=dt, Q=c.q_diag, R=c.r_diag, w=c.w, alpha_ref=c.alpha_ref, alpha_obs=c.alpha_obs,
             reference_cbf=c.reference_cbf, discrete_cbf=c.discrete_cbf, gamma=c.gamma, slack_weight=c.slack_weight,
             observer_gain=c.observer_gain, input_reference=c.input_reference,
+            obstacle_slack_weight=c.obstacle_slack_weight,
         )
         if c.solver == "ipopt":
             return _nonlinear_controller(s.source)(model, reference, obstacles, **problem)

@@ -89,6 +89,7 @@ class ControllerSpec:
     solver: str = "clarabel"  # MPC-CBF: "clarabel" (linearised, convex) or "ipopt" (nonlinear, CasADi)
     sqp_iterations: int = 1  # convex MPC-CBF: most linearise-and-solve rounds per step (1 = one linearisation)
     sqp_tolerance: float = 1e-3  # stop the rounds once no planned state or input moved by more [SI units]
+    obstacle_slack_weight: float | None = None  # MPC: slack weight of the obstacle rows (None: slack_weight)
 
 
 @dataclass(frozen=True)
@@ -140,6 +141,7 @@ class Scenario:
     surface: SurfaceSpec = SurfaceSpec()
     loading: LoadingSpec = LoadingSpec()
     expect: str = "safe"  # the outcome a batch expects: safe | unsafe | no_goal (a documented failure is a finding)
+    traffic: object | None = None  # taxitest.traffic.schema.TrafficSpec: other aircraft and ground vehicles
     resolved: dict = field(repr=False, compare=False, default_factory=dict)
     origin: Origin | None = field(repr=False, compare=False, default=None)
 
@@ -191,6 +193,7 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
     out = top.table("output")
     plots = out.take("plots", bool, True)
     out.finish()
+    traffic = _traffic(top, data, aircraft)
     top.finish()
 
     ratio = plant.rate_hz / controller.rate_hz
@@ -234,11 +237,20 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
         model=model,
         plots=plots,
         **sensing,
+        traffic=traffic,
         origin=origin,
         expect=expect,
     )
     object.__setattr__(scenario, "resolved", resolved_dict(scenario))
     return scenario
+
+
+def _traffic(top: Table, data: dict, aircraft: str):
+    """[[traffic]], [[vehicles]] and [coordination] (taxitest.traffic.schema), each entry read by this file's
+    own table readers; None when the scenario has no traffic."""
+    from taxitest.traffic.schema import Parsers, parse_traffic
+
+    return parse_traffic(top, data, aircraft, Parsers(_route, _controller, _plant, _model))
 
 
 def check_run_length(source, duration: float, control_rate_hz: float, key: str):
@@ -358,12 +370,14 @@ def _controller(t: Table) -> ControllerSpec:
         )
     }
     pid.finish()
+    obstacle_slack_weight = t.take("obstacle_slack_weight", float, None, low=0.0, high=1e15)
     t.finish()
     return ControllerSpec(
         kind, rate_hz, w, alpha_ref, alpha_obs, reference_cbf, obstacle_cbf, horizon,
         tuple(float(v) for v in q_diag), tuple(float(v) for v in r_diag), discrete_cbf, gamma, slack_weight,
         observer_gain, obstacle_margin, input_reference, gains,
         solver=solver, sqp_iterations=sqp_iterations, sqp_tolerance=sqp_tolerance,
+        obstacle_slack_weight=obstacle_slack_weight,
     )
 
 
@@ -450,15 +464,36 @@ def _without_none(value):
     return value
 
 
-def _resolved(s: Scenario) -> dict:
-    r, c = s.route, s.controller
-    route = {
+def _resolved_route(r: RouteSpec) -> dict:
+    return {
         "from": r.start, "to": r.goal, "nodes": list(r.nodes) if r.nodes else None,
         "line": [list(r.line[0]), list(r.line[1])] if r.line else None,
         "speed": r.speed, "turn_radius": r.turn_radius, "max_turn_deg": r.max_turn_deg,
         "max_lateral_accel": r.max_lateral_accel, "decel": r.decel, "stop_at_end": r.stop_at_end,
         "allow_runways": list(r.allow_runways), "sample_dt": r.sample_dt,
     }
+
+
+def _resolved_controller(c: ControllerSpec) -> dict:
+    return {
+        "type": c.kind, "rate_hz": c.rate_hz, "w": c.w, "alpha_ref": list(c.alpha_ref),
+        "alpha_obs": list(c.alpha_obs), "reference_cbf": c.reference_cbf, "obstacle_cbf": c.obstacle_cbf,
+        "horizon": c.horizon, "q_diag": list(c.q_diag), "r_diag": list(c.r_diag),
+        "discrete_cbf": c.discrete_cbf, "gamma": c.gamma, "slack_weight": c.slack_weight,
+        "observer_gain": c.observer_gain, "obstacle_margin": c.obstacle_margin,
+        "input_reference": c.input_reference, "solver": c.solver, "sqp_iterations": c.sqp_iterations,
+        "sqp_tolerance": c.sqp_tolerance,
+        "pid": dict(c.pid_gains),
+        "obstacle_slack_weight": c.obstacle_slack_weight,
+    }
+
+
+def _resolved_plant(p: PlantSpec) -> dict:
+    return {"type": p.kind, "rate_hz": p.rate_hz}
+
+
+def _resolved(s: Scenario) -> dict:
+    route = _resolved_route(s.route)
     obstacles = [
         {
             "name": o.name, "at_sample": o.at_sample, "at_distance": o.at_distance,
@@ -472,17 +507,8 @@ def _resolved(s: Scenario) -> dict:
         "name": s.name, "description": s.description, "duration": s.duration or 0.0, "seed": s.seed,
         "goal_tolerance": s.goal_tolerance, "airport": s.airport, "aircraft": s.aircraft, "expect": s.expect,
         "route": route,
-        "controller": {
-            "type": c.kind, "rate_hz": c.rate_hz, "w": c.w, "alpha_ref": list(c.alpha_ref),
-            "alpha_obs": list(c.alpha_obs), "reference_cbf": c.reference_cbf, "obstacle_cbf": c.obstacle_cbf,
-            "horizon": c.horizon, "q_diag": list(c.q_diag), "r_diag": list(c.r_diag),
-            "discrete_cbf": c.discrete_cbf, "gamma": c.gamma, "slack_weight": c.slack_weight,
-            "observer_gain": c.observer_gain, "obstacle_margin": c.obstacle_margin,
-            "input_reference": c.input_reference, "solver": c.solver, "sqp_iterations": c.sqp_iterations,
-            "sqp_tolerance": c.sqp_tolerance,
-            "pid": dict(c.pid_gains),
-        },
-        "plant": {"type": s.plant.kind, "rate_hz": s.plant.rate_hz},
+        "controller": _resolved_controller(s.controller),
+        "plant": _resolved_plant(s.plant),
         "disturbance": {
             "force": list(s.disturbance.force), "wind_model": s.disturbance.wind_model,
             "wind_speed": s.disturbance.wind_speed, "wind_from_deg": s.disturbance.wind_from_deg,
@@ -494,7 +520,15 @@ def _resolved(s: Scenario) -> dict:
         "actuation": sensing_tables.actuation_resolved(s.actuation),
         "surface": sensing_tables.surface_resolved(s.surface),
         "loading": sensing_tables.loading_resolved(s.loading),
-    }
+    } | _resolved_traffic(s)
+
+
+def _resolved_traffic(s: Scenario) -> dict:
+    if s.traffic is None:
+        return {}
+    from taxitest.traffic.schema import resolved_traffic
+
+    return resolved_traffic(s.traffic, _resolved_route, _resolved_controller, _resolved_plant)
 
 
 def _apply_override(data: dict, item: str, source: str) -> tuple[str, str]:

@@ -1,4 +1,5 @@
-"""A small TOML writer for resolved scenarios (tables, arrays of tables, scalars, lists of scalars)."""
+"""A small TOML writer for resolved scenarios (tables, arrays of tables and their sub-tables, scalars, lists of
+scalars)."""
 
 from __future__ import annotations
 
@@ -29,8 +30,11 @@ def _table(data: dict, path: list[str], lines: list[str]):
             lines.append("")
             lines.append(f"[[{'.'.join(map(_key, path + [k]))}]]")
             for ik, iv in item.items():
-                if iv is not None:
+                if iv is not None and not _is_table(iv):
                     lines.append(f"{_key(ik)} = {_value(iv)}")
+            for ik, iv in item.items():  # sub-tables of this element: [a.b] after [[a]] belongs to it
+                if _is_table(iv):
+                    _table(iv, path + [k, ik], lines)
 
 
 def _is_table(v) -> bool:

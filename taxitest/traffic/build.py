@@ -55,7 +55,7 @@ class TrafficParts:
     cooperative_vehicles: set[str]
     safe: dict[tuple[str, str], float]  # Δ of every pair [m]
     required: dict[tuple[str, str], float]  # what their timed tracks must keep [m]
-    resolution: Resolution | None
+    resolution: Resolution  # the holds planned (none without resolution) and the conflicts left to the barriers
     feeds: dict[str, PlanFeed]  # the latest plan of every vehicle, one per broadcaster
     duration: float  # [s] the longest the run may take
 
@@ -74,20 +74,23 @@ def build_traffic(scenario, traffic: TrafficSpec, ego_parts, build_parts) -> Tra
             scenario, name=f"{scenario.name}/{entry.name}", source=f"{source}: traffic[{i}]", aircraft=entry.aircraft,
             route=entry.route, controller=entry.controller, plant=entry.plant, model=entry.model,
             obstacles=static_specs, seed=scenario.seed + 1009 * (i + 1), resolved=copy.deepcopy(scenario.resolved),
+            origin=None, traffic=None,
         )
         parts = build_parts(derived)
         members.append(_member(entry.name, parts, entry.start_time, entry.cooperative))
+        _fold_resolved(scenario.resolved, i, derived.resolved)
     vehicles = {v.name: _vehicle(v, airport, source) for v in traffic.vehicles}
     safe, required = _separations(members, vehicles, traffic)
     _check_starts(members, vehicles, safe, source)
-    resolution = None
-    if traffic.coordination.resolution:
-        c = traffic.coordination
+    c = traffic.coordination
+    if c.resolution:
         rule = PriorityRule(order=c.priority, runway_first=c.runway_first)
         agents = [Agent(m.name, m.reference, m.hold_points, rank, m.runway_spans) for rank, m in enumerate(members)]
         resolution = resolve_conflicts(agents, vehicles, required, rule, max_hold_s=c.max_hold_s)
         for m in members:
             _retime(m, resolution.references[m.name])
+    else:  # nothing is re-timed; the conflicts found are what the barriers must handle
+        resolution = Resolution({m.name: m.reference for m in members}, [], _conflicts(members, vehicles, required))
     feeds = {m.name: PlanFeed(Plan.standing(0.0, (m.parts.start.x, m.parts.start.y))) for m in members}
     feeds.update({name: PlanFeed(Plan.standing(0.0, v.position(0.0))) for name, v in vehicles.items()})
     for m in members:
@@ -99,6 +102,28 @@ def build_traffic(scenario, traffic: TrafficSpec, ego_parts, build_parts) -> Tra
     duration = scenario.duration or longest
     cooperative = {v.name for v in traffic.vehicles if v.cooperative}
     return TrafficParts(members, vehicles, cooperative, safe, required, resolution, feeds, duration)
+
+
+def _conflicts(members: list[Member], vehicles: dict, required) -> list:
+    from taxitest.traffic.conflicts import find_conflicts, time_grid
+
+    tracks = {m.name: m.reference for m in members} | dict(vehicles)
+    names = list(tracks)
+    pairs = [(a, b) for i, a in enumerate(names) for b in names[i + 1:] if a not in vehicles or b not in vehicles]
+    t = time_grid(max(tr.duration for tr in tracks.values()) + 5.0)
+    return find_conflicts(tracks, required, t, pairs)
+
+
+def _fold_resolved(resolved: dict, index: int, derived: dict) -> None:
+    """What building a traffic aircraft filled in (its turn radius and limit, its whole [model]) goes into
+    the scenario's resolved [[traffic]] entry, so that scenario.toml runs again as it is."""
+    entries = resolved.get("traffic", [])
+    if index < len(entries):
+        entry = entries[index]
+        for key in ("turn_radius", "max_turn_deg"):
+            if derived.get("route", {}).get(key) is not None:
+                entry[key] = derived["route"][key]
+        entry["model"] = dict(derived.get("model", entry.get("model", {})))
 
 
 def _key(a: str, b: str) -> tuple[str, str]:

@@ -24,11 +24,10 @@ from typing import Callable
 import numpy as np
 
 from taxitest.interfaces import ControlInfo, RunInfo, StepRecord
-from taxitest.runner import Outcome, StepStats
+from taxitest.runner import Outcome, Stack, StepStats
 from taxitest.traffic.deadlock import DeadlockDetector, Member
 from taxitest.traffic.prediction import Plan
 from taxitest.traffic.separation import SeparationMonitor
-from taxitest.traffic.stack import Stack
 
 PLAN_HORIZON_S = 5.0  # [s] a broadcast plan made from a reference or a vehicle's script
 PLAN_STEP_S = 0.25  # [s]
@@ -78,8 +77,6 @@ class TrafficLoop:
     deadlock: DeadlockDetector
     duration: float  # [s]
     on_separation: Callable[[list], None] | None = None  # gets the monitor's windows after each evaluation
-    pacer: object | None = None
-    progress: Callable[[float, float], None] | None = None
     _t: float = field(default=0.0, init=False)
 
     def run(self) -> TrafficOutcome:
@@ -120,7 +117,6 @@ class TrafficLoop:
         for a in self.aircraft:
             self.separation.add(a.name, 0.0, (a.stack.start.x, a.stack.start.y))
         next_flush, next_check = SEPARATION_FLUSH_S, DEADLOCK_CHECK_S
-        ego = self.aircraft[0]
         while True:
             live = [a for a in self.aircraft if a.outcome is None]
             if not live:
@@ -147,16 +143,12 @@ class TrafficLoop:
                 continue
             if a.stack.control_due():
                 self._refresh_feeds(a, t)
-                if a is ego and self.pacer is not None:
-                    self.pacer.wait_until(t)
             ended = a.stack.advance()
             self.separation.add(a.name, a.stack.t, a.stack.state.x[:2])
             if ended is not None:
                 result = self._ended(a, ended)
                 if result is not None:
                     return result
-            elif a is ego and self.progress is not None and a.stack.control_due():
-                self.progress(t, a.stack.s)
 
     def _ended(self, a: AircraftRun, outcome: Outcome):
         """An aircraft's own run ended: reached its goal (it stands there from now on), or it stopped the run."""
@@ -186,7 +178,7 @@ class TrafficLoop:
             if not o.cooperative:
                 feed.update(Plan.constant_velocity(to, x[:2], x[2:4]))
                 continue
-            plan = o.stack.predicted_plan()
+            plan = _predicted_plan(o.stack)
             if plan is None:
                 times = to + PLAN_STEP_S * np.arange(int(PLAN_HORIZON_S / PLAN_STEP_S) + 1)
                 smp = o.reference.sample(times)
@@ -234,6 +226,16 @@ class TrafficLoop:
                 if v.on_step is not None:
                     v.on_step(*_vehicle_record(tv, st.x))
                 v._next_row = tv + 1.0 / VEHICLE_LOG_HZ
+
+
+def _predicted_plan(stack: Stack) -> Plan | None:
+    """The controller's last predicted trajectory as a Plan on the run's clock (None: it makes none, e.g. PID)."""
+    predicted = getattr(stack.controller, "predicted", None)
+    got = predicted() if predicted is not None else None
+    if got is None:
+        return None
+    states = got[0]
+    return Plan.from_states(stack.t_control + stack.controller.dt * np.arange(len(states)), states)
 
 
 def _vehicle_record(t: float, x: np.ndarray):

@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 from taxitest.errors import InputError
 from taxitest.interfaces import RunInfo, StepRecord
 from taxitest.mavlink import link, messages
@@ -76,6 +78,9 @@ class TrafficTelemetry:
     def _start(self, name: str, info: RunInfo) -> None:
         if name == self.ego:
             self._info = info
+        else:  # reported where it stands until its first step (an aircraft waiting for its start time)
+            p = info.start
+            self._latest[name] = (None, np.array([p.x, p.y, 0.0, 0.0, p.theta, 0.0]))
         self.sinks[name].start(info)
 
     def _update(self, name: str, record: StepRecord) -> None:
@@ -100,9 +105,10 @@ class TrafficTelemetry:
         for name, (t_seen, x) in self._latest.items():
             if name == self.ego:
                 continue
-            state = messages.vehicle_state(t_seen, x, info.frame, info.elevation_m)
+            seen = t if t_seen is None else t_seen  # None: standing at its start, known now
+            state = messages.vehicle_state(seen, x, info.frame, info.elevation_m)
             ego.emit(adsb_vehicle(self.ml, self._icao[name], name, state, self._emitter[name],
-                                  tslc=round(t - t_seen)), t)
+                                  tslc=round(t - seen)), t)
 
     def close(self) -> None:
         for sink in self.sinks.values():
