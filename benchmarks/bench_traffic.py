@@ -27,8 +27,9 @@ TARGET_RTF = 10.0
 def main(argv: list[str]) -> int:
     sys.path.insert(0, str(ROOT))
     sys.path.insert(0, str(ROOT / "benchmarks"))
-    import taxitest.control.mpc_cbf  # noqa: F401  (import cvxpy before timing)
     from bench_closed_loop import machine
+
+    import taxitest.control.mpc_cbf  # noqa: F401  (import cvxpy before timing)
     from taxitest.experiment import run_scenario
     from taxitest.scenario import load_scenario
 

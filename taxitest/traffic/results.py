@@ -34,10 +34,10 @@ class SeparationWriter:
     def write(self, windows: list[tuple[float, dict[str, tuple[float, float]]]]) -> None:
         new = windows[self._written:]
         for start, row in new:
-            cells = [f"{start:.6g}"]
+            cells = [f"{start:.9g}"]
             for p in self.pairs:
                 least, unsafe = row.get(p, (math.inf, 0.0))
-                cells += ["" if not math.isfinite(least) else f"{least:.6g}", f"{unsafe:.6g}"]
+                cells += ["" if not math.isfinite(least) else f"{least:.9g}", f"{unsafe:.9g}"]
             self._writer.writerow(cells)
         if new:
             self._fh.flush()

@@ -2,9 +2,9 @@
 
 The loop feeds each aircraft's plant states (time [s], position [m]) as they happen; scripted vehicles are
 known at any time. For each pair (at least one of them an aircraft) the distance is evaluated at every plant
-step of either member, the other's position linearly interpolated between its own plant steps (exact when
-both step together; an aircraft not yet started stands at its start, one that has finished at its last
-state). A distance below the pair's safe distance Δ, or one that is not finite, is a violation.
+step of any aircraft (and at least every GRID_S), each member's position linearly interpolated between its
+own plant steps (exact when they step together; an aircraft not yet started stands at its start, one that
+has finished at its last state). A distance below the pair's safe distance Δ, or one that is not finite, is a violation.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from taxitest.traffic.sizes import pair_key
+
+GRID_S = 0.01  # [s] the least often a pair is judged
 
 
 @dataclass
@@ -101,8 +103,8 @@ class SeparationMonitor:
         """Evaluate every pair at the plant steps in (last flush, until] [s]."""
         if until <= self._done:
             return
+        times = self._times(until)
         for rec in self.pairs.values():
-            times = self._times(rec, until)
             if times.size:
                 self._evaluate(rec, times)
         self._window(until)
@@ -110,9 +112,14 @@ class SeparationMonitor:
         for s in self._samples.values():
             s.trim(until)
 
-    def _times(self, rec: PairRecord, until: float) -> np.ndarray:
-        parts = [np.asarray(self._samples[n].t) for n in (rec.a, rec.b) if n in self._samples]
-        times = np.unique(np.concatenate(parts)) if parts else np.empty(0)
+    def _times(self, until: float) -> np.ndarray:
+        """Every aircraft's plant steps in (last flush, until], and a uniform grid of GRID_S in between: every
+        pair is judged at every plant step of anyone, and while nobody steps (aircraft waiting to start, a
+        vehicle moving) at least every GRID_S."""
+        parts = [np.asarray(s.t) for s in self._samples.values()]
+        lo = self._done if math.isfinite(self._done) else 0.0
+        parts.append(np.arange(math.floor(lo / GRID_S) + 1, math.floor(until / GRID_S + 1e-9) + 1) * GRID_S)
+        times = np.unique(np.concatenate(parts + [np.array([until])]))
         return times[(times > self._done) & (times <= until)]
 
     def _position(self, name: str, t: np.ndarray) -> np.ndarray:

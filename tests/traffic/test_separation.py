@@ -125,3 +125,14 @@ def test_metrics_call_a_pair_never_evaluated_or_not_finite_unsafe():
                            {"a~b": 10.0, "a~c": 10.0})
     assert not m["separation_safe"] and m["min_separation_margin_m"] is None
     assert m["separation"]["a~b"]["finite"] is False and m["separation"]["a~c"]["evaluated"] is False
+
+
+def test_a_pair_of_aircraft_that_both_wait_is_judged_in_every_window():
+    mon = SeparationMonitor(["a", "b", "c"], {}, {("a", "b"): 5.0, ("a", "c"): 5.0, ("b", "c"): 5.0}, window_s=1.0)
+    mon.add("b", 0.0, (50.0, 0.0))  # b and c stand at their starts; only a moves
+    mon.add("c", 0.0, (50.0, 30.0))
+    t = np.arange(0, 401) / 100.0
+    feed(mon, "a", t, np.column_stack([t, 0 * t]))
+    mon.close(4.0)
+    assert all("b~c" in row for _, row in mon.windows)
+    assert mon.pairs["b~c"].min_distance == pytest.approx(30.0)

@@ -1,0 +1,222 @@
+"""Whole traffic runs from the shipped scenarios, judged from what they wrote.
+
+The separation of each pair is recomputed here from the logs (log.csv and traffic/<name>.csv: the plant states
+at every control step) and from separation.csv (the least distance over every plant step), and checked
+against the pair's safe distance recomputed from the aircraft descriptors.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taxitest.aircraft import load_aircraft
+from taxitest.experiment import run_scenario
+from taxitest.mavlink import link
+from taxitest.recorder import read_log
+from taxitest.scenario import load_scenario
+from taxitest.traffic.results import read_separation
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIOS = ROOT / "scenarios" / "traffic"
+CLEARANCE = 3.0  # [m] the default [coordination] clearance_m
+UNICYCLE = ['plant.type="unicycle"', "plant.rate_hz=100.0"]
+
+
+def radius(name: str) -> float:
+    a = load_aircraft(name)
+    return 0.5 * math.hypot(a.wingspan_m, a.length_m)
+
+
+def run(name: str, tmp_path: Path, overrides=()):
+    scenario = load_scenario(SCENARIOS / f"{name}.toml", list(overrides))
+    return run_scenario(scenario, tmp_path / name, progress=False, plots=False)
+
+
+def positions(log: dict):
+    return np.asarray(log["t"]), np.column_stack([log["x"], log["y"]])
+
+
+def logged_separation(out: Path, a: str, b: str) -> float:
+    """The least distance between a and b at every logged control step of either (the other interpolated;
+    before its first row an aircraft stands where its log begins)."""
+    logs = {n: read_log(out / "log.csv" if n == "ego" else out / "traffic" / f"{n}.csv") for n in (a, b)}
+    (ta, pa), (tb, pb) = positions(logs[a]), positions(logs[b])
+    t = np.union1d(ta, tb)
+    qa = np.column_stack([np.interp(t, ta, pa[:, 0]), np.interp(t, ta, pa[:, 1])])
+    qb = np.column_stack([np.interp(t, tb, pb[:, 0]), np.interp(t, tb, pb[:, 1])])
+    return float(np.min(np.hypot(*(qa - qb).T)))
+
+
+def plant_separation(out: Path, pair: str) -> float:
+    """The least distance over every plant step, from separation.csv."""
+    return float(np.nanmin(read_separation(out / "separation.csv")[pair]))
+
+
+def check_separation(result, a: str, b: str, delta: float):
+    pair = "~".join(sorted((a, b)))
+    from_logs = logged_separation(result.out_dir, a, b)
+    on_plant_steps = plant_separation(result.out_dir, pair)
+    assert on_plant_steps > delta and from_logs > delta
+    assert on_plant_steps <= from_logs * (1 + 1e-8)  # every control step is a plant step
+    assert result.metrics["separation"][pair]["safe_distance_m"] == pytest.approx(delta, abs=1e-9)
+    assert result.metrics["separation"][pair]["min_distance_m"] == pytest.approx(on_plant_steps, abs=1e-4)
+    return on_plant_steps
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_the_crossing_on_jsbsim_reaches_both_goals_and_keeps_separation(tmp_path):
+    result = run("klaf_crossing", tmp_path)
+    m = result.metrics
+    assert m["reached_goal"] and m["ego"]["status"] == "reached_goal" and m["traffic"]["b"]["status"] == "reached_goal"
+    delta = 2 * radius("c172p") + CLEARANCE
+    check_separation(result, "ego", "b", delta)
+    assert m["safe"] and result.ok
+    (hold,) = m["resolution"]["holds"]
+    assert hold["aircraft"] == "b" and hold["node"] == "HS 10/28 B4#49" and hold["duration_s"] > 0
+    # the hold is in b's log: it stood still at the hold-short point, then went on
+    b = read_log(result.out_dir / "traffic" / "b.csv")
+    t, speed = np.asarray(b["t"]), np.asarray(b["speed"])
+    during = (t > hold["t_stop_s"] + 1.0) & (t < hold["t_stop_s"] + hold["duration_s"] - 1.0)
+    assert during.any() and speed[during].max() < 0.5
+    assert speed[t > hold["t_stop_s"] + hold["duration_s"] + 10.0].max() > 2.0
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_without_resolution_the_barriers_keep_separation_or_the_deadlock_is_reported(tmp_path):
+    result = run("klaf_crossing_no_resolution", tmp_path)
+    m = result.metrics
+    assert m["resolution"]["holds"] == [] and m["resolution"]["unresolved"]  # the conflict was left to them
+    assert m["status"] in ("reached_goal", "deadlock")
+    if m["status"] == "deadlock":
+        assert set(m["deadlock"]["members"]) == {"ego", "b"}
+    check_separation(result, "ego", "b", 2 * radius("c172p") + CLEARANCE)
+    assert m["separation_safe"]
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_head_on_on_one_taxiway_ends_as_a_deadlock_not_a_timeout(tmp_path):
+    result = run("klaf_head_on", tmp_path)
+    m = result.metrics
+    assert m["status"] == "deadlock" and not result.ok
+    assert set(m["deadlock"]["members"]) == {"ego", "b"} and "waits for" in m["deadlock"]["reason"]
+    limit = tomllib.loads((result.out_dir / "scenario.toml").read_text())["duration"]
+    assert m["stopped_at_s"] < limit - 30.0  # found, not timed out
+    check_separation(result, "ego", "b", 2 * radius("c172p") + CLEARANCE)
+    assert "deadlock" in result.verdict()
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_the_ego_gives_way_to_a_tug_crossing_in_front(tmp_path):
+    result = run("klaf_tug", tmp_path)
+    m = result.metrics
+    assert m["reached_goal"] and m["safe"]
+    (hold,) = m["resolution"]["holds"]
+    assert hold["aircraft"] == "ego" and hold["gives_way_to"] == "tug"
+    tug = read_log(result.out_dir / "traffic" / "tug.csv")
+    assert tug["status"][0] == "scripted" and max(tug["speed"]) == pytest.approx(3.0, abs=0.01)
+    check_separation(result, "ego", "tug", radius("c172p") + 0.5 * math.hypot(6.0, 2.5) + CLEARANCE)
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_a_c172p_follows_a_737_on_one_taxiway(tmp_path):
+    result = run("klaf_follow", tmp_path)
+    m = result.metrics
+    assert m["reached_goal"] and m["safe"], result.verdict()
+    assert [h["aircraft"] for h in m["resolution"]["holds"]] == ["ego"]
+    check_separation(result, "ego", "b737", radius("c172p") + radius("737") + CLEARANCE)
+    assert m["traffic"]["b737"]["aircraft"] == "737"
+
+
+@pytest.mark.slow
+def test_four_aircraft_at_heathrow(tmp_path):
+    result = run("egll_four", tmp_path)
+    m = result.metrics
+    assert m["reached_goal"] and m["safe"], result.verdict()
+    assert set(m["traffic"]) == {"b", "c", "d"} and len(m["separation"]) == 6
+    assert m["resolution"]["holds"] and not m["resolution"]["unresolved"]
+    sizes = {"ego": radius("737"), "b": radius("737"), "c": radius("737"), "d": radius("c172p")}
+    for pair in m["separation"]:
+        a, b = pair.split("~")
+        check_separation(result, a, b, sizes[a] + sizes[b] + CLEARANCE)
+
+
+def cli(*args, timeout=600, **kwargs):
+    return subprocess.run([sys.executable, "-m", "taxitest", *args], capture_output=True, text=True, timeout=timeout,
+                          cwd=kwargs.pop("cwd", ROOT), **kwargs)
+
+
+@pytest.mark.slow
+def test_run_exits_1_when_another_aircraft_breaks_its_corridor(tmp_path):
+    """Without resolution on the controllers' own model, b waits for the ego and falls out of its corridor while
+    the ego stays safe: the run still fails."""
+    sets = [x for s in UNICYCLE + ["coordination.resolution=false"] for x in ("--set", s)]
+    done = cli("run", str(SCENARIOS / "klaf_crossing.toml"), "--out", str(tmp_path / "r"), "--quiet",
+               "--no-plots", *sets)
+    assert done.returncode == 1, done.stdout + done.stderr
+    m = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert m["ego"]["safe"] and not m["traffic"]["b"]["safe"] and not m["safe"]
+    assert "b: min h_ref" in done.stdout and m["separation_safe"]
+
+
+def test_a_short_traffic_run_streams_two_systems_and_adsb_to_a_tlog(tmp_path):
+    tlog = tmp_path / "run.tlog"
+    sets = [x for s in UNICYCLE + ["duration=12.0", "traffic[0].start_time=0.0", "coordination.resolution=false"]
+            for x in ("--set", s)]
+    done = cli("run", str(SCENARIOS / "klaf_crossing.toml"), "--out", str(tmp_path / "r"), "--quiet", "--no-plots",
+               "--tlog", str(tlog), "--mavlink-sysid", "5", *sets)
+    assert done.returncode == 1, done.stderr  # a timeout: 12 s is not enough to reach the goals
+    assert json.loads((tmp_path / "r" / "metrics.json").read_text())["status"] == "timeout"
+    log = link.mavutil().mavlink_connection(str(tlog))
+    seen = {}
+    while (msg := log.recv_match()) is not None:
+        seen.setdefault(msg.get_type(), set()).add(msg.get_srcSystem())
+    assert seen["GLOBAL_POSITION_INT"] == {5, 6} and seen["HEARTBEAT"] == {5, 6}
+    assert seen["ADSB_VEHICLE"] == {5}
+
+
+def test_bad_traffic_is_exit_2_and_one_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((SCENARIOS / "klaf_crossing.toml").read_text().replace('from = "RWY 10/28 B4"', 'from = "C/C1/F"'))
+    done = cli("run", str(bad), "--out", str(tmp_path / "r"), "--check")
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
+    assert "ego and b start 0.0 m apart, inside their safe distance 16.7 m" in done.stderr
+    bad.write_text((SCENARIOS / "klaf_crossing.toml").read_text().replace('to = "B/D"', 'to = "Nowhere"'))
+    done = cli("run", str(bad), "--check")
+    assert done.returncode == 2 and "traffic[0]" in done.stderr and "'Nowhere'" in done.stderr
+    done = cli("run", str(SCENARIOS / "klaf_crossing.toml"), "--check", "--set", "traffic[0].start_time=nan")
+    assert done.returncode == 2 and "traffic[0].start_time" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.slow
+def test_an_interrupted_traffic_run_keeps_its_logs_and_says_so(tmp_path):
+    out = tmp_path / "r"
+    sets = [x for s in UNICYCLE for x in ("--set", s)]
+    proc = subprocess.Popen([sys.executable, "-m", "taxitest", "run", str(SCENARIOS / "klaf_crossing.toml"), "--out",
+                             str(out), "--quiet", "--no-plots", *sets], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    deadline = time.monotonic() + 120.0
+    while not (out / "traffic" / "b.csv").exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)  # b starts at t = 49 s of simulated time: let it log a little
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=120)
+    assert proc.returncode == 1
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] == "interrupted" and not m["reached_goal"]
+    assert read_log(out / "log.csv")["t"] and (out / "separation.csv").exists()
