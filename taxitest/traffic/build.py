@@ -41,11 +41,43 @@ class Member:
     corridor: float  # [m] its controller's w
     hold_points: list[tuple[float, str]]
     runway_spans: list[tuple[float, float, str]]
+    track: object = None  # its timed track on the run's clock (RetimedReference or PushbackTrack): what is re-timed
     obstacles: list[MovingObstacle] = field(default_factory=list)  # the others, as its controller sees them
 
     @property
-    def reference(self) -> RetimedReference:
+    def reference(self):
+        """What its safety monitor judges against (the re-timed reference; after a pushback, the phased one)."""
         return self.parts.reference
+
+
+class PushbackTrack:
+    """The timed track of an aircraft whose route starts with a pushback: the tug's path until the tow ends,
+    then its taxi reference re-timed on the run's clock (standing at the taxi start until the handover). Holds
+    go on the taxi part only (s: along the taxi path)."""
+
+    def __init__(self, pushback, taxi: RetimedReference):
+        self.pushback = pushback
+        self.taxi = taxi
+        self.duration = taxi.duration
+        self.length = taxi.length
+        self.holds = taxi.holds
+
+    def with_hold(self, hold) -> "PushbackTrack":
+        return PushbackTrack(self.pushback, self.taxi.with_hold(hold))
+
+    def sample(self, t):
+        return self.taxi.sample(t)
+
+    def position(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        towed = np.asarray(self.pushback.path.sample(t).p)
+        return np.where((t < self.pushback.t_tow)[..., None], towed, self.taxi.position(t))
+
+    def project(self, point):
+        return self.taxi.project(point)
+
+    def at_length(self, s):
+        return self.taxi.at_length(s)
 
 
 @dataclass
@@ -68,7 +100,8 @@ def build_traffic(scenario, traffic: TrafficSpec, ego_parts, build_parts) -> Tra
     source = scenario.source
     airport = ego_parts.airport
     static_specs = _absolute_obstacles(scenario, ego_parts)
-    members = [_member(EGO, ego_parts, 0.0, traffic.coordination.cooperative)]
+    decel = traffic.coordination.hold_decel
+    members = [_member(EGO, ego_parts, 0.0, traffic.coordination.cooperative, decel, source)]
     for i, entry in enumerate(traffic.aircraft):
         derived = dataclasses.replace(
             scenario, name=f"{scenario.name}/{entry.name}", source=f"{source}: traffic[{i}]", aircraft=entry.aircraft,
@@ -77,7 +110,7 @@ def build_traffic(scenario, traffic: TrafficSpec, ego_parts, build_parts) -> Tra
             origin=None, traffic=None,
         )
         parts = build_parts(derived)
-        members.append(_member(entry.name, parts, entry.start_time, entry.cooperative))
+        members.append(_member(entry.name, parts, entry.start_time, entry.cooperative, decel, f"{source}: {entry.key}"))
         _fold_resolved(scenario.resolved, i, derived.resolved)
     vehicles = {v.name: _vehicle(v, airport, source) for v in traffic.vehicles}
     safe, required = _separations(members, vehicles, traffic)
@@ -85,12 +118,12 @@ def build_traffic(scenario, traffic: TrafficSpec, ego_parts, build_parts) -> Tra
     c = traffic.coordination
     if c.resolution:
         rule = PriorityRule(order=c.priority, runway_first=c.runway_first)
-        agents = [Agent(m.name, m.reference, m.hold_points, rank, m.runway_spans) for rank, m in enumerate(members)]
+        agents = [Agent(m.name, m.track, m.hold_points, rank, m.runway_spans) for rank, m in enumerate(members)]
         resolution = resolve_conflicts(agents, vehicles, required, rule, max_hold_s=c.max_hold_s)
         for m in members:
             _retime(m, resolution.references[m.name])
     else:  # nothing is re-timed; the conflicts found are what the barriers must handle
-        resolution = Resolution({m.name: m.reference for m in members}, [], _conflicts(members, vehicles, required))
+        resolution = Resolution({m.name: m.track for m in members}, [], _conflicts(members, vehicles, required))
     feeds = {m.name: PlanFeed(Plan.standing(0.0, (m.parts.start.x, m.parts.start.y))) for m in members}
     feeds.update({name: PlanFeed(Plan.standing(0.0, v.position(0.0))) for name, v in vehicles.items()})
     for m in members:
@@ -107,7 +140,7 @@ def build_traffic(scenario, traffic: TrafficSpec, ego_parts, build_parts) -> Tra
 def _conflicts(members: list[Member], vehicles: dict, required) -> list:
     from taxitest.traffic.conflicts import find_conflicts, time_grid
 
-    tracks = {m.name: m.reference for m in members} | dict(vehicles)
+    tracks = {m.name: m.track for m in members} | dict(vehicles)
     names = list(tracks)
     pairs = [(a, b) for i, a in enumerate(names) for b in names[i + 1:] if a not in vehicles or b not in vehicles]
     t = time_grid(max(tr.duration for tr in tracks.values()) + 5.0)
@@ -130,8 +163,8 @@ def _key(a: str, b: str) -> tuple[str, str]:
     return (a, b) if a <= b else (b, a)
 
 
-def _member(name: str, parts, start_time: float, cooperative: bool) -> Member:
-    base = parts.reference
+def _member(name: str, parts, start_time: float, cooperative: bool, decel: float, where: str) -> Member:
+    base = parts.reference if parts.pushback is None else parts.reference.taxi  # holds go on the taxi path
     aircraft = parts.aircraft
     radius = aircraft_radius(aircraft.wingspan_m, aircraft.length_m)
     points = [(0.0, "start")]
@@ -150,17 +183,34 @@ def _member(name: str, parts, start_time: float, cooperative: bool) -> Member:
             edge = edges.get(frozenset((a, b)))
             if edge is not None and edge.runway:
                 spans.append((s_of[a], s_of[b], edge.runway))
-    timed = RetimedReference(base, start_delay=start_time)
+    if parts.pushback is None:
+        timed = RetimedReference(base, decel=decel, start_delay=start_time)
+    elif start_time > 0:
+        raise InputError(f"{where}: a route that starts with a pushback (from a stand) starts at start_time = 0 "
+                         f"(got {start_time:g} s); expected start_time = 0, or a start that is not a stand")
+    else:
+        timed = PushbackTrack(parts.pushback, RetimedReference(base, decel=decel, start_delay=parts.pushback.t_taxi))
     member = Member(name, parts, start_time, cooperative, radius, parts.scenario.controller.w, points, spans)
     _retime(member, timed)
     return member
 
 
-def _retime(member: Member, reference: RetimedReference) -> None:
-    """Put a (re-timed) reference into a member's parts, with the safety monitor judging against it."""
+def _retime(member: Member, track) -> None:
+    """Put a (re-timed) track into a member's parts: its controller tracks it, its safety monitor judges against
+    it (after a pushback: the phased reference, pushback then the re-timed taxi reference)."""
     p = member.parts
-    member.parts = dataclasses.replace(p, reference=reference,
-                                       monitor=SafetyMonitor(reference, p.monitor.obstacles, p.monitor.w))
+    member.track = track
+    if isinstance(track, PushbackTrack):
+        from taxitest.pushback import PhasedReference
+
+        taxi = track.taxi
+        local = RetimedReference(taxi.base, list(taxi.holds), decel=taxi.decel)  # the taxi part on its own clock
+        judged = PhasedReference(p.pushback, local)
+        member.parts = dataclasses.replace(p, reference=judged, control_reference=taxi,
+                                           monitor=SafetyMonitor(judged, p.monitor.obstacles, p.monitor.w))
+        return
+    member.parts = dataclasses.replace(p, reference=track,
+                                       monitor=SafetyMonitor(track, p.monitor.obstacles, p.monitor.w))
 
 
 def _absolute_obstacles(scenario, ego_parts) -> tuple:

@@ -1,7 +1,7 @@
 """A traffic scenario run end to end (taxitest.experiment.run_scenario hands scenarios with traffic here).
 
-The results folder holds what a one-aircraft run writes for the ego (scenario.toml, log.csv, metrics.json,
-its plots) and: traffic/<name>.csv for every other aircraft and ground vehicle (the same columns as
+The results folder holds what a one-aircraft run writes for the ego (scenario.toml, log.csv, columns.csv,
+metrics.json, its plots) and: traffic/<name>.csv for every other aircraft and ground vehicle (the same columns as
 log.csv), separation.csv (each pair's least distance per window, taxitest.traffic.results),
 traffic_map.png and separation.png. metrics.json has the ego's metrics at the top level, where status,
 reached_goal and safe speak for the whole run (every aircraft reached its goal; every aircraft kept its
@@ -143,6 +143,11 @@ def run_traffic(scenario, ego_parts, folder, *, telemetry=None, pacer=None, prog
         _write(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n", what)
         if outcome.traceback:
             _write(out / "error.txt", outcome.traceback, what)
+        if recorders[EGO].rows_written:
+            from taxitest.log_columns import columns_text
+
+            _write(out / "columns.csv", columns_text(list(recorders[EGO].columns()), ego_parts.aircraft.input_units),
+                   what)
     if (scenario.plots if plots is None else plots) and recorders[EGO].rows_written and outcome.status != "interrupted":
         _plot(out, scenario, tp, built, recorders, metrics)
     return RunResult(out, outcome, metrics, ego_parts)
@@ -247,9 +252,11 @@ def _plot(out: Path, scenario, tp: TrafficParts, built, recorders, metrics: dict
         t_min = _closest_time(logs, *key.split("~"))
         if t_min is not None:
             closest = (*key.split("~"), t_min)
+    holds = [h | {"xy": [float(v) for v in tp.member(h["aircraft"]).track.at_length(h["s_m"])[0]]}
+             for h in metrics["resolution"]["holds"]]
     try:
         plot_traffic_map(out / "traffic_map.png", logs, references, ego_parts.airport, radii=radii,
-                         holds=metrics["resolution"]["holds"], closest=closest, title=f"{scenario.name}: traffic")
+                         holds=holds, closest=closest, title=f"{scenario.name}: traffic")
         plot_separation(out / "separation.png", read_separation(out / "separation.csv"),
                         {k: v["safe_distance_m"] for k, v in pairs.items()}, title=f"{scenario.name}: separation")
     except OSError as exc:

@@ -25,7 +25,7 @@ def plot_traffic_map(path: Path, logs: dict[str, dict], references: dict[str, ob
                      radii: dict[str, float] | None = None, holds=(), closest=None, mark_s: float = 20.0,
                      title: str = "") -> Path:
     """logs: name -> log columns (t, x, y); references: name -> reference (None for ground vehicles);
-    holds: HoldDecision-like dicts; closest: (a, b, t [s]) of the closest approach."""
+    holds: HoldDecision dicts with the hold point's "xy" [m]; closest: (a, b, t [s]) of the closest approach."""
     fig, ax = plt.subplots(figsize=(12, 9))
     if airport is not None:
         from taxitest.plotting.airport_plots import draw_network, draw_runways
@@ -53,9 +53,8 @@ def plot_traffic_map(path: Path, logs: dict[str, dict], references: dict[str, ob
                     ax.annotate(f"{tm:.0f}", (x[j], y[j]), xytext=(3, 3), textcoords="offset points", fontsize=6,
                                 color=color)
     for h in holds:
-        ref = references.get(h["aircraft"])
-        if ref is not None:
-            p, _, _ = ref.at_length(h["s_m"])
+        p = h.get("xy")
+        if p is not None:
             ax.plot(*p, "X", color="tab:red", ms=9, zorder=5)
             ax.annotate(f"{h['aircraft']} holds {h['duration_s']:.0f} s\nat {h['node']} (t = {h['t_stop_s']:.0f} s)",
                         p, xytext=(6, -14), textcoords="offset points", fontsize=7, color="tab:red")

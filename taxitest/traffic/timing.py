@@ -185,6 +185,9 @@ class RetimedReference:
     def project(self, point) -> tuple[float, float]:
         return self.base.project(point)
 
+    def project_at(self, t: float, point) -> tuple[float, float]:
+        return self.base.project(point)
+
     def at_length(self, s):
         return self.base.at_length(s)
 

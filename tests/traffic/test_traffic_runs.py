@@ -220,3 +220,36 @@ def test_an_interrupted_traffic_run_keeps_its_logs_and_says_so(tmp_path):
     m = json.loads((out / "metrics.json").read_text())
     assert m["status"] == "interrupted" and not m["reached_goal"]
     assert read_log(out / "log.csv")["t"] and (out / "separation.csv").exists()
+
+
+def stand_scenario(tmp_path: Path, start_time: float) -> Path:
+    path = tmp_path / "stand.toml"
+    text = (SCENARIOS / "klaf_crossing.toml").read_text()
+    text = text.replace('from = "RWY 10/28 B4"', 'from = "Main_Term"').replace("start_time = 49.0",
+                                                                                f"start_time = {start_time}")
+    path.write_text(text.replace('type = "jsbsim"', 'type = "unicycle"').replace("rate_hz = 120.0", "rate_hz = 100.0"))
+    return path
+
+
+def test_another_aircraft_may_start_from_a_stand_with_a_pushback(tmp_path):
+    """Its track for the conflict check follows the tug's path until the tow ends, then its re-timed taxi
+    reference; its safety monitor judges the pushback like the ego's; its controller tracks the taxi part."""
+    from taxitest.scenario.build import build_parts
+    from taxitest.traffic.build import PushbackTrack, build_traffic
+
+    scenario = load_scenario(stand_scenario(tmp_path, 0.0))
+    tp = build_traffic(scenario, scenario.traffic, build_parts(scenario), build_parts)
+    b = tp.member("b")
+    assert isinstance(b.track, PushbackTrack) and b.parts.pushback is not None
+    push = b.parts.pushback
+    t = np.linspace(0.0, push.t_tow - 0.1, 20)
+    np.testing.assert_allclose(b.track.position(t), push.path.sample(t).p)
+    np.testing.assert_allclose(b.reference.sample(t).p, push.path.sample(t).p)  # what the monitor judges
+    after = np.linspace(push.t_taxi, push.t_taxi + 30.0, 5)
+    np.testing.assert_allclose(b.parts.control_reference.sample(after).p, b.track.position(after))
+
+
+def test_a_pushback_start_with_a_start_time_is_refused(tmp_path):
+    done = cli("run", str(stand_scenario(tmp_path, 20.0)), "--check")
+    assert done.returncode == 2 and "traffic[0]" in done.stderr and "pushback" in done.stderr
+    assert done.stderr.count("\n") == 1
