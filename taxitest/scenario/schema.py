@@ -89,7 +89,8 @@ class ControllerSpec:
     solver: str = "clarabel"  # MPC-CBF: "clarabel" (linearised, convex) or "ipopt" (nonlinear, CasADi)
     sqp_iterations: int = 1  # convex MPC-CBF: most linearise-and-solve rounds per step (1 = one linearisation)
     sqp_tolerance: float = 1e-3  # stop the rounds once no planned state or input moved by more [SI units]
-    obstacle_slack_weight: float | None = None  # MPC: slack weight of the obstacle rows (None: slack_weight)
+    obstacle_slack_weight: float | None = None  # MPC: slack weight of the obstacle rows (None: slack_weight);
+    # like horizon or q_diag, PID-CBF has no use for it
 
 
 @dataclass(frozen=True)
