@@ -70,7 +70,7 @@ def test_unknown_airport_lists_where_it_looked(elsewhere, monkeypatch):
         load_airport("KXYZ")
     message = str(info.value)
     assert "no KXYZ.geojson in the working folder, $TAXITEST_PATH (unset) and the bundled airports" in message
-    assert "the airports are KLAF" in message
+    assert "the airports are EGLL, KLAF" in message  # the bundled ones
 
 
 def test_aircraft_descriptors_follow_the_same_path(elsewhere, tmp_path, monkeypatch):

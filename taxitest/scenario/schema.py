@@ -194,7 +194,7 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
     out = top.table("output")
     plots = out.take("plots", bool, True)
     out.finish()
-    traffic = _traffic(top, data, aircraft)
+    traffic = _traffic(top, data, aircraft, base_dir)
     top.finish()
 
     ratio = plant.rate_hz / controller.rate_hz
@@ -246,12 +246,12 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
     return scenario
 
 
-def _traffic(top: Table, data: dict, aircraft: str):
+def _traffic(top: Table, data: dict, aircraft: str, base_dir: Path | None):
     """[[traffic]], [[vehicles]] and [coordination] (taxitest.traffic.schema), each entry read by this file's
     own table readers; None when the scenario has no traffic."""
     from taxitest.traffic.schema import Parsers, parse_traffic
 
-    return parse_traffic(top, data, aircraft, Parsers(_route, _controller, _plant, _model))
+    return parse_traffic(top, data, aircraft, Parsers(_route, _controller, _plant, _model), base_dir)
 
 
 def check_run_length(source, duration: float, control_rate_hz: float, key: str):

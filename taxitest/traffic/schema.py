@@ -41,6 +41,7 @@ import copy
 import math
 import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 from taxitest.toml_input import Table
@@ -127,9 +128,11 @@ class Parsers:
     model: Callable
 
 
-def parse_traffic(top: Table, raw: dict, ego_aircraft: str, parsers: Parsers) -> TrafficSpec | None:
+def parse_traffic(top: Table, raw: dict, ego_aircraft: str, parsers: Parsers,
+                  base_dir: Path | None = None) -> TrafficSpec | None:
     """The traffic tables of a scenario (None when it has none). raw: the scenario's data as read (for the
-    ego's [route], [controller], [plant] and [model] tables that entries default to)."""
+    ego's [route], [controller], [plant] and [model] tables that entries default to); base_dir: the scenario
+    file's folder, against which a relative service_roads path is found."""
     items = top.take("traffic", list, [])
     vehicle_items = top.take("vehicles", list, [])
     coord_table = top.table("coordination")
@@ -146,7 +149,8 @@ def parse_traffic(top: Table, raw: dict, ego_aircraft: str, parsers: Parsers) ->
     for i, item in enumerate(items):
         spec = _aircraft_entry(Table(item, top.source, f"traffic[{i}]"), raw, ego_aircraft, parsers, seen)
         aircraft.append(spec)
-    vehicles = [_vehicle_entry(Table(item, top.source, f"vehicles[{i}]"), seen) for i, item in enumerate(vehicle_items)]
+    vehicles = [_vehicle_entry(Table(item, top.source, f"vehicles[{i}]"), seen, base_dir)
+                for i, item in enumerate(vehicle_items)]
     coordination = _coordination(coord_table, set(seen))
     return TrafficSpec(tuple(aircraft), tuple(vehicles), coordination)
 
@@ -230,7 +234,7 @@ def _points(t: Table, key: str, low: float, high: float, what: str) -> tuple[tup
     return pts
 
 
-def _vehicle_entry(t: Table, seen: dict) -> VehicleEntrySpec:
+def _vehicle_entry(t: Table, seen: dict, base_dir: Path | None) -> VehicleEntrySpec:
     name = _name(t, seen)
     path = _points(t, "path", -LOCAL_EXTENT_M, LOCAL_EXTENT_M, "x, y in local metres")
     latlon = _points(t, "latlon", -180.0, 180.0, "lat, lon in degrees")
@@ -242,6 +246,12 @@ def _vehicle_entry(t: Table, seen: dict) -> VehicleEntrySpec:
             t.fail("nodes", f"expected a list of at least two airport node names, got {str(nodes)[:80]}")
         nodes = tuple(nodes)
     roads = t.take("service_roads", str, None)
+    if roads is not None and base_dir is not None and not Path(roads).is_absolute():
+        try:
+            candidate = (base_dir / roads).resolve()
+            roads = str(candidate) if candidate.exists() else roads
+        except OSError:  # a name too long for the file system: the reader says so
+            pass
     start, goal = t.take("from", str, None), t.take("to", str, None)
     given = [k for k, v in (("path", path), ("latlon", latlon), ("nodes", nodes), ("service_roads", roads)) if v]
     if len(given) != 1:

@@ -253,3 +253,35 @@ def test_a_pushback_start_with_a_start_time_is_refused(tmp_path):
     done = cli("run", str(stand_scenario(tmp_path, 20.0)), "--check")
     assert done.returncode == 2 and "traffic[0]" in done.stderr and "pushback" in done.stderr
     assert done.stderr.count("\n") == 1
+
+
+def test_vehicles_on_airport_nodes_and_on_apt_dat_service_roads(tmp_path):
+    """A vehicle's path from airport nodes, and one from an apt.dat's 1201/1206 rows (a hand-made network
+    placed on KLAF), both as a scenario builds them."""
+    from taxitest.airport import load_airport
+    from taxitest.scenario.build import build_parts
+    from taxitest.traffic.build import build_traffic
+
+    klaf = load_airport("KLAF")
+    lat = [round(klaf.nodes[klaf.find_node(n).id].lat, 7) for n in ("C/C1/F", "C#64")]
+    lon = [round(klaf.nodes[klaf.find_node(n).id].lon, 7) for n in ("C/C1/F", "C#64")]
+    apt = tmp_path / "roads.apt.dat"
+    apt.write_text("I\n1100 test\n1 606 0 0 KLAF Purdue\n"
+                   f"1201 {lat[0] + 0.0005:.7f} {lon[0]:.7f} both 1 north_of_C\n"
+                   f"1201 {lat[0] - 0.0005:.7f} {lon[0]:.7f} both 2 south_of_C\n"
+                   f"1201 {lat[1] - 0.0005:.7f} {lon[1]:.7f} both 3\n"
+                   "1206 1 2 twoway\n1206 2 3 oneway\n99\n")
+    text = (SCENARIOS / "klaf_tug.toml").read_text().replace('type = "jsbsim"', 'type = "unicycle"').replace(
+        "rate_hz = 120.0", "rate_hz = 100.0")
+    text += ('\n[[vehicles]]\nname = "truck"\nservice_roads = "roads.apt.dat"\nfrom = "north_of_C"\nto = "3"\n'
+             'start_time = 200.0\n\n[[vehicles]]\nname = "cart"\nnodes = ["B/B3/C", "B#48"]\nstart_time = 300.0\n')
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    scenario = load_scenario(path)
+    tp = build_traffic(scenario, scenario.traffic, build_parts(scenario), build_parts)
+    truck, cart = tp.vehicles["truck"], tp.vehicles["cart"]
+    start, end = klaf.frame.to_local_point(lat[0] + 0.0005, lon[0]), klaf.frame.to_local_point(lat[1] - 0.0005, lon[1])
+    np.testing.assert_allclose(truck.position(0.0), start, atol=1e-6)
+    np.testing.assert_allclose(truck.position(truck.duration + 1.0), end, atol=1e-6)
+    np.testing.assert_allclose(cart.position(cart.duration + 1.0), klaf.xy(klaf.find_node("B#48").id), atol=1e-6)
+    assert tp.safe[("cart", "ego")] == pytest.approx(radius("c172p") + 0.5 * math.hypot(6.0, 2.5) + CLEARANCE)
