@@ -252,8 +252,15 @@ def _plot(out: Path, scenario, tp: TrafficParts, built, recorders, metrics: dict
         t_min = _closest_time(logs, *key.split("~"))
         if t_min is not None:
             closest = (*key.split("~"), t_min)
-    holds = [h | {"xy": [float(v) for v in tp.member(h["aircraft"]).track.at_length(h["s_m"])[0]]}
-             for h in metrics["resolution"]["holds"]]
+    merged: dict[tuple, dict] = {}  # a hold lengthened by a later decision is drawn once, with its whole time
+    for h in metrics["resolution"]["holds"]:
+        key = (h["aircraft"], h["s_m"])
+        if key in merged:
+            merged[key]["duration_s"] += h["duration_s"]
+        else:
+            xy = [float(v) for v in tp.member(h["aircraft"]).track.at_length(h["s_m"])[0]]
+            merged[key] = dict(h, xy=xy)
+    holds = list(merged.values())
     try:
         plot_traffic_map(out / "traffic_map.png", logs, references, ego_parts.airport, radii=radii,
                          holds=holds, closest=closest, title=f"{scenario.name}: traffic")
