@@ -47,7 +47,9 @@ def main(args) -> int:
         raise InputError(f"--idle-timeout {args.idle_timeout}: expected 0..{IDLE_TIMEOUT_MAX_S:g} s")
     check_link(args.link, args.allow_remote)
     signing = SigningGuard(read_key(args.signing_key), link_id=1) if args.signing_key else None
-    scenario = load_scenario(args.scenario, args.overrides)
+    from taxitest.traffic.schema import without_traffic
+
+    scenario = without_traffic(load_scenario(args.scenario, args.overrides), "hil-client")
     refuse_sensors(scenario)
     parts = build_parts(scenario)
     controller = build_controller(parts)

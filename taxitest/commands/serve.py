@@ -53,8 +53,9 @@ def build_plant_and_run(scenario_path: str, overrides: list[str] = ()):
     """(plant, RunParts) for the scenario: the same plant `taxitest run` would drive."""
     from taxitest.scenario import load_scenario
     from taxitest.scenario.build import build_parts, build_plant
+    from taxitest.traffic.schema import without_traffic
 
-    scenario = load_scenario(scenario_path, overrides)
+    scenario = without_traffic(load_scenario(scenario_path, overrides), "serve")
     refuse_sensors(scenario)
     parts = build_parts(scenario)
     return build_plant(parts), parts

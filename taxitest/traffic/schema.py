@@ -128,6 +128,16 @@ class Parsers:
     model: Callable
 
 
+def without_traffic(scenario, command: str):
+    """The scenario, refused with one line if it has traffic (commands that drive one aircraft only)."""
+    if getattr(scenario, "traffic", None) is not None:
+        from taxitest.errors import InputError
+
+        raise InputError(f"{scenario.source}: key traffic: `taxitest {command}` drives one aircraft; this scenario has "
+                         f"[[traffic]] or [[vehicles]] (run it with `taxitest run`)")
+    return scenario
+
+
 def parse_traffic(top: Table, raw: dict, ego_aircraft: str, parsers: Parsers,
                   base_dir: Path | None = None) -> TrafficSpec | None:
     """The traffic tables of a scenario (None when it has none). raw: the scenario's data as read (for the

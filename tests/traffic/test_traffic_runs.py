@@ -285,3 +285,10 @@ def test_vehicles_on_airport_nodes_and_on_apt_dat_service_roads(tmp_path):
     np.testing.assert_allclose(truck.position(truck.duration + 1.0), end, atol=1e-6)
     np.testing.assert_allclose(cart.position(cart.duration + 1.0), klaf.xy(klaf.find_node("B#48").id), atol=1e-6)
     assert tp.safe[("cart", "ego")] == pytest.approx(radius("c172p") + 0.5 * math.hypot(6.0, 2.5) + CLEARANCE)
+
+
+@pytest.mark.parametrize("command, link", [("serve", "udpin:127.0.0.1:14998"),
+                                           ("hil-client", "udpout:127.0.0.1:14998")])
+def test_one_aircraft_commands_refuse_traffic_scenarios(command, link):
+    done = cli(command, str(SCENARIOS / "klaf_crossing.toml"), "--link", link)
+    assert done.returncode == 2 and f"`taxitest {command}` drives one aircraft" in done.stderr
