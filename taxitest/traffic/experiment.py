@@ -48,8 +48,6 @@ def clear_traffic(folder) -> None:
 def build_all(scenario, ego_parts) -> tuple[TrafficParts, list]:
     """The traffic parts and, per aircraft, (member, parts with the others as its controller's obstacles,
     plant, measure, controller). On an error every plant made so far is closed."""
-    from taxitest.experiment import _close_plant
-
     tp = build_traffic(scenario, scenario.traffic, ego_parts, build_parts)
     built = []
     try:
@@ -60,18 +58,16 @@ def build_all(scenario, ego_parts) -> tuple[TrafficParts, list]:
             built[-1][4] = build_controller(parts)
     except BaseException:
         for entry in built:
-            _close_plant(entry[2])
+            entry[2].close()
         raise
     return tp, built
 
 
 def check_traffic(scenario, ego_parts) -> str:
     """The traffic part of `taxitest run --check`: build every aircraft and plan the holds, run nothing."""
-    from taxitest.experiment import _close_plant
-
     tp, built = build_all(scenario, ego_parts)
     for entry in built:
-        _close_plant(entry[2])
+        entry[2].close()
     holds, unresolved = tp.resolution.holds, tp.resolution.unresolved
     return (f"traffic: {len(tp.members) - 1} other aircraft, {len(tp.vehicles)} vehicles; "
             f"{len(holds)} holds planned, {len(unresolved)} conflicts left to the barriers; "
@@ -81,7 +77,7 @@ def check_traffic(scenario, ego_parts) -> str:
 def run_traffic(scenario, ego_parts, folder, *, telemetry=None, pacer=None, progress: bool | None = None,
                 plots: bool | None = None, label: str | None = None):
     """Run a traffic scenario into a claimed results folder; a taxitest.experiment.RunResult."""
-    from taxitest.experiment import RunResult, _close_plant, _write
+    from taxitest.experiment import RunResult, _write
 
     out = folder.path
     clear_traffic(folder)
@@ -93,7 +89,7 @@ def run_traffic(scenario, ego_parts, folder, *, telemetry=None, pacer=None, prog
         traffic_dir.mkdir(exist_ok=True)
     except BaseException:
         for entry in built:
-            _close_plant(entry[2])
+            entry[2].close()
         raise
     wanted = ProgressBar.wanted() if progress is None else progress
     bar = ProgressBar(ego_parts.reference.length, label or scenario.name) if wanted else None
@@ -163,8 +159,6 @@ def _observed(recorder, telemetry, name: str):
 
 def _finish(outcome: Outcome, writers: list, plants: list, bar) -> Outcome:
     """Close every log and plant and the bar; a log that cannot be completed makes the run an io_error."""
-    from taxitest.experiment import _close_plant
-
     for w in writers:
         try:
             w.close()
@@ -173,7 +167,7 @@ def _finish(outcome: Outcome, writers: list, plants: list, bar) -> Outcome:
                 outcome = Outcome("io_error", outcome.stopped_at, f"{exc.filename}: {exc.strerror}",
                                   wall_s=outcome.wall_s)
     for plant in plants:
-        _close_plant(plant)
+        plant.close()
     if bar is not None:
         bar.finish(outcome.status == "reached_goal")
     return outcome
