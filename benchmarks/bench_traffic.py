@@ -45,7 +45,7 @@ def main(argv: list[str]) -> int:
             result = run_scenario(scenario, Path(tmp) / f"{k}-{scenario.name}", progress=False, plots=False)
             setup = time.perf_counter() - t0 - result.outcome.wall_s
             m, o = result.metrics, result.outcome
-            each = [m] + list(m.get("traffic", {}).values())
+            each = [m["ego"]] + list(m.get("traffic", {}).values())
             aircraft_s = sum((a.get("stopped_at_s") or 0.0) - (a.get("start_time_s") or 0.0) for a in each)
             rtf = o.stopped_at / o.wall_s
             worst = rtf if worst is None else min(worst, rtf)
