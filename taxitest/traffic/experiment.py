@@ -224,8 +224,18 @@ def _metrics(scenario, tp: TrafficParts, built, recorders, each: dict, outcome: 
         "deadlock": None if deadlock is None else {"since_s": deadlock.since, "members": list(deadlock.members),
                                                    "reason": deadlock.reason},
     })
+    metrics["robustness_m"] = _robustness(ego, per, sep)
     metrics["safe"] = is_safe(metrics)
     return _clean(metrics)
+
+
+def _robustness(ego: dict, per: dict, sep: dict) -> float | None:
+    """The run's least safety margin [m]: every aircraft's (corridor and static obstacles) and every pair's
+    (distance − Δ); −inf when a separation was not finite, None when an aircraft's is unknown."""
+    values = [ego.get("robustness_m")] + [a.get("robustness_m") for a in per.values()]
+    margin = sep["min_separation_margin_m"]
+    values.append(-math.inf if margin is None else margin)
+    return None if any(v is None for v in values) else float(min(values))
 
 
 def _plot(out: Path, scenario, tp: TrafficParts, built, recorders, metrics: dict) -> None:

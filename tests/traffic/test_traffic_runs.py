@@ -292,3 +292,13 @@ def test_vehicles_on_airport_nodes_and_on_apt_dat_service_roads(tmp_path):
 def test_one_aircraft_commands_refuse_traffic_scenarios(command, link):
     done = cli(command, str(SCENARIOS / "klaf_crossing.toml"), "--link", link)
     assert done.returncode == 2 and f"`taxitest {command}` drives one aircraft" in done.stderr
+
+
+def test_a_traffic_runs_robustness_is_its_least_margin_of_any_aircraft_or_pair():
+    from taxitest.traffic.experiment import _robustness
+
+    sep = {"min_separation_margin_m": 1.5}
+    assert _robustness({"robustness_m": 4.0}, {"b": {"robustness_m": 2.0}}, sep) == 1.5
+    assert _robustness({"robustness_m": 4.0}, {"b": {"robustness_m": -0.5}}, sep) == -0.5
+    assert _robustness({"robustness_m": 4.0}, {}, {"min_separation_margin_m": None}) == -math.inf
+    assert _robustness({"robustness_m": None}, {}, sep) is None
