@@ -4,7 +4,9 @@ The loop feeds each aircraft's plant states (time [s], position [m]) as they hap
 known at any time. For each pair (at least one of them an aircraft) the distance is evaluated at every plant
 step of any aircraft (and at least every GRID_S), each member's position linearly interpolated between its
 own plant steps (exact when they step together; an aircraft not yet started stands at its start, one that
-has finished at its last state). A distance below the pair's safe distance Δ, or one that is not finite, is a violation.
+has finished at its last state), and the closest approach between two evaluated times counts too (both move
+on straight lines between them), as the safety monitor judges obstacles over each plant step. A distance
+below the pair's safe distance Δ, or one that is not finite, is a violation.
 """
 
 from __future__ import annotations
@@ -91,6 +93,7 @@ class SeparationMonitor:
                     self.pairs[pair_key(a, b)] = PairRecord(a, b, float(d))
         self._done = -math.inf  # distances are evaluated up to here
         self._last_t: dict[str, float] = {}
+        self._last_rel: dict[str, np.ndarray] = {}  # per pair: the last evaluated relative position [m]
         # per pair: evaluated times [s], distances [m] (NaN: not finite), unsafe time of each sample [s]
         self._pending: dict[str, tuple[list, list, list]] = {k: ([], [], []) for k in self.pairs}
         # (window start [s], {pair: (least distance [m] or NaN when one was not finite, time unsafe [s])})
@@ -128,12 +131,24 @@ class SeparationMonitor:
         return np.asarray(self.vehicles[name].position(t), dtype=float).reshape(t.shape + (2,))
 
     def _evaluate(self, rec: PairRecord, t: np.ndarray) -> None:
-        d = np.hypot(*(self._position(rec.a, t) - self._position(rec.b, t)).T)
+        """Distances at times t, each the least over the step that ends there: both members move on straight
+        lines between the evaluated times (their plant steps are among them), so the closest approach on the
+        straight relative path counts, as the safety monitor judges obstacles."""
+        rel = self._position(rec.a, t) - self._position(rec.b, t)
         key = pair_key(rec.a, rec.b)
         prev = self._last_t.get(key)
+        before = self._last_rel.get(key)
+        start = rel[:1] if before is None else before[None, :]
+        seg_from = np.concatenate([start, rel[:-1]])
+        step = rel - seg_from
+        length2 = np.sum(step * step, axis=1)
+        tau = np.clip(-np.sum(seg_from * step, axis=1) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+        closest = seg_from + tau[:, None] * step
+        d = np.minimum(np.hypot(*closest.T), np.hypot(*rel.T))
         spans = np.diff(np.concatenate([[t[0] if prev is None else prev], t]))
         self._last_t[key] = float(t[-1])
-        bad = ~np.isfinite(d)
+        self._last_rel[key] = rel[-1].copy()
+        bad = ~np.all(np.isfinite(rel), axis=1) | ~np.isfinite(d)
         if bad.any():
             rec.non_finite = True
         unsafe = bad | (d < rec.safe_distance)

@@ -136,3 +136,14 @@ def test_a_pair_of_aircraft_that_both_wait_is_judged_in_every_window():
     mon.close(4.0)
     assert all("b~c" in row for _, row in mon.windows)
     assert mon.pairs["b~c"].min_distance == pytest.approx(30.0)
+
+
+def test_a_vehicle_that_passes_between_two_evaluations_is_caught():
+    """A fast vehicle crosses the aircraft's position between two plant steps of a slow plant (1 Hz here):
+    the closest approach on the straight relative path between them counts."""
+    mon = SeparationMonitor(["a", "b"], {}, {("a", "b"): 5.0})
+    feed(mon, "a", [0.0, 1.0, 2.0], [(0.0, 0.0)] * 3)
+    feed(mon, "b", [0.0, 1.0, 2.0], [(-50.0, 1.0), (50.0, 1.0), (150.0, 1.0)])  # passes 1 m away at t = 0.5 s
+    mon.close(2.0)
+    rec = mon.least()
+    assert rec.min_distance == pytest.approx(1.0, abs=1e-9) and rec.violation_s > 0
