@@ -48,3 +48,28 @@ def test_a_negative_obstacle_slack_weight_is_refused():
     model = load_aircraft("c172p").model
     with pytest.raises(ValueError, match="obstacle_slack_weight"):
         MpcCbf(model, Reference.straight((0, 0), (100, 0), 3.0), [], obstacle_slack_weight=-1.0)
+
+
+@pytest.mark.slow
+def test_the_nonlinear_mpc_takes_the_same_obstacle_slack_weight():
+    """With IPOPT the weight acts the same way, though not to the metre: in this squeeze IPOPT runs out of
+    iterations at times and the step falls back to the previous plan or the brake (N = 10: 2.4 m without the
+    weight, 9.2 m with it, Δ = 10 m)."""
+    pytest.importorskip("casadi", reason="CasADi (pip install -e '.[nlp]') runs the nonlinear MPC-CBF")
+    from taxitest.control.nonlinear_mpc_cbf import NonlinearMpcCbf
+
+    model = load_aircraft("c172p").model
+    reference = Reference.straight((0.0, 0.0), (300.0, 0.0), 3.0)
+    wall = Obstacle("wall", (60.0, 0.0), safe_distance=10.0)
+    least = {}
+    for weight in (None, 1e9):
+        mpc = NonlinearMpcCbf(model, reference, [wall], horizon=10, dt=0.1, obstacle_slack_weight=weight)
+        plant = UnicyclePlant(model, dt=0.01)
+        state = plant.reset(Pose(0.0, 0.0, 0.0, 0.0))
+        least[weight] = np.inf
+        for k in range(300):
+            u, _ = mpc.make_step(0.1 * k, state.x)
+            for _ in range(10):
+                state = plant.step(u)
+                least[weight] = min(least[weight], float(np.hypot(state.x[0] - 60.0, state.x[1])))
+    assert least[None] < 5.0 and least[1e9] > 8.0
