@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Callable
 
 from taxitest.toml_input import Table
+from taxitest.traffic.sizes import pair_key
 
 EGO = "ego"
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")  # also a file name: traffic/<name>.csv
@@ -301,7 +302,7 @@ def _coordination(t: Table, names: set[str]) -> CoordinationSpec:
                                    f"expected one of {', '.join(sorted(names))}")
         order = tuple(priority)
     pairs_raw = t.take("pairs", dict, {})
-    pairs = []
+    pairs, given = [], {}
     for key, value in pairs_raw.items():
         a, sep, b = key.partition("~")
         if not sep or a not in names or b not in names or a == b:
@@ -310,7 +311,11 @@ def _coordination(t: Table, names: set[str]) -> CoordinationSpec:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value <= 1000) \
                 or not math.isfinite(value):
             t.fail(f"pairs.{key}", f"{value!r}; expected a safe distance in metres, above 0 and at most 1000")
-        pairs.append((key, float(value)))
+        same = pair_key(a, b)  # "ego~b" and "b~ego" are one pair
+        if same in given:
+            t.fail(f"pairs.{key}", f"is the pair already given as \"{given[same]}\"; expected each pair once")
+        given[same] = key
+        pairs.append((same, float(value)))
     separation = _finite(t, "separation_m", t.take("separation_m", float, None, low=0.01, high=1000.0))
     buffer = _finite(t, "buffer_m", t.take("buffer_m", float, None, low=0.0, high=1000.0))
     spec = CoordinationSpec(

@@ -96,3 +96,17 @@ def test_bad_traffic_is_one_line_naming_the_key(extra, message):
     with pytest.raises(InputError, match=message) as err:
         parse(extra)
     assert "\n" not in str(err.value) and str(err.value).startswith("s.toml")
+
+
+def test_a_pair_is_the_same_pair_whichever_order_its_names_come_in():
+    """"ego~b" and "b~ego" name one pair: a Δ given in either order is the pair's Δ (it was silently ignored
+    unless the names came sorted, and the run was then judged against the sizes' smaller Δ)."""
+    spec = parse({"traffic": [{"name": "b", "from": "C", "to": "D"}], "coordination": {"pairs": {"ego~b": 150.0}}})
+    assert spec.coordination.pairs == (("b~ego", 150.0),)
+
+
+def test_a_pair_given_twice_in_both_orders_is_refused():
+    with pytest.raises(InputError, match=r"pairs.tug~ego: .*already given as \"ego~tug\"") as err:
+        parse({"vehicles": [{"name": "tug", "path": [[0, 0], [9, 0]]}],
+               "coordination": {"pairs": {"ego~tug": 50.0, "tug~ego": 1.0}}})
+    assert "\n" not in str(err.value)
