@@ -103,6 +103,10 @@ def build_traffic(scenario, traffic: TrafficSpec, ego_parts, build_parts) -> Tra
     decel = traffic.coordination.hold_decel
     members = [_member(EGO, ego_parts, 0.0, traffic.coordination.cooperative, decel, source)]
     for i, entry in enumerate(traffic.aircraft):
+        if scenario.duration and entry.start_time >= scenario.duration:
+            raise InputError(f"{source}: key {entry.key}.start_time: {entry.start_time:g} s is not before the run's "
+                             f"duration {scenario.duration:g} s; expected a start within the run (or a longer "
+                             "duration)")
         derived = dataclasses.replace(
             scenario, name=f"{scenario.name}/{entry.name}", source=f"{source}: traffic[{i}]", aircraft=entry.aircraft,
             route=entry.route, controller=entry.controller, plant=entry.plant, model=entry.model,

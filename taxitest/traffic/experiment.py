@@ -99,7 +99,7 @@ def run_traffic(scenario, ego_parts, folder, *, telemetry=None, pacer=None, prog
         recorders[m.name] = recorder
         ego = m.name == EGO
         sinks = [telemetry.channel(m.name)] if telemetry is not None else []
-        steps = int(math.ceil((tp.duration - m.start_time) / plant.dt - 1e-9))
+        steps = max(0, int(math.ceil((tp.duration - m.start_time) / plant.dt - 1e-9)))  # 0: timeout at once
         stack = Stack(
             plant=plant, controller=controller, monitor=parts.monitor, start=parts.start, goal=parts.goal,
             goal_tolerance=scenario.goal_tolerance, n_steps=steps,

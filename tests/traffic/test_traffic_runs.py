@@ -302,3 +302,44 @@ def test_a_traffic_runs_robustness_is_its_least_margin_of_any_aircraft_or_pair()
     assert _robustness({"robustness_m": 4.0}, {"b": {"robustness_m": -0.5}}, sep) == -0.5
     assert _robustness({"robustness_m": 4.0}, {}, {"min_separation_margin_m": None}) == -math.inf
     assert _robustness({"robustness_m": None}, {}, sep) is None
+
+
+TINY = """name = "tiny_traffic"
+airport = "KLAF"
+aircraft = "unicycle"
+[route]
+line = [[-1122.8, 174.5], [-1063.7, 164.1]]
+speed = 3.0
+stop_at_end = true
+decel = 0.3
+[model]
+force_min = -3.0
+force_max = 3.0
+[controller]
+type = "pid_cbf"
+rate_hz = 10.0
+w = 8.0
+[plant]
+type = "unicycle"
+rate_hz = 100.0
+[[traffic]]
+name = "b"
+line = [[-1122.8, 274.5], [-1063.7, 264.1]]
+"""  # two unicycles on parallel 60 m lines 100 m apart (about 21 s each, a second of wall time)
+
+
+def tiny(tmp_path: Path, text: str = TINY) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(text)
+    return path
+
+
+def test_an_aircraft_that_would_start_after_the_runs_end_is_refused(tmp_path):
+    """With duration = 30 s the ego is done at 21 s; b, set to start at 100 s, used to run on to 121 s past the
+    limit and reach its goal (exit 0), or run for ever if it never got there."""
+    done = cli("run", str(tiny(tmp_path)), "--out", str(tmp_path / "r"), "--quiet", "--no-plots",
+               "--set", "duration=30.0", "--set", "traffic[0].start_time=100.0")
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert "traffic[0].start_time" in done.stderr and "duration" in done.stderr
+    assert not (tmp_path / "r" / "metrics.json").exists()
