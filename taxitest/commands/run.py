@@ -45,6 +45,7 @@ def main(args) -> int:
     _check_streams(args)  # before the (slower) build; `--check` refuses what the run would refuse
     scenario = load_scenario(args.scenario, args.overrides)
     if args.check:
+        _check_traffic_streams(args, scenario)
         print(check_scenario(scenario))
         return EXIT_OK
     if args.out is not None and not args.out.strip():
@@ -125,6 +126,15 @@ def _pacer(args):
     except ModuleNotFoundError:
         return None
     return pacer_from_args(args)
+
+
+def _check_traffic_streams(args, scenario) -> None:
+    """`--check` refuses the system ids a traffic run would: one per aircraft from --mavlink-sysid on."""
+    if scenario.traffic is None or (not getattr(args, "mavlink", None) and getattr(args, "tlog", None) is None):
+        return
+    from taxitest.traffic.telemetry import check_system_ids
+
+    check_system_ids(args.mavlink_sysid, 1 + len(scenario.traffic.aircraft))
 
 
 def _traffic_telemetry(args, scenario):

@@ -40,6 +40,14 @@ def adsb_vehicle(ml, icao: int, callsign: str, state: messages.VehicleState, emi
         messages.uint16(state.ground_speed * 100.0), 0, name, int(emitter_type), min(max(int(tslc), 0), 255), flags, 0)
 
 
+def check_system_ids(base_system_id: int, count: int) -> None:
+    """The system ids base, base + 1, … of count aircraft must all be valid MAVLink ids (1..255)."""
+    last = base_system_id + count - 1
+    if not 1 <= base_system_id or last > 255:
+        raise InputError(f"--mavlink-sysid {base_system_id}: {count} aircraft need system ids "
+                         f"{base_system_id}..{last}; expected them within 1..255")
+
+
 class TrafficTelemetry:
     """The MAVLink side of a traffic run. aircraft: names in scenario order (the ego first) with their
     wingspans [m]; vehicles: ground vehicle names. channel(name) is the Sink an aircraft's stack uses;
@@ -47,10 +55,7 @@ class TrafficTelemetry:
 
     def __init__(self, links: list, tlog: TlogWriter | None, aircraft: list[tuple[str, float]], vehicles: list[str],
                  *, base_system_id: int = 1, component_id: int = 1, rates: dict[str, float] | None = None):
-        last = base_system_id + len(aircraft) - 1
-        if not 1 <= base_system_id or last > 255:
-            raise InputError(f"--mavlink-sysid {base_system_id}: {len(aircraft)} aircraft need system ids "
-                             f"{base_system_id}..{last}; expected them within 1..255")
+        check_system_ids(base_system_id, len(aircraft))
         self.ml = link.dialect()
         self.links = list(links)
         self.tlog = tlog
@@ -150,6 +155,7 @@ def make_traffic_telemetry(mavlink_urls: list[str], tlog_path: Path | None, airc
 
     if not 0 <= component_id <= 255:
         raise InputError(f"--mavlink-compid {component_id}: expected 0..255 (ground stations expect 1)")
+    check_system_ids(system_id, len(aircraft))  # before any link or the tlog is opened
     resolve_rates(rates)
     for url in mavlink_urls:
         check_link(url, allow_remote)

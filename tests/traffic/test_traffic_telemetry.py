@@ -103,6 +103,22 @@ def test_system_ids_beyond_255_are_refused():
         TrafficTelemetry([], None, AIRCRAFT, [], base_system_id=255)
 
 
+def test_run_check_refuses_system_ids_beyond_255_as_the_run_does_and_the_run_writes_no_tlog(tmp_path):
+    """`run --check` said ok to --mavlink-sysid 255 for two aircraft, which the run then refused (leaving an
+    empty tlog behind)."""
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    scenario = str(root / "scenarios" / "traffic" / "klaf_crossing.toml")
+    tlog = tmp_path / "run.tlog"
+    for extra in (["--check"], ["--out", str(tmp_path / "r"), "--quiet"]):
+        done = subprocess.run([sys.executable, "-m", "taxitest", "run", scenario, "--tlog", str(tlog),
+                               "--mavlink-sysid", "255", *extra], capture_output=True, text=True, cwd=root, timeout=300)
+        assert done.returncode == 2, done.stdout + done.stderr
+        assert "need system ids 255..256" in done.stderr and done.stderr.count("\n") == 1
+        assert not tlog.exists() and not (tmp_path / "r").exists()
+
+
 @pytest.mark.slow
 def test_mavproxy_sees_two_vehicles(tmp_path):
     mavproxy = program("mavproxy.py")
