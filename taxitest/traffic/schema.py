@@ -173,6 +173,11 @@ def _name(t: Table, seen: dict[str, str]) -> str:
                        "(it names the file traffic/<name>.csv), starting with a letter or digit")
     if name in seen:
         t.fail("name", f"{name!r} is already {seen[name]}; expected a name of its own")
+    folded = {n.casefold(): n for n in seen}
+    if name.casefold() in folded:  # traffic/b.csv and traffic/B.csv are one file where names ignore case
+        other = folded[name.casefold()]
+        t.fail("name", f"{name!r} is already {seen[other]} ({other!r}, in other case; file names may ignore case); "
+                       "expected a name of its own")
     seen[name] = t.prefix
     return name
 

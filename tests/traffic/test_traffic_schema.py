@@ -110,3 +110,16 @@ def test_a_pair_given_twice_in_both_orders_is_refused():
         parse({"vehicles": [{"name": "tug", "path": [[0, 0], [9, 0]]}],
                "coordination": {"pairs": {"ego~tug": 50.0, "tug~ego": 1.0}}})
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("extra, message", [
+    ({"traffic": [{"name": "b", "from": "C", "to": "D"}, {"name": "B", "from": "C", "to": "D"}]},
+     r"traffic\[1\].name: 'B' is already traffic\[0\] \('b'"),
+    ({"vehicles": [{"name": "EGO", "path": [[0, 0], [9, 0]]}]}, r"vehicles\[0\].name: 'EGO' is already the scenario's"),
+])
+def test_names_that_differ_only_in_case_are_refused(extra, message):
+    """traffic/b.csv and traffic/B.csv are one file where file names ignore case (macOS, Windows): two logs
+    would be written into it."""
+    with pytest.raises(InputError, match=message) as err:
+        parse(extra)
+    assert "\n" not in str(err.value)
