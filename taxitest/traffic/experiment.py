@@ -18,6 +18,7 @@ import math
 from dataclasses import asdict
 from pathlib import Path
 
+from taxitest.errors import RunFault
 from taxitest.interrupts import deferred
 from taxitest.metrics import compute_metrics, is_safe
 from taxitest.progress import ProgressBar
@@ -117,7 +118,13 @@ def run_traffic(scenario, ego_parts, folder, *, telemetry=None, pacer=None, prog
             on_step = _observed(recorder, telemetry, name)
         vehicles.append(VehicleRun(name, vehicle, name in tp.cooperative_vehicles, on_step))
     separation = SeparationMonitor([m.name for m in tp.members], tp.vehicles, tp.safe)
-    writer = SeparationWriter(out / "separation.csv", list(separation.pairs))
+    try:
+        writer = SeparationWriter(out / "separation.csv", list(separation.pairs))
+    except OSError as exc:  # a full disk before the run: a fault naming the file, every plant closed
+        for entry in built:
+            entry[2].close()
+        raise RunFault(f"{exc.filename or out / 'separation.csv'}: cannot write: {exc.strerror}; "
+                       "the run did not start") from None
     loop = TrafficLoop(runs, vehicles, tp.feeds, separation,
                        DeadlockDetector(tp.safe, hold_s=scenario.traffic.coordination.deadlock_s), tp.duration,
                        on_separation=writer.write)
@@ -136,6 +143,7 @@ def run_traffic(scenario, ego_parts, folder, *, telemetry=None, pacer=None, prog
         metrics = _metrics(scenario, tp, built, recorders, each, outcome, out / "separation.csv",
                            result.deadlock if result is not None else None)
         what = f"the run ended as {outcome.status}"
+        folder.release_reserve()  # room for the verdict when the logs have filled the disk
         _write(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n", what)
         if outcome.traceback:
             _write(out / "error.txt", outcome.traceback, what)
@@ -239,7 +247,6 @@ def _robustness(ego: dict, per: dict, sep: dict) -> float | None:
 
 
 def _plot(out: Path, scenario, tp: TrafficParts, built, recorders, metrics: dict) -> None:
-    from taxitest.errors import RunFault
     from taxitest.experiment import _plot as plot_ego
     from taxitest.traffic.plots import plot_separation, plot_traffic_map
 

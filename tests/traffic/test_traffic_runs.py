@@ -343,3 +343,35 @@ def test_an_aircraft_that_would_start_after_the_runs_end_is_refused(tmp_path):
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
     assert "traffic[0].start_time" in done.stderr and "duration" in done.stderr
     assert not (tmp_path / "r" / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("capacity_kib", [48, 64, 100])
+def test_a_full_disk_keeps_a_traffic_runs_logs_and_its_metrics(tmp_path, monkeypatch, capsys, capacity_kib):
+    """The disk fills while the logs are written: the run is an io_error with metrics.json written (the
+    results folder's reserve is given back for it, as for one aircraft), not a run without a verdict."""
+    from full_disk import FullDisk
+    from taxitest.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    scenario = tiny(tmp_path)
+    FullDisk(out, capacity_kib * 1024, monkeypatch)
+    code = main(["run", str(scenario), "--out", str(out), "--quiet", "--no-plots"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and "No space left on device" in err[0], err
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] == "io_error" and m["safe"] is False and not m["reached_goal"]
+    assert 0 < len(read_log(out / "log.csv")["t"])
+
+
+def test_a_full_disk_before_a_traffic_run_names_the_file(tmp_path, monkeypatch, capsys):
+    from full_disk import FullDisk
+    from taxitest.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    scenario = tiny(tmp_path)
+    FullDisk(out, 24 * 1024, monkeypatch)
+    code = main(["run", str(scenario), "--out", str(out), "--quiet", "--no-plots"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and "No space left on device" in err[0] and ".csv" in err[0], err
