@@ -117,7 +117,7 @@ def build_traffic(scenario, traffic: TrafficSpec, ego_parts, build_parts) -> Tra
         members.append(_member(entry.name, parts, entry.start_time, entry.cooperative, decel, f"{source}: {entry.key}"))
         _fold_resolved(scenario.resolved, i, derived.resolved)
     vehicles = {v.name: _vehicle(v, airport, source) for v in traffic.vehicles}
-    safe, required = _separations(members, vehicles, traffic)
+    safe, required = _separations(members, vehicles, traffic, source)
     _check_starts(members, vehicles, safe, source)
     c = traffic.coordination
     if c.resolution:
@@ -250,7 +250,7 @@ def _vehicle(v: VehicleEntrySpec, airport, source: str) -> GroundVehicle:
         raise InputError(f"{source}: key {v.key}: {exc}") from None
 
 
-def _separations(members: list[Member], vehicles: dict[str, GroundVehicle], traffic: TrafficSpec):
+def _separations(members: list[Member], vehicles: dict[str, GroundVehicle], traffic: TrafficSpec, source: str):
     """(Δ per pair, required track separation per pair) [m]: pairs table > separation_m > the sizes."""
     c = traffic.coordination
     named = dict(c.pairs)
@@ -267,6 +267,11 @@ def _separations(members: list[Member], vehicles: dict[str, GroundVehicle], traf
                 delta = c.separation_m
             else:
                 delta = pair_safe_distance(radius[a], radius[b], c.clearance_m)
+                if delta <= 0:  # two points without size and no clearance: nothing would ever be unsafe
+                    raise InputError(
+                        f"{source}: pair {key}: safe distance {delta:g} m from bounding radii {radius[a]:g} m and "
+                        f"{radius[b]:g} m and clearance_m = {c.clearance_m:g}; expected a safe distance above 0 "
+                        "(give [coordination] clearance_m, separation_m or pairs)")
             buffer = c.buffer_m if c.buffer_m is not None else corridor[a] + corridor[b]
             safe[_key(a, b)] = delta
             required[_key(a, b)] = delta + buffer

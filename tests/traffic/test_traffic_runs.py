@@ -375,3 +375,14 @@ def test_a_full_disk_before_a_traffic_run_names_the_file(tmp_path, monkeypatch, 
     code = main(["run", str(scenario), "--out", str(out), "--quiet", "--no-plots"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 1 and len(err) == 1 and "No space left on device" in err[0] and ".csv" in err[0], err
+
+
+def test_a_pair_whose_safe_distance_comes_out_zero_is_refused(tmp_path):
+    """Two unicycles (no size) with clearance_m = 0 had Δ = 0: head-on through each other (least separation
+    1e-12 m) was judged safe, exit 0. A Δ that is not positive is refused as separation_m = 0 is."""
+    head_on = TINY.replace("line = [[-1122.8, 274.5], [-1063.7, 264.1]]", "line = [[-1063.7, 164.1], [-1122.8, 174.5]]")
+    head_on += "[coordination]\nresolution = false\nclearance_m = 0.0\n"
+    done = cli("run", str(tiny(tmp_path, head_on)), "--check")
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert "pair b~ego" in done.stderr and "clearance_m" in done.stderr
