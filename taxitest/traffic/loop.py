@@ -102,8 +102,11 @@ class TrafficLoop:
             self.separation.close(self._t)
             if self.on_separation is not None:
                 self.on_separation(self.separation.windows)
-        except OSError:
-            pass
+        except OSError as exc:  # the separation log cannot be completed: the run is an io_error
+            if outcome.status != "io_error":
+                where = f"{exc.filename}: " if exc.filename else ""
+                outcome = Outcome("io_error", outcome.stopped_at, f"{where}{exc.strerror or exc}",
+                                  traceback=traceback.format_exc())
         outcome.wall_s = time.perf_counter() - wall0
         each = {}
         for a in self.aircraft:

@@ -386,3 +386,29 @@ def test_a_pair_whose_safe_distance_comes_out_zero_is_refused(tmp_path):
     assert done.returncode == 2, done.stdout + done.stderr
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
     assert "pair b~ego" in done.stderr and "clearance_m" in done.stderr
+
+
+def test_separation_csv_that_cannot_be_completed_makes_the_run_an_io_error(tmp_path, monkeypatch):
+    """The last windows of separation.csv are written after the loop; an OSError there was swallowed and the
+    run passed (reached_goal, exit 0) with a separation log cut short."""
+    import errno
+
+    from taxitest.traffic import results, separation
+
+    closed = []
+    real_close, real_write = separation.SeparationMonitor.close, results.SeparationWriter.write
+
+    def close(self, until):
+        closed.append(until)
+        return real_close(self, until)
+
+    def write(self, windows):
+        if closed:
+            raise OSError(errno.ENOSPC, "No space left on device", str(self.path))
+        return real_write(self, windows)
+
+    monkeypatch.setattr(separation.SeparationMonitor, "close", close)
+    monkeypatch.setattr(results.SeparationWriter, "write", write)
+    result = run_scenario(load_scenario(tiny(tmp_path)), tmp_path / "r", progress=False, plots=False)
+    assert closed and result.outcome.status == "io_error" and not result.ok
+    assert "separation.csv" in result.outcome.reason and result.metrics["safe"] is False
