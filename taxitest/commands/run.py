@@ -92,6 +92,11 @@ def _report(scenario, result, out_dir):
     from taxitest.results_folder import RUN_FILES
 
     written = [name for name in RUN_FILES if (out_dir / name).exists()]  # what this run wrote (the folder is cleared)
+    if "traffic" in m:  # and the traffic files (an earlier run's are cleared too)
+        from taxitest.traffic.experiment import TRAFFIC_FILES
+
+        written += [name for name in TRAFFIC_FILES if (out_dir / name).exists()]
+        written += [f"traffic/{p.name}" for p in sorted((out_dir / "traffic").glob("*.csv"))]
     print(f"  results in {out_dir}/ ({', '.join(written) or 'nothing'})")
     if o.status in ("error", "io_error"):
         details = f" (details in {out_dir}/error.txt)" if o.traceback and o.status == "error" else ""

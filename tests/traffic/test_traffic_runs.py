@@ -412,3 +412,10 @@ def test_separation_csv_that_cannot_be_completed_makes_the_run_an_io_error(tmp_p
     result = run_scenario(load_scenario(tiny(tmp_path)), tmp_path / "r", progress=False, plots=False)
     assert closed and result.outcome.status == "io_error" and not result.ok
     assert "separation.csv" in result.outcome.reason and result.metrics["safe"] is False
+
+
+def test_the_run_says_where_the_traffic_results_are(tmp_path):
+    done = cli("run", str(tiny(tmp_path)), "--out", str(tmp_path / "r"), "--quiet", "--no-plots")
+    assert done.returncode == 0, done.stdout + done.stderr
+    listed = next(line for line in done.stdout.splitlines() if "results in" in line)
+    assert "separation.csv" in listed and "traffic/b.csv" in listed, listed
