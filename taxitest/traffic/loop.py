@@ -110,7 +110,8 @@ class TrafficLoop:
         outcome.wall_s = time.perf_counter() - wall0
         each = {}
         for a in self.aircraft:
-            o = a.outcome or Outcome(outcome.status, a.stack.t, outcome.reason or "stopped with the run")
+            stopped = a.stack.t if a.started else outcome.stopped_at  # one not started waited until the run stopped
+            o = a.outcome or Outcome(outcome.status, stopped, outcome.reason or "stopped with the run")
             o.wall_s = outcome.wall_s
             each[a.name] = o
         return TrafficOutcome(outcome, each, deadlock)

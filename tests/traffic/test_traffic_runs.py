@@ -419,3 +419,23 @@ def test_the_run_says_where_the_traffic_results_are(tmp_path):
     assert done.returncode == 0, done.stdout + done.stderr
     listed = next(line for line in done.stdout.splitlines() if "results in" in line)
     assert "separation.csv" in listed and "traffic/b.csv" in listed, listed
+
+
+def test_an_aircraft_that_had_not_started_when_the_run_stopped_says_when_the_run_stopped(tmp_path, monkeypatch):
+    """Ctrl-C at t = 5 s while b waits for its start at 14 s: b's metrics said it stopped at 14 s, a time the
+    run never reached."""
+    from taxitest.runner import Stack
+
+    real = Stack.advance
+
+    def advance(self):
+        if self.t >= 5.0:
+            raise KeyboardInterrupt("interrupted by the user")
+        return real(self)
+
+    monkeypatch.setattr(Stack, "advance", advance)
+    scenario = load_scenario(tiny(tmp_path), ["traffic[0].start_time=14.0"])
+    result = run_scenario(scenario, tmp_path / "r", progress=False, plots=False)
+    b = result.metrics["traffic"]["b"]
+    assert result.outcome.status == "interrupted" and b["status"] == "interrupted"
+    assert b["stopped_at_s"] == pytest.approx(result.outcome.stopped_at) and b["stopped_at_s"] < 5.1
