@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,7 +22,7 @@ from taxitest.safety_monitor import SafetyMonitor
 from taxitest.traffic.prediction import MovingObstacle, Plan, PlanFeed
 from taxitest.traffic.priority import PriorityRule
 from taxitest.traffic.resolution import Agent, Resolution, resolve_conflicts
-from taxitest.traffic.schema import EGO, TrafficSpec, VehicleEntrySpec
+from taxitest.traffic.schema import EGO, LOCAL_EXTENT_M, TrafficSpec, VehicleEntrySpec
 from taxitest.traffic.sizes import aircraft_radius, pair_key, pair_safe_distance
 from taxitest.traffic.timing import RetimedReference
 from taxitest.traffic.vehicles import GroundVehicle, VehicleSpec
@@ -229,6 +230,7 @@ def _vehicle(v: VehicleEntrySpec, airport, source: str) -> GroundVehicle:
         points = v.path
     elif v.latlon is not None:
         points = tuple(tuple(float(c) for c in airport.frame.to_local_point(lat, lon)) for lat, lon in v.latlon)
+        _on_the_airport(points, v.latlon, f"{v.key}.latlon", airport, source)
     elif v.nodes is not None:
         try:
             points = tuple(tuple(float(c) for c in airport.xy(airport.find_node(n).id)) for n in v.nodes)
@@ -243,11 +245,23 @@ def _vehicle(v: VehicleEntrySpec, airport, source: str) -> GroundVehicle:
         except InputError as exc:
             raise InputError(f"{source}: key {v.key}.service_roads: {exc}") from None
         points = tuple(tuple(float(c) for c in airport.frame.to_local_point(lat, lon)) for lat, lon in latlon)
+        _on_the_airport(points, latlon, f"{v.key}.service_roads", airport, source)
     try:
         return GroundVehicle(VehicleSpec(v.name, points, v.speed, v.start_time, v.accel, v.turn_radius, v.length_m,
                                          v.width_m))
     except InputError as exc:
         raise InputError(f"{source}: key {v.key}: {exc}") from None
+
+
+def _on_the_airport(points, latlon, key: str, airport, source: str) -> None:
+    """Waypoints given in degrees must lie within LOCAL_EXTENT_M of the airport, as a path in metres must
+    (swapped [lon, lat], or another airport's apt.dat, put a vehicle where it meets no one)."""
+    for i, (p, ll) in enumerate(zip(points, latlon)):
+        if not all(abs(c) <= LOCAL_EXTENT_M for c in p):
+            where = f"{key}[{i}]" if key.endswith(".latlon") else f"{key} node {i}"
+            raise InputError(f"{source}: key {where}: {[float(c) for c in ll]} is {math.hypot(*p) / 1000:.4g} km "
+                             f"from {airport.icao}; expected a position within {LOCAL_EXTENT_M / 1000:g} km of the "
+                             "airport ([lat, lon] in degrees)")
 
 
 def _separations(members: list[Member], vehicles: dict[str, GroundVehicle], traffic: TrafficSpec, source: str):

@@ -439,3 +439,12 @@ def test_an_aircraft_that_had_not_started_when_the_run_stopped_says_when_the_run
     b = result.metrics["traffic"]["b"]
     assert result.outcome.status == "interrupted" and b["status"] == "interrupted"
     assert b["stopped_at_s"] == pytest.approx(result.outcome.stopped_at) and b["stopped_at_s"] < 5.1
+
+
+def test_a_vehicle_placed_by_latlon_far_from_the_airport_is_refused(tmp_path):
+    """[lon, lat] for [lat, lon] puts the tug in Antarctica: the run went ahead (its limit 22 h) with a
+    vehicle that never came near anyone, as an obstacle given by latlon that far is refused."""
+    swapped = TINY + '[[vehicles]]\nname = "tug"\nlatlon = [[-86.9366, 40.4133], [-86.9366, 40.4120]]\n'
+    done = cli("run", str(tiny(tmp_path, swapped)), "--check")
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert done.stderr.count("\n") == 1 and "vehicles[0].latlon[0]" in done.stderr and "km from KLAF" in done.stderr
