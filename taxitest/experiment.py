@@ -75,11 +75,11 @@ def unsafe_text(m: dict) -> str:
         parts.append("a value was not finite")
     if m.get("status") == "io_error":
         parts.append("the record is incomplete")
-    parts += _traffic_unsafe(m)
+    parts += traffic_unsafe(m)
     return ", ".join(parts) or "not shown safe"
 
 
-def _traffic_unsafe(m: dict) -> list[str]:
+def traffic_unsafe(m: dict) -> list[str]:
     """What broke in a traffic run besides the ego: another aircraft's conditions, a pair's separation."""
     parts = [f"{name}: {unsafe_text(each)}" for name, each in m.get("traffic", {}).items() if not is_safe(each)]
     for pair, rec in m.get("separation", {}).items():

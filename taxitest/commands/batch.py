@@ -185,8 +185,14 @@ def _violated(metrics: dict) -> bool:
 
     h_ref, h_obs, violation, nonfinite = (number(k) for k in ("min_h_ref", "min_h_obs", "time_in_violation_s",
                                                               "nonfinite_barrier_steps"))
-    return ((h_ref is not None and h_ref < 0) or (h_obs is not None and h_obs < 0)
-            or (violation is not None and violation > 0) or (nonfinite is not None and nonfinite > 0))
+    if ((h_ref is not None and h_ref < 0) or (h_obs is not None and h_obs < 0)
+            or (violation is not None and violation > 0) or (nonfinite is not None and nonfinite > 0)):
+        return True
+    # a traffic run: another aircraft's conditions, or a pair closer than its Δ (or not finite: unsafe time)
+    if any(_violated(each) for each in metrics.get("traffic", {}).values()):
+        return True
+    return any((rec.get("margin_m") is not None and rec["margin_m"] < 0) or (rec.get("violation_s") or 0) > 0
+               for rec in metrics.get("separation", {}).values())
 
 
 def expectation_mismatch(expect: str, metrics: dict) -> str | None:
@@ -197,6 +203,10 @@ def expectation_mismatch(expect: str, metrics: dict) -> str | None:
     detail = [f"min h_ref {metrics['min_h_ref']:.3g}" if metrics.get("min_h_ref") is not None else None,
               f"min h_obs {metrics['min_h_obs']:.3g}" if metrics.get("min_h_obs") is not None else None,
               f"{metrics.get('status')}" + (f": {metrics['reason']}" if metrics.get("reason") else "")]
+    if "traffic" in metrics:  # what broke besides the ego: another aircraft, a pair
+        from taxitest.experiment import traffic_unsafe
+
+        detail += traffic_unsafe(metrics)
     return f"expected {expect}, got {got} ({', '.join(d for d in detail if d)})"
 
 

@@ -118,6 +118,36 @@ def test_run_outcome(metrics, outcome):
     assert expectation_mismatch(outcome, metrics) is None or outcome == "failed"
 
 
+def _pair(margin, violation_s=0.0, finite=True):
+    return {"min_distance_m": None if margin is None else 10.0 + margin, "safe_distance_m": 10.0, "margin_m": margin,
+            "violation_s": violation_s, "finite": finite, "evaluated": True}
+
+
+@pytest.mark.parametrize(
+    "metrics, outcome",
+    [
+        (_metrics(traffic={"b": _metrics()}, separation={"b~ego": _pair(5.0)}, separation_safe=True), "safe"),
+        # a pair closer than its Δ, another aircraft out of its corridor, a distance that was not finite: each
+        # measured unsafe (they were "failed", "a gap in the record", while the ego's own barriers held)
+        (_metrics(traffic={}, separation={"ego~tug": _pair(-1.6, 0.29)}, separation_safe=False), "unsafe"),
+        (_metrics(traffic={"b": _metrics(min_h_ref=-63.7, time_in_violation_s=9.3)},
+                  separation={"b~ego": _pair(1.8)}, separation_safe=True), "unsafe"),
+        (_metrics(traffic={"b": _metrics()}, separation={"b~ego": _pair(None, 0.1, finite=False)},
+                  separation_safe=False), "unsafe"),
+        (_metrics(status="timeout", reached_goal=False, traffic={}, separation={"ego~tug": _pair(-1.0, 0.5)},
+                  separation_safe=False), "unsafe"),
+    ],
+)
+def test_run_outcome_of_a_traffic_run(metrics, outcome):
+    assert run_outcome(metrics) == outcome
+
+
+def test_a_traffic_mismatch_says_which_pair_or_aircraft():
+    message = expectation_mismatch("safe", _metrics(traffic={}, separation={"ego~tug": _pair(-1.6, 0.29)},
+                                                    separation_safe=False))
+    assert message.startswith("expected safe, got unsafe (") and "separation ego~tug 8.40 m < Δ 10.00 m" in message
+
+
 def test_a_failed_run_matches_no_expectation():
     crashed = _metrics(status="error", reached_goal=False, reason="RuntimeError: boom", min_h_ref=-5.0)
     for expect in ("safe", "unsafe", "no_goal"):
