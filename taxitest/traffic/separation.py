@@ -19,6 +19,7 @@ import numpy as np
 from taxitest.traffic.sizes import pair_key
 
 GRID_S = 0.01  # [s] the least often a pair is judged
+CHUNK_S = 10.0  # [s] the longest span evaluated at once: a long wait (a start_time of hours) in bounded pieces
 
 
 @dataclass
@@ -103,9 +104,12 @@ class SeparationMonitor:
         self._samples[name].add(float(t), float(p[0]), float(p[1]))
 
     def flush(self, until: float) -> None:
-        """Evaluate every pair at the plant steps in (last flush, until] [s]."""
-        if until <= self._done:
-            return
+        """Evaluate every pair at the plant steps in (last flush, until] [s], CHUNK_S at a time."""
+        while until > self._done:
+            start = self._done if math.isfinite(self._done) else 0.0
+            self._flush_to(until if until - start <= CHUNK_S else start + CHUNK_S)
+
+    def _flush_to(self, until: float) -> None:
         times = self._times(until)
         for rec in self.pairs.values():
             if times.size:
@@ -172,11 +176,12 @@ class SeparationMonitor:
             t, d, unsafe = np.asarray(ts), np.asarray(ds), np.asarray(us)
             k = np.floor(t / w + 1e-9).astype(int)
             done = k < complete
-            for window in np.unique(k[done]):
-                sel = k == window
-                vals = d[sel]
-                least = float(np.nan if np.isnan(vals).any() else vals.min())
-                rows.setdefault(int(window), {})[key] = (least, float(unsafe[sel].sum()))
+            if done.any():  # times are in order: each window is one run of k (np.minimum keeps a NaN)
+                windows, first = np.unique(k[done], return_index=True)
+                least = np.minimum.reduceat(d[done], first)
+                unsafe_s = np.add.reduceat(unsafe[done], first)
+                for window, lo, un in zip(windows.tolist(), least.tolist(), unsafe_s.tolist()):
+                    rows.setdefault(int(window), {})[key] = (float(lo), float(un))
             self._pending[key] = (t[~done].tolist(), d[~done].tolist(), unsafe[~done].tolist())
         self.windows += [(k * w, rows[k]) for k in sorted(rows)]
 

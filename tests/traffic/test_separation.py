@@ -147,3 +147,24 @@ def test_a_vehicle_that_passes_between_two_evaluations_is_caught():
     mon.close(2.0)
     rec = mon.least()
     assert rec.min_distance == pytest.approx(1.0, abs=1e-9) and rec.violation_s > 0
+
+
+def test_a_long_wait_is_judged_in_bounded_pieces_with_the_same_verdict(monkeypatch):
+    """One aircraft parked, another waiting to start at 3000 s: the loop then asks for the whole wait at once.
+    It was evaluated in one piece (300 000 times per pair and a window loop quadratic in them: minutes and
+    GBs for a start_time of hours); it is done in pieces of CHUNK_S, with the same distances and unsafe time."""
+    from taxitest.traffic import separation
+
+    tug = GroundVehicle(VehicleSpec("tug", ((-50, 5), (50, 5)), speed=5.0, start_time=2990.0, accel=10.0))
+    mon = SeparationMonitor(["a"], {"tug": tug}, {("a", "tug"): 10.0})
+    mon.add("a", 0.0, (0.0, 0.0))  # parked at the origin; the tug passes 5 m from it at about t = 3000 s
+    sizes = []
+    real = SeparationMonitor._evaluate
+    monkeypatch.setattr(SeparationMonitor, "_evaluate", lambda self, rec, t: (sizes.append(t.size), real(self, rec, t)))
+    mon.close(3050.0)
+    assert max(sizes) <= separation.CHUNK_S / separation.GRID_S + 2
+    rec = mon.pairs["a~tug"]
+    assert rec.min_distance == pytest.approx(5.0, abs=1e-6)
+    assert rec.violation_s == pytest.approx(2 * math.sqrt(10 ** 2 - 5 ** 2) / 5.0, abs=0.02)  # the chord at 5 m/s
+    assert len(mon.windows) == pytest.approx(3050.0 / mon.window_s, abs=1)
+    assert sum(row["a~tug"][1] for _, row in mon.windows) == pytest.approx(rec.violation_s)
