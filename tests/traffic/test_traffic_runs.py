@@ -350,6 +350,7 @@ def test_a_full_disk_keeps_a_traffic_runs_logs_and_its_metrics(tmp_path, monkeyp
     """The disk fills while the logs are written: the run is an io_error with metrics.json written (the
     results folder's reserve is given back for it, as for one aircraft), not a run without a verdict."""
     from full_disk import FullDisk
+
     from taxitest.cli import main
 
     out = tmp_path / "out"
@@ -366,6 +367,7 @@ def test_a_full_disk_keeps_a_traffic_runs_logs_and_its_metrics(tmp_path, monkeyp
 
 def test_a_full_disk_before_a_traffic_run_names_the_file(tmp_path, monkeypatch, capsys):
     from full_disk import FullDisk
+
     from taxitest.cli import main
 
     out = tmp_path / "out"
