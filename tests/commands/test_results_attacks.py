@@ -4,13 +4,11 @@ scenarios of one name in a mismatch study, Ctrl-C that a study did not stop for.
 
 from __future__ import annotations
 
-import builtins
-import errno
 import json
-import os
 from pathlib import Path
 
 import pytest
+from full_disk import FullDisk
 
 import taxitest.experiment
 import taxitest.runner
@@ -20,68 +18,6 @@ from taxitest.results_folder import RESERVE_NAME
 
 LINE = "[[-1122.8, 174.5], [-1024.3, 157.2]]"  # 100 m of runway 10 at KLAF [m]
 SAFE = f'name = "safe"\nairport = "KLAF"\n[route]\nline = {LINE}\nspeed = 3.0\n[output]\nplots = false\n'
-BLOCK = 4096  # [bytes] the fake disk allocates whole blocks, like a real one
-
-
-class FullDisk:
-    """A file system of `capacity` bytes that holds one folder: a write to a file in it (through os.write or a
-    file object from open()) gets what is left, then ENOSPC; deleting a file frees its blocks."""
-
-    def __init__(self, folder: Path, capacity: int, monkeypatch):
-        self.folder, self.capacity = folder, capacity
-        self._write, self._open = os.write, builtins.open
-        monkeypatch.setattr(os, "write", self.write)
-        monkeypatch.setattr(builtins, "open", self.open)
-
-    def used(self) -> int:
-        return sum(-(-f.stat().st_size // BLOCK) * BLOCK for f in self.folder.iterdir() if f.is_file())
-
-    def room(self, size: int) -> int:
-        """Bytes that fit at the end of a file of `size` bytes (the writes of a run append)."""
-        return self.capacity - self.used() + (-(-size // BLOCK) * BLOCK - size)
-
-    def write(self, fd, data):
-        try:
-            inside = Path(os.readlink(f"/proc/self/fd/{fd}")).parent == self.folder
-        except OSError:
-            inside = False
-        if not inside:
-            return self._write(fd, data)
-        free = self.room(os.fstat(fd).st_size)
-        if free <= 0:
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        return self._write(fd, bytes(data[:free]))
-
-    def open(self, file, mode="r", *args, **kw):
-        fh = self._open(file, mode, *args, **kw)
-        if isinstance(file, (str, Path)) and Path(file).parent == self.folder and any(c in mode for c in "wax+"):
-            return _Filling(fh, self)
-        return fh
-
-
-class _Filling:
-    """A file object on the FullDisk: its writes fail with ENOSPC once they do not fit."""
-
-    def __init__(self, fh, disk: FullDisk):
-        self._fh, self._disk = fh, disk
-
-    def write(self, data):
-        self._fh.flush()
-        size = len(data.encode() if isinstance(data, str) else data)
-        if size > self._disk.room(os.fstat(self._fh.fileno()).st_size):
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        return self._fh.write(data)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self._fh.close()
-
-    def __getattr__(self, name):
-        return getattr(self._fh, name)
-
-
 def write(tmp_path: Path, name: str, text: str) -> str:
     path = tmp_path / f"{name}.toml"
     path.write_text(text)
