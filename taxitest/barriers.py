@@ -44,7 +44,8 @@ class DiscBarrier:
 
     name: for logs; sign σ: +1 keeps the vehicle out of the disc, −1 keeps it in; radius ρ [m];
     alpha0, alpha1 [1/s]: class-K gains of ψ1 = ḣ + α0 h and ψ̇1 + α1 ψ1 ≥ 0; center(t) returns
-    the centre's position [m], velocity [m/s] and acceleration [m/s²], each (..., 2).
+    the centre's position [m], velocity [m/s] and acceleration [m/s²], each (..., 2); motion, when the
+    centre moves at constant velocity (an obstacle), is (p0, v) of that centre = p0 + t v, for BarrierStack.
     """
 
     name: str
@@ -53,6 +54,7 @@ class DiscBarrier:
     alpha0: float
     alpha1: float
     center: CenterFn
+    motion: tuple[tuple[float, float], tuple[float, float]] | None = None  # centre p0 + t v: (p0 [m], v [m/s])
 
     def _relative(self, x, t):
         x = np.asarray(x, dtype=float)
@@ -128,33 +130,9 @@ class DiscBarrier:
         """
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
-        c, c_dot, c_ddot = self.center(np.asarray(t, dtype=float)) if center is None else center
-        r = x[..., 0:2] - c
-        q = x[..., 2:4] - c_dot
-        m, k = params.mass, params.friction / params.mass
+        center = self.center(np.asarray(t, dtype=float)) if center is None else center
         s, a01, a_sum = self.sign, self.alpha0 * self.alpha1, self.alpha0 + self.alpha1
-        theta = x[..., 4]
-        force = u[..., 0] / m
-        # rows: q, relative acceleration v̇ − c̈, r, e(θ), e⊥(θ); their dot products with r in one matmul
-        batch = r.shape[:-1] if r.shape[:-1] == u.shape[:-1] else np.broadcast_shapes(r.shape[:-1], u.shape[:-1])
-        rows = np.empty(batch + (5, 2))
-        rows[..., 0, :] = q
-        rows[..., 3, 0] = np.cos(theta)
-        rows[..., 3, 1] = np.sin(theta)
-        rows[..., 4, :] = rows[..., 3, ::-1] * _NORMAL_SIGN
-        v_dot = acceleration(x[..., 2:4], rows[..., 3, :], u[..., 0:1], params, np.asarray(d, dtype=float))
-        rows[..., 1, :] = v_dot - c_ddot
-        rows[..., 2, :] = r
-        r_dot = (rows @ r[..., :, None])[..., 0]  # r·q, r·(v̇ − c̈), r·r, r·e, r·e⊥
-        q_q = q[..., 0] * q[..., 0] + q[..., 1] * q[..., 1]
-        value = s * (q_q + r_dot[..., 1] + a_sum * r_dot[..., 0] + a01 * 0.5 * (r_dot[..., 2] - self.radius**2))
-        grad = np.zeros(value.shape + (6,))
-        grad[..., 0:2] = s * (rows[..., 1, :] + a_sum * q + a01 * r)
-        grad[..., 2:4] = s * (2.0 * q + (a_sum - k) * r)
-        grad[..., 4] = (s * force) * r_dot[..., 4]
-        grad_u = np.zeros(value.shape + (2,))
-        grad_u[..., 0] = (s / m) * r_dot[..., 3]
-        return value, grad, grad_u
+        return _condition_gradients((s, self.radius**2, a_sum, a01), (s, a_sum, a01), x, u, center, params, d)
 
     def h_gradient(self, x, t):
         """(h, ∂h/∂x (..., 6)), for the discrete-time CBF h(x_{k+1}) ≥ (1 − γ) h(x_k)."""
@@ -170,13 +148,116 @@ def _components(a):
     return np.moveaxis(np.asarray(a, dtype=float), -1, 0)
 
 
+def _condition_gradients(gains, gains_2d, x, u, center, params: ModelParams, d, heading=None):
+    """DiscBarrier.condition_gradients written once for one barrier (gains plain floats) or several at once
+    (BarrierStack: gains (B, 1) arrays, gains_2d (B, 1, 1), centers (B, N, 2)). gains = (σ, ρ², α0 + α1,
+    α0 α1); gains_2d = (σ, α0 + α1, α0 α1) shaped for the (…, 2) terms; heading: e(θ) of x when known."""
+    s, radius2, a_sum, a01 = gains
+    s2, a_sum2, a01_2 = gains_2d
+    c, c_dot, c_ddot = center
+    r = x[..., 0:2] - c
+    q = x[..., 2:4] - c_dot
+    m, k = params.mass, params.friction / params.mass
+    force = u[..., 0] / m
+    # rows: q, relative acceleration v̇ − c̈, r, e(θ), e⊥(θ); their dot products with r in one matmul
+    batch = r.shape[:-1] if r.shape[:-1] == u.shape[:-1] else np.broadcast_shapes(r.shape[:-1], u.shape[:-1])
+    rows = np.empty(batch + (5, 2))
+    rows[..., 0, :] = q
+    if heading is None:
+        theta = x[..., 4]
+        rows[..., 3, 0] = np.cos(theta)
+        rows[..., 3, 1] = np.sin(theta)
+    else:
+        rows[..., 3, :] = heading
+    rows[..., 4, :] = rows[..., 3, ::-1] * _NORMAL_SIGN
+    v_dot = acceleration(x[..., 2:4], rows[..., 3, :], u[..., 0:1], params, np.asarray(d, dtype=float))
+    rows[..., 1, :] = v_dot - c_ddot
+    rows[..., 2, :] = r
+    r_dot = (rows @ r[..., :, None])[..., 0]  # r·q, r·(v̇ − c̈), r·r, r·e, r·e⊥
+    q_q = q[..., 0] * q[..., 0] + q[..., 1] * q[..., 1]
+    value = s * (q_q + r_dot[..., 1] + a_sum * r_dot[..., 0] + a01 * 0.5 * (r_dot[..., 2] - radius2))
+    grad = np.zeros(value.shape + (6,))
+    grad[..., 0:2] = s2 * (rows[..., 1, :] + a_sum2 * q + a01_2 * r)
+    grad[..., 2:4] = s2 * (2.0 * q + (a_sum2 - k) * r)
+    grad[..., 4] = (s * force) * r_dot[..., 4]
+    grad_u = np.zeros(value.shape + (2,))
+    grad_u[..., 0] = (s / m) * r_dot[..., 3]
+    return value, grad, grad_u
+
+
+class BarrierStack:
+    """Several disc barriers evaluated together over a horizon: (B, N) arrays in one pass, each row the same
+    floats as its barrier's own condition_gradients / h_gradient. A barrier whose centre moves at constant
+    velocity (DiscBarrier.motion: an obstacle) has its centre computed here for all such barriers at once."""
+
+    def __init__(self, barriers):
+        self.barriers = list(barriers)
+
+        def column(values):
+            return np.array(values, dtype=float).reshape(-1, 1)
+
+        b = self.barriers
+        self._gains = (column([x.sign for x in b]), column([x.radius**2 for x in b]),
+                       column([x.alpha0 + x.alpha1 for x in b]), column([x.alpha0 * x.alpha1 for x in b]))
+        self._gains_2d = tuple(g[:, :, None] for g in (self._gains[0], self._gains[2], self._gains[3]))
+        self._moving = [j for j, x in enumerate(b) if x.motion is not None]
+        self._others = [j for j, x in enumerate(b) if x.motion is None]
+        self._p0 = np.array([b[j].motion[0] for j in self._moving], dtype=float).reshape(-1, 1, 2)
+        self._v = np.array([b[j].motion[1] for j in self._moving], dtype=float).reshape(-1, 1, 2)
+        self._run = (self._moving[0], self._moving[-1] + 1) if self._moving else None
+        if self._run and self._run[1] - self._run[0] != len(self._moving):
+            self._run = None  # not one block: fill one by one
+
+    def __len__(self) -> int:
+        return len(self.barriers)
+
+    def centers(self, t, known=None):
+        """(c, ċ, c̈) of every barrier at times t (N,): three (B, N, 2) arrays. known: {index: (c, ċ, c̈)} of
+        barriers whose centre the caller has already sampled at t (the MPC's reference)."""
+        t = np.asarray(t, dtype=float)
+        known = known or {}
+        shape = (len(self.barriers),) + t.shape + (2,)
+        out = (np.empty(shape), np.empty(shape), np.zeros(shape))
+        if self._moving:
+            pos = self._p0 + np.multiply.outer(t, self._v[:, 0, :]).transpose(1, 0, 2)  # p0 + t v, as Obstacle
+            if self._run is not None:
+                lo, hi = self._run
+                out[0][lo:hi] = pos
+                out[1][lo:hi] = self._v
+            else:
+                for i, j in enumerate(self._moving):
+                    out[0][j] = pos[i]
+                    out[1][j] = self._v[i]
+        for j in self._others:
+            value = known[j] if j in known else self.barriers[j].center(t)
+            for arr, part in zip(out, value):
+                arr[j] = part
+        return out
+
+    def condition_gradients(self, x, u, centers, params: ModelParams, d=(0.0, 0.0), heading=None):
+        """(value (B, N), ∂/∂x (B, N, 6), ∂/∂u (B, N, 2)) at x (N, 6), u (N, 2) with centers from centers();
+        heading: e(θ) of x (N, 2) when the caller has it."""
+        return _condition_gradients(self._gains, self._gains_2d, np.asarray(x, dtype=float),
+                                    np.asarray(u, dtype=float), centers, params, d, heading)
+
+    def h_gradient(self, x, centers):
+        """(h (B, N), ∂h/∂x (B, N, 6)) at x (N, 6) with centers from centers()."""
+        x = np.asarray(x, dtype=float)
+        s, radius2 = self._gains[0], self._gains[1]
+        r = x[..., 0:2] - centers[0]
+        grad = np.zeros(r.shape[:-1] + (6,))
+        grad[..., 0:2] = self._gains_2d[0] * r
+        return s * 0.5 * (_dot(r, r) - radius2), grad
+
+
 def obstacle_barrier(obstacle, alpha0: float = 10.0, alpha1: float = 10.0) -> DiscBarrier:
     """Keep at least obstacle.safe_distance Δ [m] from a taxitest.obstacles.Obstacle (static or moving)."""
 
     def center(t):
         return obstacle.position(t), obstacle.velocity_at(t), obstacle.acceleration_at(t)
 
-    return DiscBarrier(obstacle.name, 1.0, float(obstacle.safe_distance), alpha0, alpha1, center)
+    return DiscBarrier(obstacle.name, 1.0, float(obstacle.safe_distance), alpha0, alpha1, center,
+                       motion=(tuple(obstacle.p0), tuple(obstacle.velocity)))
 
 
 def reference_barrier(reference: Reference, width: float = 8.0, alpha0: float = 10.0,

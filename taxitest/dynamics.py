@@ -173,6 +173,15 @@ _NORMAL_SIGN = np.array([-1.0, 1.0])  # (cos, sin) reversed times this = (−sin
 def rk4_step_jacobians(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
     """x⁺ = rk4_step(x, u) and its exact Jacobians A = ∂x⁺/∂x (..., 6, 6), B = ∂x⁺/∂u (..., 6, 2).
 
+    Rk4Jacobians(dt, params) does the work; an MPC keeps one and calls it every step."""
+    x_next, a, b, _ = Rk4Jacobians(dt, params).linearise(x, u, d)
+    return x_next, a, b
+
+
+class Rk4Jacobians:
+    """x⁺ = rk4_step(x, u) and its exact Jacobians for one step length dt [s] and one model, with the
+    constant tables made once (an MPC linearises its horizon every control step).
+
     The chain rule through the four stages (stage i at x_i = x + c_i dt k_{i−1}), written out for this
     model rather than as 6×6 products (numpy's per-call cost dominates on a 20-step horizon). Only
     θ_i enters nonlinearly; with a = u_F/m, e_i = e(θ_i), g_i = a ∂e/∂θ(θ_i), k = f0/m, h = dt:
@@ -180,70 +189,89 @@ def rk4_step_jacobians(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
     z_i with respect to (θ, ω, u_F, u_τ) follow z_i = −k c_i h z_{i−1} + drive_i with drive_i =
     (g_i, c_i h g_i, e_i/m, c_i h c_{i−1} h g_i / I); the position stages' are c_i h z_{i−1}.
     """
-    x = np.asarray(x, dtype=float)
-    u = np.asarray(u, dtype=float)
-    d = np.asarray(d, dtype=float)
-    batch = x.shape[:-1] if x.shape[:-1] == u.shape[:-1] else np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
-    h = float(dt)
-    m, inertia = params.mass, params.yaw_inertia
-    k = params.friction / m
-    c, w = _STAGE_C, _STAGE_W
-    if x.shape[:-1] != batch:
-        x = np.broadcast_to(x, batch + (6,))
-    if u.shape[:-1] != batch:
-        u = np.broadcast_to(u, batch + (2,))
-    theta, omega = x[..., 4], x[..., 5]
-    force = u[..., 0] / m
-    beta = u[..., 1] / inertia
-    # ω̇ = β is constant over the step, so the stages' headings are explicit: θ_i = θ + α_i ω + γ_i β
-    stage_col = (4,) + (1,) * len(batch)
-    alpha = np.array([0.0, 0.5 * h, 0.5 * h, h]).reshape(stage_col)
-    gamma = np.array([0.0, 0.0, 0.25 * h * h, 0.5 * h * h]).reshape(stage_col)
-    thetas = theta + alpha * omega + gamma * beta
-    heading = np.empty((4,) + batch + (2,))  # e_i
-    heading[..., 0] = np.cos(thetas)
-    heading[..., 1] = np.sin(thetas)
-    normal = heading[..., ::-1] * _NORMAL_SIGN  # ∂e/∂θ at θ_i
-    # stages of (p, v): st[i] = (v_i, k^v_i), v_i = v + c_i h k^v_{i−1}
-    v0 = x[..., 2:4]
-    u_f = u[..., 0:1]
-    st = np.empty((4,) + batch + (4,))
-    st[0, ..., 0:2] = v0
-    st[0, ..., 2:4] = acceleration(v0, heading[0], u_f, params, d)
-    for i in (1, 2, 3):
-        st[i, ..., 0:2] = v0 + (c[i] * h) * st[i - 1, ..., 2:4]
-        st[i, ..., 2:4] = acceleration(st[i, ..., 0:2], heading[i], u_f, params, d)
-    x_next = np.empty(np.broadcast_shapes(batch, d.shape[:-1]) + (6,))
-    x_next[..., 0:4] = x[..., 0:4] + (_STAGE_W_ARRAY @ st.reshape(4, -1)).reshape(st.shape[1:]) * (h / 6.0)
-    x_next[..., 4] = theta + (h / 6.0) * (6.0 * omega + 3.0 * h * beta)
-    x_next[..., 5] = omega + h * beta
-    # derivatives of the velocity stages with respect to (θ, ω, u_F, u_τ): z (4, ..., 2, 4)
-    g = force[..., None] * normal  # g_i
-    coef = np.array([[1.0, c[i] * h, 0.0, c[i] * h * c[i - 1] * h / inertia if i >= 2 else 0.0] for i in range(4)])
-    z = g[..., None] * coef.reshape((4,) + (1,) * (g.ndim - 1) + (4,))
-    z[..., 2] = heading / m
-    for i in (1, 2, 3):
-        z[i] += (-k * c[i] * h) * z[i - 1]
-    r = [-k]
-    for i in (1, 2, 3):
-        r.append(-k * (1.0 + c[i] * h * r[-1]))
-    weights = np.array([[h / 6.0 * w[i] for i in range(4)],  # velocity rows: Σ w_i z_i
-                        [h / 6.0 * w[i + 1] * c[i + 1] * h if i < 3 else 0.0 for i in range(4)]])  # position rows
-    rows = (weights @ z.reshape(4, -1)).reshape((2,) + z.shape[1:])  # (2, ..., 2, 4)
-    a_const = np.eye(6)
-    a_const[0, 2] = a_const[1, 3] = h / 6.0 * (w[0] + sum(w[i] * (1.0 + c[i] * h * r[i - 1]) for i in (1, 2, 3)))
-    a_const[2, 2] = a_const[3, 3] = 1.0 + h / 6.0 * sum(w[i] * r[i] for i in range(4))
-    a_const[4, 5] = h
-    a = np.empty(batch + (6, 6))
-    a[...] = a_const
-    a[..., 0:2, 4:6] = rows[1, ..., 0:2]
-    a[..., 2:4, 4:6] = rows[0, ..., 0:2]
-    b = np.zeros(batch + (6, 2))
-    b[..., 0:2, :] = rows[1, ..., 2:4]
-    b[..., 2:4, :] = rows[0, ..., 2:4]
-    b[..., 4, 1] = 0.5 * h * h / inertia
-    b[..., 5, 1] = h / inertia
-    return x_next, a, b
+
+    def __init__(self, dt: float, params: ModelParams):
+        h = float(dt)
+        m, inertia = params.mass, params.yaw_inertia
+        k = params.friction / m
+        c, w = _STAGE_C, _STAGE_W
+        self.params, self.h = params, h
+        self._m, self._inertia, self._k = m, inertia, k
+        # ω̇ = β is constant over the step, so the stages' headings are explicit: θ_i = θ + α_i ω + γ_i β
+        self._alpha = np.array([0.0, 0.5 * h, 0.5 * h, h])
+        self._gamma = np.array([0.0, 0.0, 0.25 * h * h, 0.5 * h * h])
+        self._shifts = [c[i] * h for i in range(4)]  # c_i h
+        self._h6 = h / 6.0
+        self._h3 = 3.0 * h
+        self._coef = np.array([[1.0, c[i] * h, 0.0, c[i] * h * c[i - 1] * h / inertia if i >= 2 else 0.0]
+                               for i in range(4)])
+        self._damping = [(-k * c[i] * h) for i in range(4)]  # z_i += this z_{i−1}
+        r = [-k]
+        for i in (1, 2, 3):
+            r.append(-k * (1.0 + c[i] * h * r[-1]))
+        self._weights = np.array([[h / 6.0 * w[i] for i in range(4)],  # velocity rows: Σ w_i z_i
+                                  [h / 6.0 * w[i + 1] * c[i + 1] * h if i < 3 else 0.0 for i in range(4)]])  # positions
+        a_const = np.eye(6)
+        a_const[0, 2] = a_const[1, 3] = h / 6.0 * (w[0] + sum(w[i] * (1.0 + c[i] * h * r[i - 1]) for i in (1, 2, 3)))
+        a_const[2, 2] = a_const[3, 3] = 1.0 + h / 6.0 * sum(w[i] * r[i] for i in range(4))
+        a_const[4, 5] = h
+        self._a_const = a_const
+        self._b_theta = 0.5 * h * h / inertia  # ∂θ⁺/∂u_τ
+        self._b_omega = h / inertia  # ∂ω⁺/∂u_τ
+
+    def linearise(self, x, u, d=(0.0, 0.0)):
+        """(x⁺ (..., 6), A (..., 6, 6), B (..., 6, 2), e(θ) (..., 2)) for x (..., 6), u (..., 2), d [N];
+        e(θ) = (cos θ, sin θ) of the given states, which the CBF rows need too."""
+        params = self.params
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
+        d = np.asarray(d, dtype=float)
+        batch = x.shape[:-1] if x.shape[:-1] == u.shape[:-1] else np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        h, m = self.h, self._m
+        shifts = self._shifts
+        if x.shape[:-1] != batch:
+            x = np.broadcast_to(x, batch + (6,))
+        if u.shape[:-1] != batch:
+            u = np.broadcast_to(u, batch + (2,))
+        theta, omega = x[..., 4], x[..., 5]
+        force = u[..., 0] / m
+        beta = u[..., 1] / self._inertia
+        stage_col = (4,) + (1,) * len(batch)
+        thetas = theta + self._alpha.reshape(stage_col) * omega + self._gamma.reshape(stage_col) * beta
+        heading = np.empty((4,) + batch + (2,))  # e_i
+        heading[..., 0] = np.cos(thetas)
+        heading[..., 1] = np.sin(thetas)
+        normal = heading[..., ::-1] * _NORMAL_SIGN  # ∂e/∂θ at θ_i
+        # stages of (p, v): st[i] = (v_i, k^v_i), v_i = v + c_i h k^v_{i−1}
+        v0 = x[..., 2:4]
+        u_f = u[..., 0:1]
+        st = np.empty((4,) + batch + (4,))
+        st[0, ..., 0:2] = v0
+        st[0, ..., 2:4] = acceleration(v0, heading[0], u_f, params, d)
+        for i in (1, 2, 3):
+            st[i, ..., 0:2] = v0 + shifts[i] * st[i - 1, ..., 2:4]
+            st[i, ..., 2:4] = acceleration(st[i, ..., 0:2], heading[i], u_f, params, d)
+        x_next = np.empty(np.broadcast_shapes(batch, d.shape[:-1]) + (6,))
+        x_next[..., 0:4] = x[..., 0:4] + (_STAGE_W_ARRAY @ st.reshape(4, -1)).reshape(st.shape[1:]) * self._h6
+        x_next[..., 4] = theta + self._h6 * (6.0 * omega + self._h3 * beta)
+        x_next[..., 5] = omega + h * beta
+        # derivatives of the velocity stages with respect to (θ, ω, u_F, u_τ): z (4, ..., 2, 4)
+        g = force[..., None] * normal  # g_i
+        z = g[..., None] * self._coef.reshape((4,) + (1,) * (g.ndim - 1) + (4,))
+        z[..., 2] = heading / m
+        for i in (1, 2, 3):
+            z[i] += self._damping[i] * z[i - 1]
+        rows = (self._weights @ z.reshape(4, -1)).reshape((2,) + z.shape[1:])  # (2, ..., 2, 4)
+        a = np.empty(batch + (6, 6))
+        a[...] = self._a_const
+        a[..., 0:2, 4:6] = rows[1, ..., 0:2]
+        a[..., 2:4, 4:6] = rows[0, ..., 0:2]
+        b = np.zeros(batch + (6, 2))
+        b[..., 0:2, :] = rows[1, ..., 2:4]
+        b[..., 2:4, :] = rows[0, ..., 2:4]
+        b[..., 4, 1] = self._b_theta
+        b[..., 5, 1] = self._b_omega
+        return x_next, a, b, heading[0]
 
 
 def state_from_pose(x: float, y: float, theta: float, speed: float = 0.0) -> np.ndarray:

@@ -20,6 +20,12 @@ settings.register_profile("thorough", max_examples=1000, deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if under_ci() else "dev"))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _map_cache(tmp_path_factory):
+    """The suite's compiled MPC maps go to a folder of its own (runs it starts inherit it), not the user's cache."""
+    os.environ["TAXITEST_CACHE_DIR"] = str(tmp_path_factory.mktemp("taxitest-cache"))
+
+
 def pytest_report_header(config):
     root = shared_root()
     state = "present" if root.is_dir() else "ABSENT"

@@ -1,24 +1,26 @@
-"""Solve a DPP cvxpy problem by calling Clarabel directly with cvxpy's once-canonicalised data.
+"""Solve a DPP problem's QP by calling Clarabel directly on its compiled map (taxitest.control.conic_map).
 
-cvxpy compiles a DPP problem into an affine map from the parameter vector to the conic data
-(P, q, A, b). problem.solve re-applies that map through general-purpose code and inverts the
-whole reduction chain on every call, which costs several milliseconds for an MPC of a few
-hundred variables, more than Clarabel itself. Here the map is taken from cvxpy once
-(problem.get_problem_data) and applied per solve as one sparse matrix-vector product into a fixed
-sparsity pattern; Clarabel's solver object is created once and then only updated with new data.
-
-This uses cvxpy's ParamConicProg (reduced_A, q, param_id_to_col, var_id_to_col), which is not a
-documented public API; tests compare the result against problem.solve.
+problem.solve re-applies cvxpy's map through general-purpose code and inverts the whole reduction chain
+on every call, which costs several milliseconds for an MPC of a few hundred variables, more than
+Clarabel itself. Here the parameter vector θ is a numpy array that the caller writes in place through
+one view per Parameter; each solve evaluates only the data entries that depend on θ (the rest are
+constants, written once) and hands them to Clarabel's solver object as a partial update, in the same
+floats cvxpy's map gives (its CSR sums, from 0, in order). Clarabel is created once, on the first
+solve, with presolve off so that its data can be updated; an update reapplies the equilibration of
+that first data. The first update is whole (see solve()), so the data Clarabel solves are, bit for bit,
+those of updating every entry every time.
 """
 
 from __future__ import annotations
 
-import clarabel
-import cvxpy as cp
-import numpy as np
-import scipy.sparse as sp
-from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
+from dataclasses import dataclass
 
+import clarabel
+import numpy as np
+
+from taxitest.control.conic_map import ConicMap
+
+ACCEPTED = ("optimal", "optimal_inaccurate")
 # Clarabel status -> the cvxpy status names the controllers report
 _STATUS = {
     "Solved": "optimal",
@@ -32,103 +34,134 @@ _STATUS = {
     "NumericalError": "numerical_error",
     "InsufficientProgress": "insufficient_progress",
 }
+_CONES = {"zero": clarabel.ZeroConeT, "nonneg": clarabel.NonnegativeConeT, "soc": clarabel.SecondOrderConeT}
 
 
-class DirectClarabel:
-    """Map the current values of a DPP problem's Parameters to Clarabel data and solve.
+@dataclass(frozen=True)
+class _Csc:
+    """What Clarabel reads of a CSC matrix (scipy's attribute names), without scipy."""
 
-    values(variable) after solve() gives a Variable's value (in cvxpy's flattening, order 'F').
-    settings: Clarabel settings by name (presolve is disabled so the data can be updated in place).
+    data: list
+    indices: list
+    indptr: list
+    shape: tuple[int, int]
+    has_canonical_format: bool = True
+
+
+def clarabel_settings(options: dict | None) -> "clarabel.DefaultSettings":
+    """Clarabel settings by name (verbose and presolve off: the data are updated in place)."""
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.presolve_enable = False
+    for key, value in (options or {}).items():
+        if not hasattr(settings, key):
+            raise ValueError(f"unknown Clarabel setting {key!r}")
+        setattr(settings, key, value)
+    return settings
+
+
+class ClarabelQP:
+    """The QP of a ConicMap for the parameter vector θ, solved by Clarabel.
+
+    view(name) is the writable array of a Parameter's values (its shape; a view into θ). After solve(),
+    value(name) gives a Variable's value (flat, in cvxpy's order) from the solution.
     """
 
-    def __init__(self, problem: cp.Problem, settings: dict | None = None):
-        if not problem.is_dpp():
-            raise ValueError("DirectClarabel needs a DPP problem")
-        data, _, _ = problem.get_problem_data(cp.CLARABEL)
-        prog = data[cp.settings.PARAM_PROB]
-        self._prog = prog
-        self._params = [
-            (prog.id_to_param[pid], col, prog.param_id_to_size[pid])
-            for pid, col in prog.param_id_to_col.items()
-            if pid in prog.id_to_param
-        ]
-        self._constant_col = prog.total_param_size
-        prog.reduced_A.cache(keep_zeros=True)
-        self._a_map = sp.csr_matrix(prog.reduced_A.reduced_mat)
-        indices, indptr, shape = prog.reduced_A.problem_data_index
-        self._n = shape[1] - 1
-        self._m = shape[0]
-        self._a_nnz = int(indptr[-2])  # the last column holds the offset b
-        self._a_indices = np.asarray(indices[: self._a_nnz], dtype=np.int64)
-        self._a_indptr = np.asarray(indptr[:-1], dtype=np.int64)
-        self._b_rows = np.asarray(indices[self._a_nnz :], dtype=np.int64)
-        self._q_map = sp.csr_matrix(prog.q)
-        P, _, _, _, _ = prog.apply_parameters(quad_obj=True)
-        self._P = sp.triu(sp.csc_matrix(P)).tocsc()  # no Parameter enters P here
-        if prog.reduced_P.reduced_mat is not None and prog.reduced_P.reduced_mat.shape[1] > 1:
-            if sp.csc_matrix(prog.reduced_P.reduced_mat)[:, :-1].nnz:
-                raise ValueError("DirectClarabel supports Parameters in the constraints and the linear cost only")
-        self._cones = dims_to_solver_cones(data["dims"])
-        self._settings = clarabel.DefaultSettings()
-        self._settings.verbose = False
-        self._settings.presolve_enable = False
-        for key, value in (settings or {}).items():
-            if not hasattr(self._settings, key):
-                raise ValueError(f"unknown Clarabel setting {key!r}")
-            setattr(self._settings, key, value)
+    def __init__(self, conic: ConicMap, settings: dict | None = None):
+        self.conic = conic
+        self.theta = np.zeros(conic.param_size + 1)
+        self.theta[-1] = 1.0  # the map's constant column
+        self._views = {name: self.theta[col: col + int(np.prod(shape, dtype=np.int64))].reshape(shape, order="F")
+                       for name, (col, shape) in conic.params.items()}
+        entries = conic.a_nnz + conic.m + conic.n
+        counts = np.diff(conic.map_ptr)
+        self._term_entry = np.repeat(np.arange(entries), counts)
+        on_param = conic.map_col != conic.param_size
+        varying = np.zeros(entries, dtype=bool)
+        varying[self._term_entry[on_param]] = True
+        self._varying = np.flatnonzero(varying)
+        terms = np.isin(self._term_entry, self._varying)
+        self._v_col = conic.map_col[terms]
+        self._v_coef = conic.map_coef[terms]
+        # one term per varying entry (the MPC's map): its value is coef θ[col] (+ 0, as a sum from 0 makes it)
+        self._single = bool(np.all(counts[self._varying] == 1))
+        self._v_entry = np.searchsorted(self._varying, self._term_entry[terms])
+        a_nnz, m = conic.a_nnz, conic.m
+        self._cut = (int(np.searchsorted(self._varying, a_nnz)), int(np.searchsorted(self._varying, a_nnz + m)))
+        i, j = self._cut
+        self._a_index = self._varying[:i].tolist()
+        self._b_index = (self._varying[i:j] - a_nnz).tolist()
+        self._q_index = (self._varying[j:] - a_nnz - m).tolist()
+        self._settings = clarabel_settings(settings)
+        self._cones = [_CONES[kind](dim) for kind, dim in conic.cones]
         self._solver = None
-        self._x = None
+        self._updated = False  # a whole update has been made since set-up
+        self._x: np.ndarray | None = None
         self.iterations = 0
-        self.solve_time = 0.0
 
-    def _param_vector(self, values) -> np.ndarray:
-        vec = np.zeros(self._constant_col + 1)
-        vec[self._constant_col] = 1.0
-        for param, col, size in self._params:
-            value = param.value if values is None else values[param.id]
-            if not isinstance(value, np.ndarray) or value.dtype != np.float64:
-                value = np.asarray(value, dtype=float)
-            vec[col : col + size] = value.ravel(order="F")
-        return vec
+    def view(self, name: str) -> np.ndarray:
+        return self._views[name]
 
-    def data(self, values: dict | None = None):
-        """(P, q, A, b) in Clarabel's form A x + s = b, s ∈ cones, for the Parameters' values, or for
-        values: {parameter id: array} (which skips cvxpy's per-assignment validation)."""
-        vec = self._param_vector(values)
-        flat = self._a_map @ vec
-        a = sp.csc_matrix((-flat[: self._a_nnz], self._a_indices, self._a_indptr), shape=(self._m, self._n))
-        if not a.has_canonical_format:  # solve() updates A by its nonzero values in this order
-            raise ValueError("DirectClarabel needs the conic A in canonical CSC form (sorted, no duplicates)")
-        b = np.zeros(self._m)
-        b[self._b_rows] = flat[self._a_nnz :]
-        q = np.asarray(self._q_map @ vec).reshape(-1)[: self._n]
-        return self._P, q, a, b
+    def data(self):
+        """(P, q, A, b) for the current θ as (P_csc, q, A_csc, b) with numpy arrays; CSC as (data, indices, indptr)."""
+        c = self.conic
+        flat = np.bincount(self._term_entry, weights=c.map_coef * self.theta[c.map_col],
+                           minlength=c.a_nnz + c.m + c.n)
+        a = -flat[: c.a_nnz]
+        b = flat[c.a_nnz: c.a_nnz + c.m]
+        q = flat[c.a_nnz + c.m:]
+        return (c.p_data, c.p_indices, c.p_indptr), q, (a, c.a_indices, c.a_indptr), b
 
-    def solve(self, values: dict | None = None) -> str:
-        """Solve for the Parameters' values (or values, see data()); returns a cvxpy-style status."""
-        if self._solver is None:
-            P, q, a, b = self.data(values)
-            self._solver = clarabel.DefaultSolver(P, q, a, b, self._cones, self._settings)
+    def _varying_values(self) -> np.ndarray:
+        if self._single:
+            values = self._v_coef * self.theta[self._v_col]
+            values += 0.0  # a CSR sum starts from +0: a product −0 becomes +0, as in cvxpy's map
         else:
-            # A's pattern is fixed and canonical (checked in data()), so only its nonzero values are
-            # passed, and as lists: Clarabel reads a numpy array element by element (~5x slower than
-            # a list), and building a scipy matrix per solve costs more than the map itself.
-            vec = self._param_vector(values)
-            flat = self._a_map @ vec
-            b = np.zeros(self._m)
-            b[self._b_rows] = flat[self._a_nnz :]
-            q = (self._q_map @ vec)[: self._n]
-            self._solver.update(q=q.tolist(), A=(-flat[: self._a_nnz]).tolist(), b=b.tolist())
+            values = np.bincount(self._v_entry, weights=self._v_coef * self.theta[self._v_col],
+                                 minlength=len(self._varying))
+        i = self._cut[0]
+        np.negative(values[:i], out=values[:i])
+        return values
+
+    def solve(self) -> str:
+        """Solve for the current θ; returns a cvxpy-style status."""
+        if self._solver is None:
+            c = self.conic
+            (pd, pi, pp), q, (ad, ai, ap), b = self.data()
+            P = _Csc(pd.tolist(), pi.tolist(), pp.tolist(), (c.n, c.n))
+            A = _Csc(ad.tolist(), ai.tolist(), ap.tolist(), (c.m, c.n))
+            self._solver = clarabel.DefaultSolver(P, q.tolist(), A, b.tolist(), self._cones, self._settings)
+        elif not self._updated:
+            # the first update is whole: Clarabel's set-up equilibrates its data in rounds, an update writes
+            # value × (total scaling); after one whole update every constant entry is in that form, so the
+            # partial updates that follow leave exactly the data a whole update would give
+            _, q, (a, _, _), b = self.data()
+            self._solver.update(q=q.tolist(), A=a.tolist(), b=b.tolist())
+            self._updated = True
+        else:
+            # lists, not arrays: Clarabel reads a numpy array element by element (~5x slower than a list)
+            values = self._varying_values()
+            i, j = self._cut
+            self._solver.update(A=(self._a_index, values[:i].tolist()), b=(self._b_index, values[i:j].tolist()),
+                                q=(self._q_index, values[j:].tolist()))
         solution = self._solver.solve()
         self.iterations = solution.iterations
-        self.solve_time = solution.solve_time
         status = _STATUS.get(str(solution.status), "solver_error")
-        self._x = np.asarray(solution.x) if status in ("optimal", "optimal_inaccurate") else None
+        self._x = np.array(solution.x, dtype=float) if status in ACCEPTED else None
         return status
 
-    def value(self, variable: cp.Variable) -> np.ndarray:
-        """The variable's value from the last successful solve, shaped like the variable."""
+    def resolve(self) -> None:
+        """Solve the same data once more, nothing updated or kept (a benchmark's floor: Clarabel alone)."""
+        self._solver.solve()
+
+    def value(self, name: str) -> np.ndarray:
+        """The variable's value from the last successful solve (flat, cvxpy's order)."""
         if self._x is None:
             raise RuntimeError("no solution available")
-        col = self._prog.var_id_to_col[variable.id]
-        return self._x[col : col + variable.size].reshape(variable.shape, order="F")
+        col, size = self.conic.variables[name]
+        return self._x[col: col + size]
+
+    @property
+    def solution(self) -> np.ndarray | None:
+        """The whole primal solution of the last successful solve, None after a failure."""
+        return self._x

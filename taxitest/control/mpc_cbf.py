@@ -20,10 +20,13 @@ lies that fraction of the way to the new plan. The applied plan is always the la
 round whose QP fails ends the iteration and the step keeps the last solved plan (status
 "<status>:sqp_<why>").
 
-The problem is built once; every quantity that changes per step is a cvxpy Parameter and the
-formulation is DPP (Parameter @ Variable, multiply(Parameter, Variable)), so problem.solve reuses
-the compiled problem and only maps new parameter values into Clarabel's data. Obstacle rows are
-allocated for a fixed number of obstacles; unused rows are disabled by zero parameters.
+The problem is written once in cvxpy (taxitest.control.mpc_problem); every quantity that changes per
+step is a cvxpy Parameter and the formulation is DPP (Parameter @ Variable, multiply(Parameter,
+Variable)), so it compiles to one affine map from the parameter vector to Clarabel's data
+(taxitest.control.conic_map). That map is kept on disk, keyed by everything that shapes it, so a run
+whose problem was compiled before needs no cvxpy at all; each step writes the parameter vector in place
+and Clarabel gets the changed data (taxitest.control.clarabel_direct). Obstacle rows are allocated for a
+fixed number of obstacles; unused rows are disabled by zero parameters.
 
 With discrete_cbf=True each row is the discrete-time CBF h(x_{k+1}) ≥ (1 − γ) h(x_k) linearised
 about the same trajectory instead of the continuous HOCBF condition.
@@ -45,13 +48,14 @@ once that plan is used up; ControlInfo.feasible is False either way.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Sequence
 
-import cvxpy as cp
 import numpy as np
 
+from taxitest.barriers import BarrierStack
+from taxitest.control import conic_map, mpc_problem
 from taxitest.control.barrier_set import make_barriers
-from taxitest.control.clarabel_direct import DirectClarabel
 from taxitest.control.mpc_parts import (
     DEFAULT_Q,
     DEFAULT_R,
@@ -63,7 +67,7 @@ from taxitest.control.mpc_parts import (
     row_scale,
     unwrap_heading,
 )
-from taxitest.dynamics import ModelParams, rk4_step_jacobians
+from taxitest.dynamics import ModelParams, Rk4Jacobians, rk4_step_jacobians
 from taxitest.interfaces import ControlInfo, Reference
 from taxitest.obstacles import Obstacle
 
@@ -73,6 +77,8 @@ _ACCEPTED = ("optimal", "optimal_inaccurate")
 DEFAULT_SOLVER_OPTIONS = {"iterative_refinement_enable": False}
 DEFAULT_SQP_TOLERANCE = 1e-3  # [SI units of each planned state and input]: the plan moved by at most this
 SQP_CONTRACTION = 0.9  # a round that moves the plan by more than this times the last one halves the step
+# the files whose text shapes the compiled map (part of the map cache's key)
+MAP_SOURCES = (Path(mpc_problem.__file__), Path(conic_map.__file__))
 
 
 class MpcCbf:
@@ -89,9 +95,10 @@ class MpcCbf:
     active_tol: a CBF row whose value is at most this [m²/s² continuous, m² discrete] counts as active;
     solver_options: Clarabel settings (default DEFAULT_SOLVER_OPTIONS); backend: "direct" maps the
     Parameters into Clarabel's data with cvxpy's compiled map and calls Clarabel itself
-    (taxitest.control.clarabel_direct, fast), "cvxpy" calls problem.solve (the same problem, slower per
-    step); input_reference: penalise u − u_ref (u_ref: the force that holds the reference against
-    friction) instead of the paper's u, which removes the paper cost's steady along-track lag;
+    (taxitest.control.clarabel_direct, fast; the map from the cache when it is there, map_cache_dir:
+    another folder for it), "cvxpy" calls problem.solve (the same problem, slower per step);
+    input_reference: penalise u − u_ref (u_ref: the force that holds the reference against friction)
+    instead of the paper's u, which removes the paper cost's steady along-track lag;
     observer_gain: L of the disturbance observer (0 = off, the paper's controller that never learns the wind);
     obstacle_slack_weight: the slack weight of the obstacle rows (None: slack_weight, as every row); above
     slack_weight it makes the corridor give way first when both conditions cannot hold (traffic: separation
@@ -125,6 +132,7 @@ class MpcCbf:
         input_reference: bool = False,
         observer_gain: float = 0.0,
         obstacle_slack_weight: float | None = None,
+        map_cache_dir: Path | None = None,
     ):
         q, r = check_weights(Q, R)
         if int(horizon) < 1 or not dt > 0:
@@ -150,6 +158,7 @@ class MpcCbf:
         self.barriers = make_barriers(
             reference, self.obstacles, w=w, alpha_ref=alpha_ref, alpha_obs=alpha_obs, reference_cbf=reference_cbf
         )
+        self._stack = BarrierStack(self.barriers)
         self._n_rows = len(self.barriers) + (n_obs - len(self.obstacles))
         self._reference_row = 0 if reference_cbf else None  # make_barriers puts the corridor first
         if backend not in ("direct", "cvxpy"):
@@ -163,7 +172,9 @@ class MpcCbf:
         if obstacle_slack_weight is not None and not obstacle_slack_weight >= 0.0:
             raise ValueError(f"obstacle_slack_weight must be ≥ 0, got {obstacle_slack_weight}")
         self._obstacle_slack_weight = None if obstacle_slack_weight is None else float(obstacle_slack_weight)
-        self._build(q, r, float(slack_weight))
+        self._jacobians = Rk4Jacobians(self.dt, model)
+        self._offsets = self.dt * np.arange(self.horizon + 1)  # t_k − t [s]
+        self._build(q, r, float(slack_weight), map_cache_dir)
 
     @property
     def disturbance(self) -> np.ndarray:
@@ -171,96 +182,96 @@ class MpcCbf:
         return self._observer.estimate
 
     # ----------------------------------------------------------------- problem, built once
-    def _build(self, q: np.ndarray, r: np.ndarray, slack_weight: float) -> None:
-        """Variables x_0 (pinned to the measurement), z = [x_1..x_N] flat, u flat, slacks.
-
-        The cost is quad_form of the flat variables (so cvxpy adds no auxiliary variables) minus a
-        Parameter-weighted linear term: Σ (x − x_ref)ᵀQ(x − x_ref) up to a constant. The RK4 Jacobians
-        are split into entries that never change (constants) and entries that depend on the
-        linearisation point (Parameters, one column per entry over the horizon).
-        """
+    def _build(self, q: np.ndarray, r: np.ndarray, slack_weight: float, map_cache_dir) -> None:
+        """The problem's shape (taxitest.control.mpc_problem), its compiled map (from the cache or cvxpy) and
+        the arrays each step writes: views into the map's parameter vector, or the cvxpy Parameters' values."""
         n, m = self.horizon, self.model
         scale = max(q.max(), r.max())  # normalise the cost; the minimiser is unchanged
-        self._varying_a, self._varying_b, a_const, b_const = _jacobian_structure(self.dt, m)
+        varying_a, varying_b, a_const, b_const = _jacobian_structure(self.dt, m)
         # (rows, cols) of the varying entries, to gather them from the horizon's Jacobians in one index
-        self._varying_a_index = tuple(np.array(self._varying_a, dtype=int).reshape(-1, 2).T)
-        self._varying_b_index = tuple(np.array(self._varying_b, dtype=int).reshape(-1, 2).T)
-        self._x0 = cp.Parameter(6)
-        x0 = cp.Variable(6)
-        self._z = z = cp.Variable(6 * n)
-        self._u = u = cp.Variable(2 * n)
-        X = cp.reshape(z, (n, 6), order="C")  # x_1..x_N
-        U = cp.reshape(u, (n, 2), order="C")
-        prev = cp.vstack([cp.reshape(x0, (1, 6), order="C"), X[:-1]]) if n > 1 else cp.reshape(x0, (1, 6), order="C")
-        self._pa = cp.Parameter((n, len(self._varying_a)))
-        self._pb = cp.Parameter((n, len(self._varying_b)))
-        self._c = cp.Parameter((n, 6))
-        self._qxref = cp.Parameter(6 * n)
-        cons = [x0 == self._x0]
-        for i in range(6):
-            rhs = prev @ a_const[i] + U @ b_const[i] + self._c[:, i]
-            for col, (ii, j) in enumerate(self._varying_a):
-                if ii == i:
-                    rhs = rhs + cp.multiply(self._pa[:, col], prev[:, j])
-            for col, (ii, j) in enumerate(self._varying_b):
-                if ii == i:
-                    rhs = rhs + cp.multiply(self._pb[:, col], U[:, j])
-            cons.append(X[:, i] == rhs)
-        cons += [U[:, 0] >= m.force_min, U[:, 0] <= m.force_max, U[:, 1] >= m.torque_min, U[:, 1] <= m.torque_max]
-        cons += [X[:, 5] <= m.max_yaw_rate, X[:, 5] >= -m.max_yaw_rate, cp.norm(X[:, 2:4], 2, axis=1) <= m.max_speed]
-        cost = cp.quad_form(z, np.diag(np.tile(q / scale, n))) - 2.0 * (self._qxref @ z)
-        self._rus = cp.Parameter(2 * n)  # R u_ref (zero unless input_reference)
-        cost += cp.quad_form(u, np.diag(np.tile(r / scale, n))) - 2.0 * (self._rus @ u)
+        self._varying_a_index = tuple(np.array(varying_a, dtype=int).reshape(-1, 2).T)
+        self._varying_b_index = tuple(np.array(varying_b, dtype=int).reshape(-1, 2).T)
         self._q_scaled = q / scale
         self._r_scaled = r / scale
-        rows = self._n_rows
-        if rows:
-            self._s = cp.Variable(rows * n)  # no nonneg attribute: it would hide the variable from DirectClarabel
-            cons.append(self._s >= 0)
-            if self._obstacle_slack_weight is None:
-                cost += (slack_weight / scale) * cp.sum(self._s)
-            else:  # obstacle rows weigh more: when both cannot hold, the corridor gives way, not the separation
-                weights = np.full(rows, self._obstacle_slack_weight)
-                if self._reference_row is not None:
-                    weights[self._reference_row] = slack_weight
-                cost += cp.sum(cp.multiply(np.repeat(weights / scale, n), self._s))
-            self._g0 = cp.Parameter((rows * n, 6))  # on x_k
-            self._b = cp.Parameter(rows * n)
-            self._row_expr = cp.sum(cp.multiply(self._g0, cp.vstack([prev] * rows)), axis=1) + self._b
-            if self.discrete_cbf:
-                self._g1 = cp.Parameter((rows * n, 6))  # on x_{k+1}
-                self._row_expr += cp.sum(cp.multiply(self._g1, cp.vstack([X] * rows)), axis=1)
-            else:
-                self._f = cp.Parameter(rows * n)  # on u_F,k
-                self._row_expr += cp.multiply(self._f, cp.hstack([U[:, 0]] * rows))
-            cons.append(self._row_expr + self._s >= 0)
-        self.problem = cp.Problem(cp.Minimize(cost), cons)
-        if not self.problem.is_dpp():
-            raise RuntimeError("MPC-CBF problem is not DPP: it would be recompiled at every step")
-        self._variables = [z, u] + ([self._s] if rows else [])
-        self._values: dict[int, np.ndarray] = {}
-        self._solution: dict = {}
-        self._scale = np.ones((rows, n))
+        row_slack = None
+        if self._obstacle_slack_weight is not None and self._n_rows:
+            weights = np.full(self._n_rows, self._obstacle_slack_weight)
+            if self._reference_row is not None:
+                weights[self._reference_row] = slack_weight
+            row_slack = tuple((weights / scale).tolist())
+        self.shape = mpc_problem.ProblemShape(
+            horizon=n, force_min=float(m.force_min), force_max=float(m.force_max), torque_min=float(m.torque_min),
+            torque_max=float(m.torque_max), max_yaw_rate=float(m.max_yaw_rate), max_speed=float(m.max_speed),
+            q=tuple(self._q_scaled.tolist()), r=tuple(self._r_scaled.tolist()), slack=float(slack_weight / scale),
+            row_slack=row_slack,
+            varying_a=tuple(tuple(int(v) for v in ij) for ij in varying_a),
+            varying_b=tuple(tuple(int(v) for v in ij) for ij in varying_b),
+            a_const=tuple(tuple(row) for row in a_const.tolist()),
+            b_const=tuple(tuple(row) for row in b_const.tolist()),
+            rows=self._n_rows, discrete_cbf=self.discrete_cbf,
+        )
+        self._problem = None  # the cvxpy problem, made when needed (backend "cvxpy", a cache miss, .problem)
         self.solver_iterations = 0  # Clarabel's iterations in the last QP
+        self._solution: dict = {}
+        self._scale = np.ones((self._n_rows, n))
+        self._g0s = np.zeros((self._n_rows, n, 6))  # the CBF rows as the QP has them (scaled), contiguous
+        self._g1s = np.zeros((self._n_rows, n, 6))
+        self._fs = np.zeros((self._n_rows, n))
+        self._bs = np.zeros((self._n_rows, n))
         if self.backend == "direct":
-            for param in self.problem.parameters():  # any value: only the map's structure is compiled
-                param.value = np.zeros(param.shape)
-            self._direct = DirectClarabel(self.problem, self.solver_options)
+            conic, self.map_source = conic_map.load_or_build(
+                self.shape.key_material(), MAP_SOURCES, self._compile, map_cache_dir)
+            from taxitest.control.clarabel_direct import ClarabelQP
+
+            self._qp = ClarabelQP(conic, self.solver_options)
+            self._p = {name: self._qp.view(name) for name in conic.params}
+            names = ("z", "u", "s") if self._n_rows else ("z", "u")
+            self._checked = np.concatenate([np.arange(c, c + k) for c, k in (conic.variables[v] for v in names)])
+        else:
+            problem, params, _ = self._cvxpy_problem()
+            self.map_source = "cvxpy"
+            self._p = {name: np.zeros(param.shape) for name, param in params.items()}
+        self._x0_p = self._p["x0"]
+        self._qxref_p = self._p["qxref"].reshape(n, 6)
+        self._rus_p = self._p["rus"].reshape(n, 2)
+        if self._n_rows:  # the rows' parameters as (rows, N, ·) views
+            self._g0_p = self._p["g0"].T.reshape(6, self._n_rows, n).transpose(1, 2, 0)
+            self._b_p = self._p["b"].reshape(self._n_rows, n)
+            if self.discrete_cbf:
+                self._g1_p = self._p["g1"].T.reshape(6, self._n_rows, n).transpose(1, 2, 0)
+            else:
+                self._f_p = self._p["f"].reshape(self._n_rows, n)
+
+    def _cvxpy_problem(self):
+        if self._problem is None:
+            self._problem = mpc_problem.build_problem(self.shape)
+        return self._problem
+
+    def _compile(self) -> conic_map.ConicMap:
+        problem, params, variables = self._cvxpy_problem()
+        return conic_map.ConicMap.from_problem(problem, params, variables)
+
+    @property
+    def problem(self):
+        """The cvxpy Problem this controller solves (built on first use; the definition of the QP)."""
+        return self._cvxpy_problem()[0]
 
     # ----------------------------------------------------------------- one control step
     def make_step(self, t: float, x) -> tuple[np.ndarray, ControlInfo]:
         start = time.perf_counter()
-        times = t + self.dt * np.arange(self.horizon + 1)
+        n = self.horizon
+        times = t + self._offsets
         ref = self.reference.sample(times)
         x = unwrap_heading(x, ref.theta[0])
         d = self._observer.update(x)
         x_ref, u_ref = reference_targets(ref, self.model, self.input_reference)
-        self._set(self._qxref, (x_ref * self._q_scaled[None, :]).reshape(-1))
-        self._set(self._rus, (u_ref * self._r_scaled[None, :]).reshape(-1))
-        self._set(self._x0, x)
+        np.multiply(x_ref, self._q_scaled[None, :], out=self._qxref_p)
+        if self.input_reference:  # else u_ref = 0 and R u_ref stays 0
+            np.multiply(u_ref, self._r_scaled[None, :], out=self._rus_p)
+        self._x0_p[...] = x
         guess = self._plan.warm_start(x, d)
         if guess is None:
-            x_bar, u_bar = rollout_guess(x, ref, self.horizon, self.dt, self.model, d)
+            x_bar, u_bar = rollout_guess(x, ref, n, self.dt, self.model, d)
             rounds = max(self.first_iterations, self.sqp_iterations)
         else:
             x_bar, u_bar = guess
@@ -275,10 +286,14 @@ class MpcCbf:
             made += 1
             if status not in _ACCEPTED:
                 break
-            x_new = np.vstack([x[None, :], self._solution[self._z].reshape(self.horizon, 6)])
-            u_new = self._solution[self._u].reshape(self.horizon, 2).copy()
+            x_new = np.empty((n + 1, 6))
+            x_new[0] = x
+            x_new[1:] = self._solution["z"].reshape(n, 6)
+            u_new = self._solution["u"].reshape(n, 2).copy()
+            accepted = (x_new, u_new, self._accepted_info(status, x_new, u_new))
+            if made == rounds:  # no round follows: the change would not be used
+                break
             change = max(float(np.max(np.abs(x_new - x_bar))), float(np.max(np.abs(u_new - u_bar))))
-            accepted = (x_new, u_new, self._accepted_info(status))
             if change <= self.sqp_tolerance:
                 break
             if change > SQP_CONTRACTION * last_change:  # not contracting (full steps can cycle): damp
@@ -309,93 +324,118 @@ class MpcCbf:
         ψ̇1 + α1 ψ1 [m²/s²]; discrete: the linearised h(x_{k+1}) − (1 − γ) h(x_k) [m²]). None after a failure."""
         return None if self._rows is None else self._rows.copy()
 
-    def _accepted_info(self, status: str) -> ControlInfo:
-        """ControlInfo of a solved round; keeps its unscaled rows for cbf_rows."""
+    def _accepted_info(self, status: str, x_plan: np.ndarray, u_plan: np.ndarray) -> ControlInfo:
+        """ControlInfo of a solved round (plan x (N+1, 6), u (N, 2)); keeps its unscaled rows for cbf_rows."""
         if not self._n_rows:
             self._rows = np.zeros((0, self.horizon))
             return ControlInfo(status=status, feasible=True, slack=0.0)
-        rows = self._row_values()
-        slack = self._solution[self._s].reshape(self._n_rows, self.horizon)
+        rows = self._row_values(x_plan, u_plan)
+        slack = self._solution["s"].reshape(self._n_rows, self.horizon)
         self._rows = (rows / self._scale)[: len(self.barriers)]
-        values = rows + slack
-        active = tuple(b.name for j, b in enumerate(self.barriers) if values[j].min() <= self.active_tol)
+        lowest = (rows + slack).min(axis=1)
+        active = tuple(b.name for j, b in enumerate(self.barriers) if lowest[j] <= self.active_tol)
         worst = float(slack.max())
         return ControlInfo(status=status, feasible=worst <= 1e-6, slack=worst, active=active)
 
     def _linearise(self, x_bar: np.ndarray, u_bar: np.ndarray, times: np.ndarray, ref, d: np.ndarray) -> None:
-        """Set the dynamics and CBF Parameters about (x_bar, u_bar); ref: the reference sampled at times."""
-        n = self.horizon
-        f_bar, a, b = rk4_step_jacobians(x_bar[:n], u_bar, self.dt, self.model, d)
-        self._set(self._pa, a[:, self._varying_a_index[0], self._varying_a_index[1]])
-        self._set(self._pb, b[:, self._varying_b_index[0], self._varying_b_index[1]])
-        self._set(self._c, f_bar - (a @ x_bar[:n, :, None])[:, :, 0] - (b @ u_bar[:, :, None])[:, :, 0])
+        """Write the dynamics and CBF parameters about (x_bar, u_bar) in place; ref: the reference sampled at
+        times. One pass over the horizon: the RK4 Jacobians, then every barrier's rows at once."""
+        n, p = self.horizon, self._p
+        x_h = x_bar[:n]
+        f_bar, a, b, heading = self._jacobians.linearise(x_h, u_bar, d)
+        p["pa"][...] = a[:, self._varying_a_index[0], self._varying_a_index[1]]
+        p["pb"][...] = b[:, self._varying_b_index[0], self._varying_b_index[1]]
+        np.subtract(f_bar - (a @ x_h[:, :, None])[:, :, 0], (b @ u_bar[:, :, None])[:, :, 0], out=p["c"])
         if not self._n_rows:
             return
-        g0 = np.zeros((self._n_rows, n, 6))
-        g1 = np.zeros((self._n_rows, n, 6))
-        f = np.zeros((self._n_rows, n))
-        bb = np.zeros((self._n_rows, n))  # unused obstacle rows stay 0 + s ≥ 0
+        stack, count = self._stack, len(self._stack)
         decay = 1.0 - self.gamma
-        for j, barrier in enumerate(self.barriers):
-            if self.discrete_cbf:
-                h, grad = barrier.h_gradient(x_bar, times)
-                lin = h - np.sum(grad * x_bar, axis=1)  # h(x) ≈ lin + grad·x
-                g1[j], g0[j] = grad[1:], -decay * grad[:n]
-                bb[j] = lin[1:] - decay * lin[:n]
-            else:
-                center = (ref.p[:n], ref.velocity[:n], ref.acceleration[:n]) if j == self._reference_row else None
-                value, grad, grad_u = barrier.condition_gradients(x_bar[:n], u_bar, times[:n], self.model, d, center)
-                g0[j], f[j] = grad, grad_u[:, 0]
-                bb[j] = value - np.sum(grad * x_bar[:n], axis=1) - grad_u[:, 0] * u_bar[:, 0]
-        value = np.sum(g0 * x_bar[None, :n], axis=2) + bb + f * u_bar[None, :, 0]
         if self.discrete_cbf:
+            known = {} if self._reference_row is None else {0: (ref.p, ref.velocity, ref.acceleration)}
+            h, grad = stack.h_gradient(x_bar, stack.centers(times, known)) if count else (None, None)
+            g0, g1, f, bb = self._g0s, self._g1s, None, self._bs
+            if count:
+                lin = h - np.sum(grad * x_bar[None], axis=2)  # h(x) ≈ lin + grad·x
+                g1_raw, g0_raw = grad[:, 1:], -decay * grad[:, :n]
+                b_raw = lin[:, 1:] - decay * lin[:, :n]
+        else:
+            known = {} if self._reference_row is None else {0: (ref.p[:n], ref.velocity[:n], ref.acceleration[:n])}
+            if count:
+                value, grad, grad_u = stack.condition_gradients(
+                    x_h, u_bar, stack.centers(times[:n], known), self.model, d, heading)
+                g0_raw, f_raw = grad, grad_u[..., 0]
+                b_raw = value - np.sum(grad * x_h[None], axis=2) - f_raw * u_bar[None, :, 0]
+        rows = self._n_rows
+        if count == rows:  # every row is a barrier's
+            g0 = g0_raw
+            g1 = g1_raw if self.discrete_cbf else None
+            f = None if self.discrete_cbf else f_raw
+            bb = b_raw
+        else:  # unused obstacle rows stay 0 + s ≥ 0
+            g0 = np.zeros((rows, n, 6))
+            bb = np.zeros((rows, n))
+            g1 = np.zeros((rows, n, 6)) if self.discrete_cbf else None
+            f = None if self.discrete_cbf else np.zeros((rows, n))
+            if count:
+                g0[:count], bb[:count] = g0_raw, b_raw
+                if self.discrete_cbf:
+                    g1[:count] = g1_raw
+                else:
+                    f[:count] = f_raw
+        if self.discrete_cbf:
+            value = np.sum(g0 * x_bar[None, :n], axis=2) + bb + self._fs * u_bar[None, :, 0]
             value += np.sum(g1 * x_bar[None, 1:], axis=2)
+        else:
+            value = np.sum(g0 * x_h[None], axis=2) + bb + f * u_bar[None, :, 0]
         self._scale = row_scale(value)
         scale = self._scale[:, :, None]
-        g0, g1, f, bb = g0 * scale, g1 * scale, f * self._scale, bb * self._scale
-        self._set(self._g0, g0.reshape(-1, 6))
-        self._set(self._b, bb.reshape(-1))
+        self._g0s = g0 * scale
+        self._bs = bb * self._scale
+        self._g0_p[...] = self._g0s
+        self._b_p[...] = self._bs
         if self.discrete_cbf:
-            self._set(self._g1, g1.reshape(-1, 6))
+            self._g1s = g1 * scale
+            self._g1_p[...] = self._g1s
         else:
-            self._set(self._f, f.reshape(-1))
-
-    def _set(self, param: cp.Parameter, value: np.ndarray) -> None:
-        self._values[param.id] = value
+            self._fs = f * self._scale
+            self._f_p[...] = self._fs
 
     def _solve(self) -> str:
         """Solve for the current parameter values; afterwards self._solution holds z, u and s."""
         if self.backend == "direct":
-            status = self._direct.solve(self._values)
-            self.solver_iterations = self._direct.iterations
+            status = self._qp.solve()
+            self.solver_iterations = self._qp.iterations
             if status in _ACCEPTED:
-                self._solution = {v: self._direct.value(v) for v in self._variables}
-        else:
-            for param in self.problem.parameters():
-                param.value = self._values[param.id]
-            try:
-                self.problem.solve(solver=cp.CLARABEL, **self.solver_options)
-            except cp.error.SolverError:
-                return "solver_error"
-            status = str(self.problem.status)
-            self.solver_iterations = self.problem.solver_stats.num_iters
-            if status in _ACCEPTED:
-                self._solution = {v: v.value for v in self._variables}
-        if status in _ACCEPTED and not all(np.all(np.isfinite(v)) for v in self._solution.values()):
+                solution = self._qp.solution
+                if not np.all(np.isfinite(solution[self._checked])):
+                    return "solver_error"
+                self._solution = {v: self._qp.value(v) for v in ("z", "u", "s") if v in self._qp.conic.variables}
+            return status
+        import cvxpy as cp
+
+        problem, params, variables = self._cvxpy_problem()
+        for name, param in params.items():
+            param.value = self._p[name]
+        try:
+            problem.solve(solver=cp.CLARABEL, **self.solver_options)
+        except cp.error.SolverError:
             return "solver_error"
+        status = str(problem.status)
+        self.solver_iterations = problem.solver_stats.num_iters
+        if status in _ACCEPTED:
+            self._solution = {k: v.value for k, v in variables.items() if k != "x0v"}
+            if not all(np.all(np.isfinite(v)) for v in self._solution.values()):
+                return "solver_error"
         return status
 
-    def _row_values(self) -> np.ndarray:
-        """The CBF rows (scaled, without slack) at the current solution, (rows, N)."""
+    def _row_values(self, x_all: np.ndarray, u_plan: np.ndarray) -> np.ndarray:
+        """The CBF rows (scaled, without slack) at the solution x_all (N+1, 6), u (N, 2): (rows, N)."""
         n = self.horizon
-        x_all = np.vstack([self._values[self._x0.id], self._solution[self._z].reshape(n, 6)])
-        u_force = self._solution[self._u].reshape(n, 2)[:, 0]
-        g0 = self._values[self._g0.id].reshape(self._n_rows, n, 6)
-        values = np.sum(g0 * x_all[None, :n], axis=2) + self._values[self._b.id].reshape(self._n_rows, n)
+        values = np.sum(self._g0s * x_all[None, :n], axis=2) + self._bs
         if self.discrete_cbf:
-            values += np.sum(self._values[self._g1.id].reshape(self._n_rows, n, 6) * x_all[None, 1:], axis=2)
+            values += np.sum(self._g1s * x_all[None, 1:], axis=2)
         else:
-            values += self._values[self._f.id].reshape(self._n_rows, n) * u_force[None, :]
+            values += self._fs * u_plan[None, :, 0]
         return values
 
 
