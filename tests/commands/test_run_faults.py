@@ -63,7 +63,7 @@ def test_two_runs_into_one_folder_never_share_a_verdict(tmp_path):
     safe, unsafe = _write(tmp_path, "safe", SAFE), _write(tmp_path, "unsafe", UNSAFE)
     out = tmp_path / "shared"
     # the unsafe run holds the folder; the safe one started into it meanwhile is refused at once
-    first = _taxitest("run", unsafe, "--out", out)
+    first = _taxitest("run", unsafe, "--out", out, "--realtime", "5")  # paced: it still runs when the second starts
     _wait_for_rows(out / "log.csv", first)
     second = _taxitest("run", safe, "--out", out)
     _, err2 = second.communicate(timeout=TIMEOUT_S)
