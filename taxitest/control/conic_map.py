@@ -292,7 +292,7 @@ def load_or_build(material: dict, sources: tuple[Path, ...], build: Callable[[],
     path = folder / f"mpc-{key[:40]}.npz"
     try:
         return ConicMap.load(path, key), "cache"
-    except (OSError, ValueError, KeyError, TypeError, EOFError):  # missing, stale, truncated, corrupt: rebuild
+    except Exception:  # noqa: BLE001 - missing, stale, truncated (BadZipFile), corrupt in any way: rebuild
         pass
     conic = build()
     try:
