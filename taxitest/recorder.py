@@ -1,9 +1,11 @@
 """Writes a run's log.csv as it goes, one row per control step, and keeps the rows it wrote.
 
-Rows are written whole: each row is formatted into one string and rows go to the file in batches,
-at the latest FLUSH_INTERVAL_S of wall time after they were logged and always when the recorder is
-closed. A run killed outright keeps every row up to its last flush; a write that fails (a full disk)
-is cut back to the last complete row and raised as an OSError naming log.csv.
+Rows are written whole: each row is formatted into one string and rows go to the file in batches:
+with the first row logged FLUSH_INTERVAL_S of wall time or more after the last write (the loop logs a
+row per control step, so at a run's pace rows wait at most that long plus one step), when
+FLUSH_BYTES wait, and always when the recorder is closed (the run's end, whatever stops it). A run
+killed outright keeps every row up to its last flush; a write that fails (a full disk) is cut back to
+the last complete row and raised as an OSError naming log.csv.
 
 The recorder also keeps, in memory, the values of the rows it wrote, exactly as written (parsed back
 from the text); the run's metrics come from these, never from whatever file is at the path later.

@@ -53,6 +53,25 @@ def test_rows_wait_in_memory_until_the_flush_interval(tmp_path):
     rec.close()
 
 
+def test_a_row_logged_after_the_interval_writes_every_waiting_row_and_close_writes_the_rest(tmp_path, monkeypatch):
+    clock = [100.0]
+    monkeypatch.setattr(recorder_module.time, "monotonic", lambda: clock[0])
+    path = tmp_path / "log.csv"
+    rec = CsvRecorder(path, flush_interval=0.5)
+    for i in range(3):
+        clock[0] += 0.1
+        rec(_record(i), _stats(i))
+    assert rec.rows_written == 0
+    clock[0] += 0.25  # 0.55 s since the recorder started: this row flushes all four
+    rec(_record(3), _stats(3))
+    assert rec.rows_written == 4 and len(path.read_text().splitlines()) == 5
+    clock[0] += 0.1
+    rec(_record(4), _stats(4))
+    assert rec.rows_written == 4  # waits for the next interval, or the stop
+    rec.close()
+    assert rec.rows_written == 5 and len(path.read_text().splitlines()) == 6
+
+
 class FullDisk:
     """os.write that takes `room` more bytes and then fails like a full disk (a short write first)."""
 

@@ -94,6 +94,8 @@ class WindApplier:
         self.front_area = front_area
         self._w_local = spec.velocity_local()
         self.force_body = np.zeros(2)  # last applied load [N], body axes, for the log
+        self._nodes_of = None  # the FGFDMExec whose setters are cached
+        self._setters_cached: tuple = ()
 
     def start(self, fdm) -> None:
         w = self._w_local if self.spec.mode == "jsbsim" else np.zeros(2)
@@ -112,8 +114,19 @@ class WindApplier:
             return
         self.force_body = force
         magnitude = float(np.hypot(force[0], force[1]))
-        fdm["external_reactions/wind/magnitude"] = magnitude / LBF
+        set_magnitude, set_x, set_y, set_z = self._setters(fdm)
+        set_magnitude(magnitude / LBF)
         if magnitude > 0.0:
-            fdm["external_reactions/wind/x"] = force[0] / magnitude
-            fdm["external_reactions/wind/y"] = force[1] / magnitude
-            fdm["external_reactions/wind/z"] = 0.0
+            set_x(float(force[0] / magnitude))
+            set_y(float(force[1] / magnitude))
+            set_z(0.0)
+
+    def _setters(self, fdm):
+        """The wind force's property setters in this FGFDMExec, looked up once (fdm["name"] = v looks the name
+        up on every write)."""
+        if self._nodes_of is not fdm:
+            pm = fdm.get_property_manager()
+            self._setters_cached = tuple(pm.get_node(f"external_reactions/wind/{name}").set_double_value
+                                         for name in ("magnitude", "x", "y", "z"))
+            self._nodes_of = fdm
+        return self._setters_cached
