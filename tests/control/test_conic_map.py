@@ -30,6 +30,7 @@ SHAPES = {
     "n60_two_obstacles": dict(horizon=60, obstacles=TWO_OBSTACLES),
     "n20_no_ref_cbf": dict(horizon=20, reference_cbf=False),
     "n20_discrete": dict(horizon=20, discrete_cbf=True, obstacles=TWO_OBSTACLES[:1]),
+    "n20_obstacle_slack_weight": dict(horizon=20, obstacles=TWO_OBSTACLES, obstacle_slack_weight=1e8),  # traffic
 }
 
 
