@@ -160,10 +160,9 @@ class Stack:
         t, state, u, cinfo, seen = self._pending
         self._pending = None
         held_t, held_p = np.asarray(self._held_t), np.asarray(self._held_p)
-        judged = self.monitor.judge(held_t, held_p, trajectory=True, after=after)
+        judged = self.monitor.judge(held_t, held_p, trajectory=True, after=after, margin=True)
         h_obs_min = judged.h_obs_min
-        robustness = (float(self.monitor.robustness(held_t, held_p, judged.ref.p, trajectory=True, after=after).min())
-                      if judged.finite else -math.inf)
+        robustness = float(judged.margin.min()) if judged.finite else -math.inf
         stats = StepStats(judged.h_ref_min, math.inf if h_obs_min is None else h_obs_min,
                           float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite, robustness)
         s, cross = self.monitor.reference.project_at(t, state.x[:2])  # the phase's path at t

@@ -35,6 +35,7 @@ class Judgement:
     ref: object  # the reference sampled at the k times (taxitest.reference.ReferenceSample)
     unsafe: np.ndarray  # (k,) bool: a condition violated, or a position or barrier value not finite
     finite: bool  # every position and barrier value is finite
+    margin: np.ndarray | None = None  # (k,) [m] SafetyMonitor.robustness at the same states, when asked for
 
     @property
     def h_ref_min(self) -> float:
@@ -53,17 +54,18 @@ class SafetyMonitor:
     obstacles: Sequence[Obstacle]
     w: float  # corridor half-width [m]
 
-    def judge(self, t, p, *, trajectory: bool = False, after=None) -> Judgement:
+    def judge(self, t, p, *, trajectory: bool = False, after=None, margin: bool = False) -> Judgement:
         """Safety at times t [s] (k,) and positions p [m] (k, 2). trajectory: they are consecutive plant states
         of one run, and each is judged with the plant step that follows it: to the next state, and from the
-        last one to `after` = (t [s], p [m]) when given (the first state of the next batch, judged there)."""
+        last one to `after` = (t [s], p [m]) when given (the first state of the next batch, judged there).
+        margin: also give robustness() at these states (Judgement.margin) from the same closest approaches."""
         t = np.asarray(t, dtype=float)
         p = np.asarray(p, dtype=float)
         ref = self.reference.sample(t)
         h_ref = 0.5 * (self.w**2 - np.sum((p - ref.p) ** 2, axis=-1))
         h_obs = None
-        for ob in self.obstacles:
-            closest = _closest_over_steps(ob, t, p, after) if trajectory else np.sum((p - ob.position(t)) ** 2, -1)
+        closests = [self._closest(ob, t, p, trajectory, after) for ob in self.obstacles]
+        for ob, closest in zip(self.obstacles, closests):
             h = 0.5 * (closest - ob.safe_distance**2)
             h_obs = h if h_obs is None else np.minimum(h_obs, h)  # NaN propagates: a NaN is never hidden
         finite_rows = np.isfinite(h_ref) & np.all(np.isfinite(p), axis=-1)
@@ -72,7 +74,8 @@ class SafetyMonitor:
         safe = finite_rows & (h_ref >= 0)
         if h_obs is not None:
             safe &= h_obs >= 0
-        return Judgement(h_ref, h_obs, ref, ~safe, bool(np.all(finite_rows)))
+        margins = self._margin(p, ref.p, closests) if margin else None
+        return Judgement(h_ref, h_obs, ref, ~safe, bool(np.all(finite_rows)), margins)
 
     def evaluate(self, t, p):
         """At times t [s] (k,) and positions p [m] (k, 2): h_ref [m²], the smallest h_obs [m²] (+inf
@@ -88,9 +91,16 @@ class SafetyMonitor:
         violation, and a value that is not a number counts as one (−inf)."""
         t = np.asarray(t, dtype=float)
         p = np.asarray(p, dtype=float)
+        return self._margin(p, p_ref, [self._closest(ob, t, p, trajectory, after) for ob in self.obstacles])
+
+    @staticmethod
+    def _closest(ob: Obstacle, t: np.ndarray, p: np.ndarray, trajectory: bool, after) -> np.ndarray:
+        """‖p − p_o‖² [m²] (k,): at each state, or with trajectory the smallest over the step that follows."""
+        return _closest_over_steps(ob, t, p, after) if trajectory else np.sum((p - ob.position(t)) ** 2, -1)
+
+    def _margin(self, p: np.ndarray, p_ref, closests: list[np.ndarray]) -> np.ndarray:
         margin = self.w - np.linalg.norm(p - np.asarray(p_ref, dtype=float), axis=-1)
-        for ob in self.obstacles:
-            closest = _closest_over_steps(ob, t, p, after) if trajectory else np.sum((p - ob.position(t)) ** 2, -1)
+        for ob, closest in zip(self.obstacles, closests):
             margin = np.minimum(margin, np.sqrt(closest) - ob.safe_distance)
         return np.where(np.isnan(margin), -np.inf, margin)
 
@@ -98,13 +108,15 @@ class SafetyMonitor:
 def _closest_over_steps(ob: Obstacle, t: np.ndarray, p: np.ndarray, after) -> np.ndarray:
     """‖p − p_o‖² [m²] (k,) at each state, or the smallest on the step to the next state (to `after` = (t, p)
     for the last one when given): the relative position runs straight between two states."""
-    r0 = p - ob.position(t)
-    closest = np.sum(r0**2, axis=-1)
-    t_end = np.append(t[1:], after[0]) if after is not None else t[1:]
-    p_end = np.vstack([p[1:], np.asarray(after[1], dtype=float)[None, :2]]) if after is not None else p[1:]
-    n = len(t_end)
+    k = len(t)
+    if after is not None:  # the states and the next batch's first one: the obstacle's positions in one call
+        t = np.append(t, after[0])
+        p = np.vstack([p, np.asarray(after[1], dtype=float)[None, :2]])
+    r = p - ob.position(t)
+    closest = np.sum(r[:k] ** 2, axis=-1)
+    n = len(t) - 1
     if n:
-        closest[:n] = _closest_approach_sq(r0[:n], p_end - ob.position(t_end))
+        closest[:n] = _closest_approach_sq(r[:n], r[1:])
     return closest
 
 

@@ -45,3 +45,22 @@ def test_a_nan_corridor_width_is_a_violation():
 def test_evaluate_keeps_its_contract():
     h_ref, h_obs, ref = SafetyMonitor(REF, (), 8.0).evaluate([0.0], [[0.0, 1.0]])
     assert h_obs[0] == math.inf and math.isclose(h_ref[0], 31.5)
+
+
+def test_the_margin_judged_with_the_states_is_robustness_from_the_same_closest_approaches():
+    """The runner takes the campaigns' margin from judge(margin=True): it must be robustness() exactly, including
+    an obstacle that passes through the aircraft between two states and a NaN position (−inf)."""
+    ref = Reference.straight((0.0, 0.0), (100.0, 0.0), 2.0)
+    fast = Obstacle("fast", (-5.0, 3.0), velocity=(100.0, 0.0), safe_distance=2.0)  # crosses p between states
+    monitor = SafetyMonitor(ref, [Obstacle("o", (30.0, 6.0), safe_distance=4.0), fast], w=8.0)
+    t = np.arange(5) * 0.1
+    p = np.column_stack([2.0 * t, 3.0 + 0.0 * t])
+    broken = np.where(t[:, None] > 0.25, np.nan, p)
+    for positions, after in ((p, (0.5, np.array([1.0, 3.0]))), (p, None), (broken, None)):
+        judged = monitor.judge(t, positions, trajectory=True, after=after, margin=True)
+        alone = monitor.robustness(t, positions, judged.ref.p, trajectory=True, after=after)
+        assert np.array_equal(judged.margin, alone)
+    assert judged.margin[-1] == -math.inf and monitor.judge(t, p).margin is None
+    stepped = monitor.judge(t, p, trajectory=True, margin=True).margin
+    at_states = monitor.robustness(t, p, monitor.reference.sample(t).p)
+    assert stepped[0] < at_states[0] - 1.0  # the fast obstacle's pass between the first two states counts
