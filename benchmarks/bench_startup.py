@@ -1,0 +1,98 @@
+"""Start-up: CPU time from process start to the first control step of `taxitest run` (issue 15).
+
+Each repeat is a fresh process running the CLI on scenarios/klaf_mpc_none.toml (unicycle MPC-CBF) with
+--no-plots and no MAVLink, its compiled MPC map in the cache (a first run warms it); the child notes its
+own CPU time (user + system, since the process started: interpreter, imports, parser, airport, route,
+reference, controller) when the controller is asked for its first step, and stops the run there. Also
+printed: a bare interpreter's CPU (`python -c pass`) as the floor, and which optional heavy packages the
+run imported. Target: <= 0.4 s.
+
+    python benchmarks/bench_startup.py [--repeats 5] [--scenario FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGET_S = 0.4
+HEAVY = ("cvxpy", "scipy", "pymavlink", "matplotlib", "jsbsim", "casadi")
+CHILD = """
+import json, resource, sys, time
+wall0 = time.perf_counter()
+
+class FirstStep(BaseException):
+    pass
+
+def cpu():
+    u = resource.getrusage(resource.RUSAGE_SELF)
+    return u.ru_utime + u.ru_stime
+
+from taxitest.cli import main
+import taxitest.control.mpc_cbf as mpc  # the run imports it anyway: importing it first adds no CPU
+
+def first_step(self, t, x):
+    raise FirstStep(json.dumps({"cpu": cpu(), "wall": time.perf_counter() - wall0,
+                                "heavy": sorted({m.split(".")[0] for m in sys.modules} & set(sys.argv[3:]))}))
+
+mpc.MpcCbf.make_step = first_step
+try:
+    main(["run", sys.argv[1], "--out", sys.argv[2], "--quiet", "--no-plots"])
+except FirstStep as done:
+    print(done.args[0])
+"""
+
+
+def child_cpu(args: list[str], env: dict) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, timeout=300)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "klaf_mpc_none.toml")
+    args = ap.parse_args()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"machine: {os.cpu_count()} cores, Python {platform.python_version()}, load average {load:.2f}")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cpu, wall, heavy = [], [], None
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.repeats + 1):  # the first warms the map cache and the .pyc files
+            proc = child_cpu(["-c", CHILD, str(args.scenario), str(Path(tmp) / f"run{i}"), *HEAVY], env)
+            lines = proc.stdout.strip().splitlines()
+            if not lines:
+                print(f"the child failed: {proc.stderr.strip()}")
+                return 2
+            got = json.loads(lines[-1])
+            if i:
+                cpu.append(got["cpu"])
+                wall.append(got["wall"])
+                heavy = got["heavy"]
+    bare = []
+    for _ in range(args.repeats):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        child_cpu(["-c", "pass"], env)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        bare.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+    med = statistics.median(cpu)
+    print(f"{args.scenario.name}, --no-plots, no MAVLink, warm map cache; {args.repeats} fresh processes")
+    print(f"  CPU to the first control step [s]: {' '.join(f'{c:.3f}' for c in cpu)}; median {med:.3f}")
+    print(f"  wall to the first control step (after interpreter start) [s]: median {statistics.median(wall):.3f}")
+    print(f"  a bare interpreter (python -c pass): median {statistics.median(bare):.3f} s CPU")
+    print(f"  heavy optional packages imported: {', '.join(heavy) or 'none'}")
+    verdict = "PASS" if med <= TARGET_S else "FAIL"
+    print(f"  target <= {TARGET_S} s CPU: {verdict} (median {med:.3f} s; a loaded machine raises it, re-run idle)")
+    return 0 if med <= TARGET_S else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
