@@ -3,10 +3,12 @@
 The run is a real scenario end to end (taxitest.experiment.run_scenario): scenarios/klaf_mpc_none.toml
 (MPC-CBF on the unicycle, plant 100 Hz, controller 10 Hz) with duration = 60 s, plots and progress
 off. A UDP socket in another process stands in for the ground station and drains what arrives.
-Runs alternate with and without streaming; the medians of wall time and of process CPU time are
-compared. Because the machine may be shared, the time spent inside the sink's own calls is also
-measured directly (a timing wrapper around it, wall and thread CPU time), which other processes
-disturb far less than whole-run differences. Target: streaming adds < 5 % wall time.
+Runs alternate with and without streaming; the medians of wall time and of CPU time are compared, the
+CPU time of a streamed run being the run's own plus its telemetry child's (the forked BackgroundSink
+process, counted when the run joins it: RUSAGE_CHILDREN). The time spent inside the sink's own calls is
+also measured directly (a timing wrapper around it, wall and thread CPU time). Target: streaming adds
+< 5 % to the total CPU time (run plus telemetry child); wall time is printed too but swings with the
+machine's load.
 
     .venv/bin/python benchmarks/bench_mavlink.py [--scenario FILE] [--duration 60] [--repeats 5]
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import signal
 import statistics
 import subprocess
@@ -109,12 +112,17 @@ def count_messages(tlog: Path) -> int:
     return n
 
 
-def one_run(scenario_path: Path, duration: float, out: Path, sinks) -> tuple[float, float]:
-    """(wall, process CPU) seconds of one run_scenario call."""
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def one_run(scenario_path: Path, duration: float, out: Path, sinks) -> tuple[float, float, float]:
+    """(wall, this process's CPU, reaped children's CPU) seconds of one run_scenario call."""
     scenario = load_scenario(scenario_path, [f"duration={duration:g}"])
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0, k0 = time.perf_counter(), time.process_time(), _children_cpu()
     run_scenario(scenario, out, sinks=sinks, progress=False, plots=False)
-    return time.perf_counter() - t0, time.process_time() - c0
+    return time.perf_counter() - t0, time.process_time() - c0, _children_cpu() - k0
 
 
 def main() -> int:
@@ -140,25 +148,29 @@ def main() -> int:
     time.sleep(0.3)
     received = drain.finish()
     med = statistics.median
-    a, b = med(w for w, _ in plain), med(w for w, _ in streamed)
-    ac, bc = med(c for _, c in plain), med(c for _, c in streamed)
+    a, b = med(r[0] for r in plain), med(r[0] for r in streamed)
+    ac, bc = med(r[1] + r[2] for r in plain), med(r[1] + r[2] for r in streamed)
+    child = med(r[2] for r in streamed)
     s, sc = med(in_sink), med(in_sink_cpu)
     wall_overhead, cpu_overhead = (b - a) / a * 100.0, (bc - ac) / ac * 100.0
     print(f"machine: {machine()}")
     print(f"{args.scenario.name}, duration {args.duration:g} s simulated, plots off; {args.repeats} alternating "
           f"repeats each")
-    print(f"  wall [s] without streaming: {' '.join(f'{w:.3f}' for w, _ in plain)}")
-    print(f"  wall [s] with UDP + tlog:   {' '.join(f'{w:.3f}' for w, _ in streamed)}")
-    print(f"  median wall without {a:.3f} s, with {b:.3f} s: overhead {wall_overhead:+.2f} %")
-    print(f"  median CPU  without {ac:.3f} s, with {bc:.3f} s: overhead {cpu_overhead:+.2f} %")
+    print(f"  wall [s] without streaming: {' '.join(f'{r[0]:.3f}' for r in plain)}")
+    print(f"  wall [s] with UDP + tlog:   {' '.join(f'{r[0]:.3f}' for r in streamed)}")
+    print(f"  CPU [s] without streaming:  {' '.join(f'{r[1] + r[2]:.3f}' for r in plain)}")
+    print(f"  CPU [s] with (run + child): {' '.join(f'{r[1]:.3f}+{r[2]:.3f}' for r in streamed)}")
+    print(f"  median wall without {a:.3f} s, with {b:.3f} s: {wall_overhead:+.2f} % (load-dependent)")
+    print(f"  median CPU  without {ac:.3f} s, with {bc:.3f} s (of which the telemetry child {child:.3f} s): "
+          f"overhead {cpu_overhead:+.2f} %")
     print(f"  in the loop's calls to the sink: median {s * 1e3:.1f} ms wall = {s / a * 100.0:.2f} % "
           "of the plain run's wall time, "
           f"{sc * 1e3:.1f} ms CPU = {sc / ac * 100.0:.2f} % of its CPU time; "
           f"{s / max(updates, 1) * 1e6:.0f} µs wall per control step, {s / max(sent, 1) * 1e6:.0f} µs per message")
     print(f"  messages per run {sent} over {updates} control steps; the ground station received {received} datagrams "
           f"over all runs")
-    verdict = wall_overhead
-    print(f"  target < 5 % added to the wall time of a headless run (median of the alternating runs): "
+    verdict = cpu_overhead
+    print(f"  target < 5 % added to the total CPU time (run plus telemetry child, medians of the alternating runs): "
           f"{'PASS' if verdict < 5.0 else 'FAIL'} ({verdict:+.2f} %)")
     return 0 if verdict < 5.0 else 1
 
