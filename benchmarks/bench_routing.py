@@ -1,6 +1,8 @@
 """Routing benchmark: import KORD's groundnet (1415 nodes, 3256 arcs), build the turn-feasible graph,
-and time route queries between random pairs of nodes. Targets (2-core machine): import + graph build
-< 0.2 s, a route query < 20 ms. Prints median and p95 and the machine."""
+and time route queries between random pairs of nodes that a route connects (pairs are drawn at random and
+those without a turn-feasible route are set aside and counted: a query that finds nothing is not a route
+query). Targets (2-core machine): import + graph build < 0.2 s, a route query < 20 ms. Prints median and
+p95 and the machine."""
 
 from __future__ import annotations
 
@@ -59,16 +61,20 @@ def main(repeats: int = 5, queries: int = 200) -> None:
     print(f"import + build:       {percentiles(totals)}   target < 200 ms")
     rng = np.random.default_rng(1)
     ids = list(airport.nodes)
-    found, failed = [], 0
-    for _ in range(queries):
+    found, unconnected, drawn = [], [], 0
+    while len(found) < queries and drawn < 50 * queries:
         a, b = rng.choice(len(ids), 2, replace=False)
+        drawn += 1
         t0 = time.perf_counter()
         try:
             planner.plan(ids[a], ids[b])
         except InputError:
-            failed += 1
+            unconnected.append(time.perf_counter() - t0)
+            continue
         found.append(time.perf_counter() - t0)
-    print(f"route query:          {percentiles(found)}   target < 20 ms ({failed} pairs had no feasible route)")
+    print(f"route query:          {percentiles(found)}   target < 20 ms (connected pairs)")
+    if unconnected:
+        print(f"no route (set aside): {percentiles(unconnected)}   ({len(unconnected)} of {drawn} pairs drawn)")
 
 
 if __name__ == "__main__":
