@@ -182,8 +182,11 @@ def main(paths: list[str]) -> int:
                 ok = r["share"] >= TARGET
                 failed += not ok
                 mark = "  PASS" if ok else "  FAIL"
+            floors = math.isfinite(r["ceiling"])  # none measured: no QP and no JSBSim (PID-CBF on the unicycle)
+            ceiling = f"{r['ceiling']:6.1f}x" if floors else f"{'n/a':>7s}"
+            share = f"{100 * r['share']:5.1f}%" if floors else f"{'n/a':>6s}"
             print(f"{r['name']:36s} {r['status']:12s} {r['sim']:6.1f} {r['wall']:6.2f} {r['cpu']:6.2f} "
-                  f"{r['rtf_wall']:7.1f}x {r['rtf_cpu']:6.1f}x {r['ceiling']:6.1f}x {100 * r['share']:5.1f}% "
+                  f"{r['rtf_wall']:7.1f}x {r['rtf_cpu']:6.1f}x {ceiling} {share} "
                   f"{r['qps']:5d} {r['solve_ms']:6.3f}ms {r['fdm_us']:6.2f}µs {r['slack']:4d}/{r['steps']:<4d}{mark}")
     print(f"share = loop CPU RTF / ceiling (floors: bare Clarabel solve x QPs + bare fdm.run x plant steps); "
           f"target >= {100 * TARGET:.0f} % for {', '.join(TARGETED)}")
