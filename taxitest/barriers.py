@@ -29,6 +29,7 @@ import numpy as np
 
 from taxitest.dynamics import ModelParams, acceleration, heading_vector, vector_field
 from taxitest.interfaces import Reference
+from taxitest.obstacles import Obstacle
 
 CenterFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 _NORMAL_SIGN = np.array([-1.0, 1.0])  # (cos θ, sin θ) reversed times this = e⊥(θ) = (−sin θ, cos θ)
@@ -256,8 +257,11 @@ def obstacle_barrier(obstacle, alpha0: float = 10.0, alpha1: float = 10.0) -> Di
     def center(t):
         return obstacle.position(t), obstacle.velocity_at(t), obstacle.acceleration_at(t)
 
-    return DiscBarrier(obstacle.name, 1.0, float(obstacle.safe_distance), alpha0, alpha1, center,
-                       motion=(tuple(obstacle.p0), tuple(obstacle.velocity)))
+    # a plain Obstacle moves on a straight line (BarrierStack computes such centres at once); anything else
+    # (a subclass, traffic's predicted aircraft) moves as its own position() says
+    straight = type(obstacle) is Obstacle
+    motion = (tuple(obstacle.p0), tuple(obstacle.velocity)) if straight else None
+    return DiscBarrier(obstacle.name, 1.0, float(obstacle.safe_distance), alpha0, alpha1, center, motion=motion)
 
 
 def reference_barrier(reference: Reference, width: float = 8.0, alpha0: float = 10.0,

@@ -124,3 +124,24 @@ def test_known_values():
     assert ref.h_dot(x, 0.0) == pytest.approx(0.0)
     obs = obstacle_barrier(Obstacle("o", (0.0, 0.0), safe_distance=10.0))
     assert obs.h(x, 0.0) == pytest.approx(0.5 * (9 - 100))
+
+
+class _Circling(Obstacle):
+    """An obstacle that does not move on a straight line (like traffic's predicted aircraft)."""
+
+    def position(self, t):
+        t = np.asarray(t, dtype=float)
+        return np.stack([self.p0[0] + 5.0 * np.cos(t), self.p0[1] + 5.0 * np.sin(t)], axis=-1)
+
+
+def test_the_stacked_centres_are_each_barriers_own_for_straight_and_other_motion():
+    from taxitest.barriers import BarrierStack
+
+    ref = build_reference(np.array([[0.0, 0.0], [50.0, 0.0], [50.0, 40.0]]), turn_radius=5.0, speed=3.0)
+    barriers = [reference_barrier(ref), obstacle_barrier(Obstacle("o", (20.0, 6.0), velocity=(1.0, -0.5))),
+                obstacle_barrier(_Circling("c", (30.0, -6.0))), obstacle_barrier(Obstacle("s", (40.0, 8.0)))]
+    t = np.linspace(0.0, 3.0, 7)
+    stacked = BarrierStack(barriers).centers(t)
+    for j, b in enumerate(barriers):
+        for got, want in zip(stacked, b.center(t)):
+            np.testing.assert_array_equal(got[j], np.broadcast_to(want, got[j].shape))
