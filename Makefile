@@ -41,7 +41,8 @@ campaigns: $(STAMP)
 	$(VENV)/bin/taxitest falsify campaigns/falsify_crosswind_obstacles.toml --budget 24 --seeds 0,1,2 --stop-at-violation || [ $$? -eq 1 ]
 
 bench: $(STAMP)
-	for b in benchmarks/*.py; do $(VENV)/bin/python $$b || exit 1; done
+	# every benchmark runs; the exit code says whether any missed its target (or failed)
+	status=0; for b in benchmarks/*.py; do $(VENV)/bin/python $$b || status=1; done; exit $$status
 
 clean:
 	rm -rf $(VENV) results
