@@ -84,7 +84,7 @@ class Floors:
             qp = getattr(inner, "_qp", None)
             if qp is not None:
                 self.qp = qp
-                solve = qp.solve
+                self.bare_solve = solve = qp.solve  # the floor loads its samples through this, uncounted
 
                 def sampled():
                     if self.qps % SAMPLE_EVERY == 0:
@@ -135,7 +135,7 @@ class Floors:
         total = 0.0
         for theta in self.thetas:
             self.qp.theta[:] = theta
-            self.qp.solve()  # loads the data (a partial update, as in the run)
+            self.bare_solve()  # loads the data (a partial update, as in the run)
             c0 = time.process_time()
             for _ in range(REPEATS):
                 self.qp.resolve()

@@ -78,11 +78,12 @@ def closed_loop(parts, horizon: int, count: int, backend: str) -> dict:
         slack += info.slack > 1e-6
         for _ in range(10):
             state = plant.step(u)
+    qps = solves[0]
     floor = 0.0
     if qp is not None:
         for theta in thetas:
             qp.theta[:] = theta
-            qp.solve()
+            solve()  # the unwrapped solve: loads the sample's data, not counted as one of the run's QPs
             c0 = time.process_time()
             for _ in range(REPEATS):
                 qp.resolve()
@@ -90,7 +91,7 @@ def closed_loop(parts, horizon: int, count: int, backend: str) -> dict:
         floor /= max(len(thetas), 1)
     steps = np.array(times[1:]) * 1e3
     return {"steps": steps, "not_optimal": not_optimal, "slack": slack, "floor_ms": floor * 1e3,
-            "qps_per_step": solves[0] / len(times), "end": float(np.linalg.norm(state.x[:2] - parts.goal))}
+            "qps_per_step": qps / len(times), "end": float(np.linalg.norm(state.x[:2] - parts.goal))}
 
 
 def main() -> None:
