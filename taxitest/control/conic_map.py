@@ -21,7 +21,8 @@ numpy, which compile it. A file is written to a temporary name beside its final 
 place (atomic: two runs writing at once leave one whole file, a reader never sees half of one); it
 holds the key and a digest of its arrays, and a file whose key, digest or layout does not match
 (stale, truncated, corrupt) is rebuilt from cvxpy and replaced, never used. A cache folder that cannot
-be written only costs the rebuild.
+be written only costs the rebuild. A writer killed before its rename leaves a temporary file, which the
+next build of that map removes once it is STALE_TEMPORARY_S old.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from typing import Callable
 import numpy as np
 
 MAP_FORMAT = 1  # the file layout and the extraction below; part of every key
+STALE_TEMPORARY_S = 600.0  # [s] a temporary file this old was left by a writer that was killed: removed
 CONE_KINDS = ("zero", "nonneg", "soc")
 _ARRAYS = ("p_data", "p_indices", "p_indptr", "a_indices", "a_indptr", "map_ptr", "map_col", "map_coef")
 
@@ -300,4 +302,19 @@ def load_or_build(material: dict, sources: tuple[Path, ...], build: Callable[[],
         conic.save(path, key)
     except OSError as exc:
         return conic, f"built, not cached ({exc.strerror or exc})"
+    _remove_stale_temporaries(path)
     return conic, "built"
+
+
+def _remove_stale_temporaries(path: Path) -> None:
+    """Temporary files of this map left by writers killed before their rename (older than STALE_TEMPORARY_S, so
+    a writer still at work keeps its own)."""
+    import time
+
+    now = time.time()
+    for tmp in path.parent.glob(f".{path.name}.*.tmp"):
+        try:
+            if now - tmp.stat().st_mtime > STALE_TEMPORARY_S:
+                tmp.unlink()
+        except OSError:
+            pass

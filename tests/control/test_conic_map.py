@@ -180,6 +180,19 @@ def test_a_write_that_fails_midway_leaves_no_file_and_no_temporary(tmp_path, mon
     assert _files(tmp_path) == []
 
 
+def test_a_killed_writers_temporary_is_removed_by_the_next_build_once_stale(tmp_path):
+    _mpc(tmp_path, horizon=5)
+    path = _map_file(tmp_path)
+    old, fresh = tmp_path / f".{path.name}.dead.tmp", tmp_path / f".{path.name}.busy.tmp"
+    for tmp in (old, fresh):
+        tmp.write_bytes(b"half a map")
+    stale = path.stat().st_mtime - conic_map.STALE_TEMPORARY_S - 60.0
+    os.utime(old, (stale, stale))
+    path.unlink()  # the next run builds (and so tidies up)
+    assert _mpc(tmp_path, horizon=5).map_source == "built"
+    assert not old.exists() and fresh.exists()  # a writer still at work keeps its temporary
+
+
 def test_two_processes_building_at_once_leave_one_whole_file(tmp_path):
     script = textwrap.dedent(f"""
         import sys
