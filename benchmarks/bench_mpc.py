@@ -52,9 +52,8 @@ def route_obstacles(reference, count: int) -> list[Obstacle]:
 def closed_loop(parts, horizon: int, count: int, backend: str) -> dict:
     model = parts.aircraft.model
     c = parts.scenario.controller
-    mpc = MpcCbf(model, parts.reference, route_obstacles(parts.reference, count), horizon=horizon, backend=backend,
-                 w=c.w, alpha_ref=tuple(c.alpha_ref), alpha_obs=tuple(c.alpha_obs), Q=tuple(c.q_diag),
-                 R=tuple(c.r_diag), observer_gain=c.observer_gain)
+    mpc = MpcCbf(model, parts.reference, route_obstacles(parts.reference, count), w=c.w, options=c.options,
+                 horizon=horizon, backend=backend)
     plant = UnicyclePlant(model, dt=0.01)
     state = plant.reset(parts.start)
     thetas, solves = [], [0]

@@ -125,8 +125,11 @@ class ControlInfo:
 
     status: str = "ok"  # solver status or policy outcome, e.g. "optimal", "infeasible_brake"
     solve_ms: float = 0.0  # wall time of the whole step [ms]
-    feasible: bool = True  # every CBF condition met without slack
-    slack: float = 0.0  # largest slack used on a CBF row (0 when feasible)
+    feasible: bool = True  # every CBF condition met without slack (the applied input's and the prediction's)
+    # Largest slack on a CBF row in the row's units (m²/s²; discrete CBF: m²), 0 when none was needed, NaN when
+    # the solve failed: on the prediction's rows (k ≥ 1), and on the applied input's rows (k = 0)
+    slack: float = 0.0
+    slack_applied: float = 0.0
     active: tuple[str, ...] = ()  # names of barriers whose condition was active (binding)
     correction: float = 0.0  # ‖u − u_nominal‖ for safety filters
     iterations: int = 0  # the step's outer iterations: SQP rounds (convex MPC-CBF), IPOPT iterations (nonlinear)

@@ -41,7 +41,10 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "solve_ms": ("ms", "wall time of the controller step (empty while the tug has the aircraft)"),
     "status": ("-", "solver or policy status; pushback / hold while the tug has the aircraft"),
     "feasible": ("0/1", "every CBF row met without slack"),
-    "slack": ("m²/s² (discrete CBF: m²)", "largest slack used on a CBF row"),
+    "slack": ("m²/s² (discrete CBF: m²)", "largest slack on a CBF row of the prediction (k ≥ 1), in the row's own "
+              "units (the solver's scaled rows divided back); 0: none needed; empty: the solve failed"),
+    "slack_applied": ("m²/s² (discrete CBF: m²)", "largest slack on a CBF row of the applied input (k = 0; PID-CBF: "
+                      "the filter's remaining violation); > 0: the command sent needed slack"),
     "correction": ("{F}", "‖u − u_nominal‖ of a safety filter (PID-CBF)"),
     "active": ("-", "names of the barriers whose condition was binding"),
     "phase": ("-", "pushback (towed) | hold (braked, tug gone) | taxi (the controller drives)"),

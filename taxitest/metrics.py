@@ -58,6 +58,7 @@ def compute_metrics(log: dict[str, list], outcome: dict, dt_control: float, *, o
         "solve_ms_p95": _pct(solve, 95),
         "solve_ms_max": _max(solve),
         "infeasible_steps": int(np.sum(feasible == 0)),
+        "applied_slack_steps": int(np.sum(col("slack_applied") > 0.0)),  # the command sent needed slack
         "max_along_track_lead_m": _max(_along_track(col) + 0.0),  # + 0.0: no −0 when it never leads
         "iterations_median": _pct(col("iterations"), 50),
         "iterations_max": _max(col("iterations")),

@@ -26,7 +26,8 @@ from taxitest.interfaces import StepRecord
 BASE_COLUMNS = (
     "t", "x", "y", "vx", "vy", "theta", "omega", "speed", "x_est", "y_est", "theta_est", "speed_est", "u_F", "u_tau",
     "x_ref", "y_ref", "theta_ref", "h_ref", "h_obs_min", "h_ref_min_hold", "h_obs_min_hold", "violation_s",
-    "cross_track", "tracking_error", "solve_ms", "status", "feasible", "slack", "correction", "active", "phase",
+    "cross_track", "tracking_error", "solve_ms", "status", "feasible", "slack", "slack_applied", "correction", "active",
+    "phase",
     "robustness_min_hold",
     "iterations",
 )
@@ -67,7 +68,8 @@ class CsvRecorder:
             record.p_ref[0], record.p_ref[1], record.theta_ref, record.h_ref, record.h_obs_min,
             stats.h_ref_min, stats.h_obs_min, stats.violation_s,
             record.cross_track, math.hypot(x[0] - record.p_ref[0], x[1] - record.p_ref[1]),
-            info.solve_ms, info.status, int(info.feasible), info.slack, info.correction, " ".join(info.active),
+            info.solve_ms, info.status, int(info.feasible), info.slack, info.slack_applied, info.correction,
+            " ".join(info.active),
             record.raw.get("phase", "taxi"),  # pushback | hold | taxi (taxitest.pushback)
             stats.robustness_min,
             info.iterations,

@@ -281,6 +281,10 @@ class Table:
         raw = self.take(name, dict, ... if required else {})
         return Table(raw, self.source, self.key(name))
 
+    def remaining(self) -> list[str]:
+        """The keys not taken yet (what finish() would refuse)."""
+        return list(self._data)
+
     def finish(self):
         for extra in self._data:
             hint = nearest_choice(extra, self._known)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from taxitest.campaign.spec import Campaign, Parameter
 from taxitest.errors import InputError
-from taxitest.scenario.schema import Scenario, _apply_override, load_scenario, parse_scenario
+from taxitest.scenario.schema import Scenario, apply_override, drop_other_type_options, load_scenario, parse_scenario
 from taxitest.scenario.toml_writer import dumps
 
 MIN_TIMEOUT_S = 120.0  # [s] the per-sample limit is this plus the run's simulated duration (real time)
@@ -75,9 +75,12 @@ class Resolver:
         what = ", ".join(f"{k} = {_show(v)}" for k, v in params.items())
         for key, value in params.items():
             try:  # the --set path itself, so a key means here what it means on the command line
-                _apply_override(data, f"{key}={toml_value(value)}", str(self.campaign.scenario))
+                apply_override(data, f"{key}={toml_value(value)}", str(self.campaign.scenario))
             except InputError as exc:
                 raise InputError(f'{self.campaign.path}: key parameters."{key}": {exc}') from None
+        for table in ("controller", "plant"):  # a parameter of the type: the base type's own options do not carry over
+            if f"{table}.type" in params:
+                drop_other_type_options(data, table)
         data["name"] = f"{self.campaign.name}-{name}"
         data["description"] = f"campaign {self.campaign.name}, sample {name}: {what}"
         source = str(self.campaign.scenario)

@@ -26,7 +26,7 @@ SUMMARY_KEYS = (
     "scenario", "plant", "controller", "aircraft", "status", "reached_goal", "safe", "time_to_goal_s",
     "rms_cross_track_m", "max_cross_track_m", "min_h_ref", "obstacles", "min_h_obs", "nonfinite_barrier_steps",
     "time_in_violation_s",
-    "infeasible_steps", "cbf_active_steps", "control_effort_force", "control_effort_torque",
+    "infeasible_steps", "applied_slack_steps", "cbf_active_steps", "control_effort_force", "control_effort_torque",
     "solve_ms_median", "solve_ms_p95", "real_time_factor",
     "horizon", "solver", "sqp_iterations", "observer_gain", "force_min", "force_max", "max_along_track_lead_m",
     "iterations_median", "iterations_max", "expect", "outcome",
@@ -38,6 +38,7 @@ TABLE_COLUMNS = (
     ("rms xtrack [m]", "rms_cross_track_m"), ("max xtrack [m]", "max_cross_track_m"),
     ("max lead [m]", "max_along_track_lead_m"), ("min h_ref", "min_h_ref"), ("min h_obs", "min_h_obs"),
     ("violation [s]", "time_in_violation_s"), ("infeasible", "infeasible_steps"),
+    ("slack at k=0", "applied_slack_steps"),
     ("iterations med/max", "iterations"), ("solve med [ms]", "solve_ms_median"), ("expect", "expect"),
     ("outcome", "outcome"),
 )
@@ -215,12 +216,12 @@ def summary_row(scenario, result) -> dict:
     m = result.metrics
     c = scenario.controller
     model = _model_of(scenario, result)
-    mpc = c.kind == "mpc_cbf"
+    option = lambda name: getattr(c.options, name, None)  # noqa: E731 - the type's option, None if it has none
     row = {k: m.get(k) for k in SUMMARY_KEYS}
     row.update(
-        horizon=c.horizon if mpc else None, solver=c.solver if mpc else None,
-        sqp_iterations=c.sqp_iterations if mpc and c.solver == "clarabel" else None,
-        observer_gain=c.observer_gain if mpc else None, force_min=model.force_min,
+        horizon=option("horizon"), solver=option("solver"),
+        sqp_iterations=option("sqp_iterations") if option("solver") == "clarabel" else None,
+        observer_gain=option("observer_gain"), force_min=model.force_min,
         force_max=model.force_max, expect=scenario.expect, outcome=run_outcome(m),
     )
     row["controller_setting"] = _controller_setting(c)
@@ -244,8 +245,10 @@ def _model_of(scenario, result):
 
 
 def _controller_setting(c) -> str:
-    if c.kind != "mpc_cbf":
+    solver = getattr(c.options, "solver", None)
+    if solver is None:
         return c.kind
-    if c.solver == "ipopt":
-        return "mpc_cbf IPOPT"
-    return "mpc_cbf 1 lin." if c.sqp_iterations == 1 else f"mpc_cbf SQP ≤{c.sqp_iterations}"
+    if solver == "ipopt":
+        return f"{c.kind} IPOPT"
+    rounds = c.options.sqp_iterations
+    return f"{c.kind} 1 lin." if rounds == 1 else f"{c.kind} SQP ≤{rounds}"

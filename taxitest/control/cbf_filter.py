@@ -7,8 +7,8 @@ the exact QP solution.
 
 Infeasible policy (never silent): when the interval is empty, u_F is chosen in the bounds to
 minimise the total violation Σ max(0, −(a_F u_F + b)) (ties: nearest to the nominal force), and
-the step is reported feasible=False, status "infeasible_least_violation", slack = the largest
-remaining violation [m²/s²].
+the step is reported feasible=False, status "infeasible_least_violation", slack_applied = the largest
+remaining violation [m²/s²] (the filter certifies the applied command alone: no prediction, slack 0).
 """
 
 from __future__ import annotations
@@ -60,9 +60,8 @@ class CbfFilter:
         u = np.array([force, torque])
         values = coef * force + offset
         active = tuple(b.name for b, v in zip(self.barriers, values) if v <= self.active_tol * (1 + abs(v)))
-        info = ControlInfo(
-            status=status, feasible=feasible, slack=slack, active=active, correction=float(np.linalg.norm(u - u_nom))
-        )
+        info = ControlInfo(status=status, feasible=feasible, slack=0.0, slack_applied=slack, active=active,
+                           correction=float(np.linalg.norm(u - u_nom)))
         return u, info
 
 

@@ -56,17 +56,19 @@ import numpy as np
 from taxitest.barriers import BarrierStack
 from taxitest.control import conic_map, mpc_problem
 from taxitest.control.barrier_set import make_barriers
+from taxitest.control.mpc_options import MpcCbfOptions, check_problem, mpc_options
 from taxitest.control.mpc_parts import (
-    DEFAULT_Q,
-    DEFAULT_R,
+    SLACK_TOL,
     DisturbanceObserver,
     PlanKeeper,
     check_weights,
+    physical_slack,
     reference_targets,
     rollout_guess,
     row_scale,
     unwrap_heading,
 )
+from taxitest.control.options import ControllerCommon
 from taxitest.dynamics import ModelParams, Rk4Jacobians, rk4_step_jacobians
 from taxitest.interfaces import ControlInfo, Reference
 from taxitest.obstacles import Obstacle
@@ -75,7 +77,6 @@ _ACCEPTED = ("optimal", "optimal_inaccurate")
 # Iterative refinement roughly doubles Clarabel's time on this problem without changing the solution
 # measurably (checked against refinement on in the tests); the step is re-linearised anyway.
 DEFAULT_SOLVER_OPTIONS = {"iterative_refinement_enable": False}
-DEFAULT_SQP_TOLERANCE = 1e-3  # [SI units of each planned state and input]: the plan moved by at most this
 SQP_CONTRACTION = 0.9  # a round that moves the plan by more than this times the last one halves the step
 # the files whose text shapes the compiled map (part of the map cache's key)
 MAP_SOURCES = (Path(mpc_problem.__file__), Path(conic_map.__file__))
@@ -86,23 +87,20 @@ class MpcCbf:
 
     model: the controller's unicycle parameters (bounds on u, ω [rad/s], speed [m/s]);
     reference: a taxitest.reference.Reference; obstacles: taxitest.obstacles.Obstacle list (Δ each);
-    Q (6 diagonal weights), R (2); w: corridor half-width [m]; alpha_ref, alpha_obs: (α0, α1) [1/s];
-    reference_cbf: enforce the corridor barrier; discrete_cbf, gamma: use the discrete-time CBF with
-    decay γ ∈ (0, 1]; slack_weight ρ: L1 weight of CBF slacks (exact penalty: zero slack whenever the
-    rows can be met); max_obstacles: rows allocated (default len(obstacles)); sqp_iterations: most
-    linearise-and-solve rounds per step (1: one linearisation, the default); sqp_tolerance: stop the
-    rounds once the plan moved by at most this; first_iterations: the first step's least rounds;
-    active_tol: a CBF row whose value is at most this [m²/s² continuous, m² discrete] counts as active;
-    solver_options: Clarabel settings (default DEFAULT_SOLVER_OPTIONS); backend: "direct" maps the
-    Parameters into Clarabel's data with cvxpy's compiled map and calls Clarabel itself
-    (taxitest.control.clarabel_direct, fast; the map from the cache when it is there, map_cache_dir:
-    another folder for it), "cvxpy" calls problem.solve (the same problem, slower per step);
-    input_reference: penalise u − u_ref (u_ref: the force that holds the reference against friction)
-    instead of the paper's u, which removes the paper cost's steady along-track lag;
-    observer_gain: L of the disturbance observer (0 = off, the paper's controller that never learns the wind);
-    obstacle_slack_weight: the slack weight of the obstacle rows (None: slack_weight, as every row); above
-    slack_weight it makes the corridor give way first when both conditions cannot hold (traffic: separation
-    before tracking).
+    w: corridor half-width [m]; options: taxitest.control.mpc_options.MpcCbfOptions (the scenario's
+    [controller] keys: horizon, q_diag, r_diag, alpha_ref, alpha_obs (α0, α1) [1/s], reference_cbf,
+    discrete_cbf and gamma, slack_weight ρ (exact L1 penalty: zero slack whenever the rows can be met),
+    observer_gain, input_reference (penalise u − u_ref, u_ref the force that holds the reference against
+    friction, instead of the paper's u), sqp_iterations and sqp_tolerance, obstacle_slack_weight: the slack weight
+    of the obstacle rows (None: slack_weight; above it the corridor gives way first when both conditions cannot
+    hold: traffic, separation before tracking)); keyword changes replace single options (MpcCbf(model, ref,
+    horizon=10)). Not options of a scenario: max_obstacles: rows allocated (default len(obstacles));
+    first_iterations: the first step's least rounds; active_tol: a CBF row whose value is at most this
+    [m²/s² continuous, m² discrete] counts as active; solver_options: Clarabel settings (default
+    DEFAULT_SOLVER_OPTIONS); backend: "direct" maps the Parameters into Clarabel's data with cvxpy's
+    compiled map and calls Clarabel itself (taxitest.control.clarabel_direct, fast; the map from the cache
+    when it is there, map_cache_dir: another folder for it), "cvxpy" calls problem.solve (the same problem,
+    slower per step).
     """
 
     def __init__(
@@ -111,70 +109,53 @@ class MpcCbf:
         reference: Reference,
         obstacles: Sequence[Obstacle] = (),
         *,
-        horizon: int = 20,
-        dt: float = 0.1,
-        Q: Sequence[float] = DEFAULT_Q,
-        R: Sequence[float] = DEFAULT_R,
-        w: float = 8.0,
-        alpha_ref: tuple[float, float] = (10.0, 10.0),
-        alpha_obs: tuple[float, float] = (10.0, 10.0),
-        reference_cbf: bool = True,
-        discrete_cbf: bool = False,
-        gamma: float = 0.2,
-        slack_weight: float = 1e6,
+        dt: float = 1.0 / ControllerCommon.rate_hz,
+        w: float = ControllerCommon.w,
+        options: MpcCbfOptions | None = None,
         max_obstacles: int | None = None,
-        sqp_iterations: int = 1,
-        sqp_tolerance: float = DEFAULT_SQP_TOLERANCE,
         first_iterations: int = 3,
         active_tol: float = 1e-3,
         solver_options: dict | None = None,
         backend: str = "direct",
-        input_reference: bool = False,
-        observer_gain: float = 0.0,
-        obstacle_slack_weight: float | None = None,
         map_cache_dir: Path | None = None,
+        **changes,
     ):
-        q, r = check_weights(Q, R)
-        if int(horizon) < 1 or not dt > 0:
-            raise ValueError(f"horizon must be ≥ 1 and dt > 0, got {horizon}, {dt}")
-        if discrete_cbf and not 0.0 < gamma <= 1.0:
-            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
-        if int(sqp_iterations) < 1 or not sqp_tolerance >= 0.0:
-            raise ValueError(f"sqp_iterations must be ≥ 1 and sqp_tolerance ≥ 0, got {sqp_iterations}, {sqp_tolerance}")
+        o = mpc_options(options, changes)
+        q, r = check_weights(o.q_diag, o.r_diag)
+        check_problem(o, dt)
+        self.options = o
         self.model = model
         self.reference = reference
         self.obstacles = list(obstacles)
-        self.horizon = int(horizon)
+        self.horizon = int(o.horizon)
         self.dt = float(dt)
-        self.discrete_cbf = bool(discrete_cbf)
-        self.gamma = float(gamma)
+        self.discrete_cbf = bool(o.discrete_cbf)
+        self.gamma = float(o.gamma)
         self.active_tol = float(active_tol)
-        self.sqp_iterations = int(sqp_iterations)
-        self.sqp_tolerance = float(sqp_tolerance)
+        self.sqp_iterations = int(o.sqp_iterations)
+        self.sqp_tolerance = float(o.sqp_tolerance)
         self.first_iterations = max(1, int(first_iterations))
         n_obs = len(self.obstacles) if max_obstacles is None else int(max_obstacles)
         if n_obs < len(self.obstacles):
             raise ValueError(f"max_obstacles={n_obs} is below the {len(self.obstacles)} obstacles given")
         self.barriers = make_barriers(
-            reference, self.obstacles, w=w, alpha_ref=alpha_ref, alpha_obs=alpha_obs, reference_cbf=reference_cbf
+            reference, self.obstacles, w=w, alpha_ref=o.alpha_ref, alpha_obs=o.alpha_obs, reference_cbf=o.reference_cbf
         )
         self._stack = BarrierStack(self.barriers)
         self._n_rows = len(self.barriers) + (n_obs - len(self.obstacles))
-        self._reference_row = 0 if reference_cbf else None  # make_barriers puts the corridor first
+        self._reference_row = 0 if o.reference_cbf else None  # make_barriers puts the corridor first
         if backend not in ("direct", "cvxpy"):
             raise ValueError(f"backend must be 'direct' or 'cvxpy', got {backend!r}")
         self.backend = backend
-        self.input_reference = bool(input_reference)
+        self.input_reference = bool(o.input_reference)
         self.solver_options = dict(DEFAULT_SOLVER_OPTIONS if solver_options is None else solver_options)
-        self._observer = DisturbanceObserver(model, self.dt, observer_gain)
+        self._observer = DisturbanceObserver(model, self.dt, o.observer_gain)
         self._plan = PlanKeeper(model, self.horizon, self.dt)
         self._rows: np.ndarray | None = None  # the accepted plan's CBF rows before scaling, (barriers, N)
-        if obstacle_slack_weight is not None and not obstacle_slack_weight >= 0.0:
-            raise ValueError(f"obstacle_slack_weight must be ≥ 0, got {obstacle_slack_weight}")
-        self._obstacle_slack_weight = None if obstacle_slack_weight is None else float(obstacle_slack_weight)
+        self._obstacle_slack_weight = None if o.obstacle_slack_weight is None else float(o.obstacle_slack_weight)
         self._jacobians = Rk4Jacobians(self.dt, model)
         self._offsets = self.dt * np.arange(self.horizon + 1)  # t_k − t [s]
-        self._build(q, r, float(slack_weight), map_cache_dir)
+        self._build(q, r, float(o.slack_weight), map_cache_dir)
 
     @property
     def disturbance(self) -> np.ndarray:
@@ -331,11 +312,13 @@ class MpcCbf:
             return ControlInfo(status=status, feasible=True, slack=0.0)
         rows = self._row_values(x_plan, u_plan)
         slack = self._solution["s"].reshape(self._n_rows, self.horizon)
-        self._rows = (rows / self._scale)[: len(self.barriers)]
+        used = len(self.barriers)
+        self._rows = (rows / self._scale)[:used]
         lowest = (rows + slack).min(axis=1)
         active = tuple(b.name for j, b in enumerate(self.barriers) if lowest[j] <= self.active_tol)
-        worst = float(slack.max())
-        return ControlInfo(status=status, feasible=worst <= 1e-6, slack=worst, active=active)
+        applied, predicted = physical_slack(slack[:used], self._scale[:used])
+        return ControlInfo(status=status, feasible=float(slack.max()) <= SLACK_TOL, slack=predicted,
+                           slack_applied=applied, active=active)
 
     def _linearise(self, x_bar: np.ndarray, u_bar: np.ndarray, times: np.ndarray, ref, d: np.ndarray) -> None:
         """Write the dynamics and CBF parameters about (x_bar, u_bar) in place; ref: the reference sampled at

@@ -11,14 +11,13 @@ from taxitest.dynamics import ModelParams, rk4_step
 from taxitest.frames import unwrap_near
 from taxitest.interfaces import ControlInfo
 
-DEFAULT_Q = (1e3, 1e3, 1e3, 1e3, 1e3, 1e3)  # paper: Q = 10³ I (the authors' code weights θ by 10⁵)
-DEFAULT_R = (1e3, 1e3)  # paper: R = 10³ I
 # A CBF row whose value at the linearisation point (the convex MPC) or the warm start (the nonlinear one)
 # exceeds this [m²/s² continuous, m² discrete] is divided by value / ROW_SCALE: rows far inside their safe
 # set (an obstacle 200 m away: ~10⁶) next to rows of order 1 made Clarabel declare false infeasibility.
 # Dividing a row by a positive number leaves its feasible set unchanged; rows at or below ROW_SCALE are
 # untouched, so their slack and its penalty mean the same in both controllers.
 ROW_SCALE = 100.0
+SLACK_TOL = 1e-6  # a scaled row's slack above this was used (at or below it: the solver's tolerance)
 
 
 def check_weights(Q, R) -> tuple[np.ndarray, np.ndarray]:
@@ -33,6 +32,16 @@ def check_weights(Q, R) -> tuple[np.ndarray, np.ndarray]:
 def row_scale(value: np.ndarray) -> np.ndarray:
     """The factor each CBF row is multiplied by, from its value at the linearisation point or warm start."""
     return 1.0 / np.maximum(1.0, np.asarray(value, dtype=float) / ROW_SCALE)
+
+
+def physical_slack(slack: np.ndarray, factor: np.ndarray) -> tuple[float, float]:
+    """(largest slack on the rows of the applied input, k = 0; largest on the prediction's rows, k ≥ 1), each in
+    the rows' own units (m²/s² continuous, m² discrete): a scaled row's slack (barriers, N) divided by its row
+    factor (row_scale). A slack at or below SLACK_TOL counts as none, so a row far inside its safe set (factor
+    ≪ 1) does not turn the solver's tolerance into a large number."""
+    used = slack > SLACK_TOL
+    physical = np.divide(slack, factor, out=np.zeros(slack.shape), where=used)
+    return float(physical[:, :1].max(initial=0.0)), float(physical[:, 1:].max(initial=0.0))
 
 
 def unwrap_heading(x: np.ndarray, theta_ref: float) -> np.ndarray:
@@ -135,7 +144,8 @@ class PlanKeeper:
             torque = np.clip(-m.yaw_inertia * x[5] / self.dt, m.torque_min, m.torque_max)
             u = np.array([m.force_min, torque])
             outcome = "brake"
-        return u, ControlInfo(status=f"{status}:{outcome}", feasible=False, slack=float("nan"))
+        return u, ControlInfo(status=f"{status}:{outcome}", feasible=False, slack=float("nan"),
+                              slack_applied=float("nan"))
 
     def predicted(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The last accepted plan (states (N+1, 6), inputs (N, 2)); None before the first."""

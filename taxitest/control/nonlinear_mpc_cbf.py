@@ -28,17 +28,19 @@ import casadi as ca
 import numpy as np
 
 from taxitest.control.barrier_set import make_barriers
+from taxitest.control.mpc_options import MpcCbfOptions, check_problem, mpc_options
 from taxitest.control.mpc_parts import (
-    DEFAULT_Q,
-    DEFAULT_R,
+    SLACK_TOL,
     DisturbanceObserver,
     PlanKeeper,
     check_weights,
+    physical_slack,
     reference_targets,
     rollout_guess,
     row_scale,
     unwrap_heading,
 )
+from taxitest.control.options import ControllerCommon
 from taxitest.dynamics import ModelParams, rk4, vector_field
 from taxitest.interfaces import ControlInfo, Reference
 from taxitest.obstacles import Obstacle
@@ -62,8 +64,8 @@ DEFAULT_IPOPT_OPTIONS = {"max_iter": 300, "tol": 1e-8}
 class NonlinearMpcCbf:
     """MPC-CBF solved as a nonlinear program by IPOPT. Call make_step(t, x) every dt [s].
 
-    The arguments are MpcCbf's (same names, units and defaults; no SQP or Clarabel settings);
-    ipopt_options: IPOPT settings by name (default DEFAULT_IPOPT_OPTIONS).
+    The arguments are MpcCbf's (the same MpcCbfOptions; its SQP options do not apply, nor the Clarabel
+    settings); ipopt_options: IPOPT settings by name (default DEFAULT_IPOPT_OPTIONS).
     """
 
     def __init__(
@@ -72,56 +74,43 @@ class NonlinearMpcCbf:
         reference: Reference,
         obstacles: Sequence[Obstacle] = (),
         *,
-        horizon: int = 20,
-        dt: float = 0.1,
-        Q: Sequence[float] = DEFAULT_Q,
-        R: Sequence[float] = DEFAULT_R,
-        w: float = 8.0,
-        alpha_ref: tuple[float, float] = (10.0, 10.0),
-        alpha_obs: tuple[float, float] = (10.0, 10.0),
-        reference_cbf: bool = True,
-        discrete_cbf: bool = False,
-        gamma: float = 0.2,
-        slack_weight: float = 1e6,
+        dt: float = 1.0 / ControllerCommon.rate_hz,
+        w: float = ControllerCommon.w,
+        options: MpcCbfOptions | None = None,
         max_obstacles: int | None = None,
         active_tol: float = 1e-3,
-        input_reference: bool = False,
-        observer_gain: float = 0.0,
         ipopt_options: dict | None = None,
-        obstacle_slack_weight: float | None = None,
+        **changes,
     ):
-        q, r = check_weights(Q, R)
-        if int(horizon) < 1 or not dt > 0:
-            raise ValueError(f"horizon must be ≥ 1 and dt > 0, got {horizon}, {dt}")
-        if discrete_cbf and not 0.0 < gamma <= 1.0:
-            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        o = mpc_options(options, changes)
+        q, r = check_weights(o.q_diag, o.r_diag)
+        check_problem(o, dt)
+        self.options = o
         self.model = model
         self.reference = reference
         self.obstacles = list(obstacles)
-        self.horizon = int(horizon)
+        self.horizon = int(o.horizon)
         self.dt = float(dt)
-        self.discrete_cbf = bool(discrete_cbf)
-        self.gamma = float(gamma)
+        self.discrete_cbf = bool(o.discrete_cbf)
+        self.gamma = float(o.gamma)
         self.active_tol = float(active_tol)
-        self.input_reference = bool(input_reference)
+        self.input_reference = bool(o.input_reference)
         n_obs = len(self.obstacles) if max_obstacles is None else int(max_obstacles)
         if n_obs < len(self.obstacles):
             raise ValueError(f"max_obstacles={n_obs} is below the {len(self.obstacles)} obstacles given")
         self.barriers = make_barriers(
-            reference, self.obstacles, w=w, alpha_ref=alpha_ref, alpha_obs=alpha_obs, reference_cbf=reference_cbf
+            reference, self.obstacles, w=w, alpha_ref=o.alpha_ref, alpha_obs=o.alpha_obs, reference_cbf=o.reference_cbf
         )
-        self._reference_row = 0 if reference_cbf else None  # make_barriers puts the corridor first
+        self._reference_row = 0 if o.reference_cbf else None  # make_barriers puts the corridor first
         # spare obstacle rows (max_obstacles) are copies of no barrier: factor 0, so only s ≥ 0 remains
         self._n_rows = len(self.barriers) + (n_obs - len(self.obstacles))
-        self._observer = DisturbanceObserver(model, self.dt, observer_gain)
+        self._observer = DisturbanceObserver(model, self.dt, o.observer_gain)
         self._plan = PlanKeeper(model, self.horizon, self.dt)
         self._rows: np.ndarray | None = None
-        if obstacle_slack_weight is not None and not obstacle_slack_weight >= 0.0:
-            raise ValueError(f"obstacle_slack_weight must be ≥ 0, got {obstacle_slack_weight}")
-        self._obstacle_slack_weight = None if obstacle_slack_weight is None else float(obstacle_slack_weight)
+        self._obstacle_slack_weight = None if o.obstacle_slack_weight is None else float(o.obstacle_slack_weight)
         options = dict(DEFAULT_IPOPT_OPTIONS)
         options.update(ipopt_options or {})
-        self._build(q, r, float(slack_weight), options)
+        self._build(q, r, float(o.slack_weight), options)
 
     @property
     def disturbance(self) -> np.ndarray:
@@ -282,11 +271,13 @@ class NonlinearMpcCbf:
             return ControlInfo(status=status, feasible=True, slack=0.0)
         rows = np.asarray(self._rows_fn(w_opt, p)).reshape(self._n_rows, n)
         slack = np.maximum(w_opt[self._slack_index].reshape(n, self._n_rows).T, 0.0)
-        self._rows = rows[: len(self.barriers)]
+        used = len(self.barriers)
+        self._rows = rows[:used]
         scaled = factor[: self._n_rows] * rows + slack
         active = tuple(b.name for j, b in enumerate(self.barriers) if scaled[j].min() <= self.active_tol)
-        worst = float(slack.max())
-        return ControlInfo(status=status, feasible=worst <= 1e-6, slack=worst, active=active)
+        applied, predicted = physical_slack(slack[:used], factor[:used])
+        return ControlInfo(status=status, feasible=float(slack.max()) <= SLACK_TOL, slack=predicted,
+                           slack_applied=applied, active=active)
 
     def _centers(self, times: np.ndarray, ref) -> np.ndarray:
         """Each barrier's centre (position, velocity, acceleration) at t + k dt, k = 0..N: (6·rows, N+1)."""

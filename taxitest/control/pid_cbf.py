@@ -12,6 +12,7 @@ has no anti-windup (the paper gives none). u_PID then goes through taxitest.cont
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Sequence
@@ -20,24 +21,38 @@ import numpy as np
 
 from taxitest.control.barrier_set import make_barriers
 from taxitest.control.cbf_filter import CbfFilter
+from taxitest.control.options import BarrierOptions, ControllerCommon
 from taxitest.dynamics import ModelParams
 from taxitest.frames import wrap_angle
 from taxitest.interfaces import ControlInfo, Reference
 from taxitest.obstacles import Obstacle
+from taxitest.options import option
+from taxitest.registry import ControllerType
+
+
+def _gain(default: float, doc: str):
+    return option(default, low=0.0, high=1e6, doc=doc)
 
 
 @dataclass(frozen=True)
 class PidGains:
-    """The paper's gains (Parameterization section); the authors' code uses the same."""
+    """The paper's gains (Parameterization section); the authors' code uses the same. [controller.pid]"""
 
-    k_s: float = 1.0
-    k_a: float = 0.001
-    k_pf: float = 1.0
-    k_if: float = 0.5
-    k_al: float = 1.0
-    k_t: float = 0.01
-    k_pt: float = 0.001
-    k_dt: float = 0.22
+    k_s: float = _gain(1.0, "K_s, speed error -> e_F")
+    k_a: float = _gain(0.001, "K_a, along-track error -> e_F")
+    k_pf: float = _gain(1.0, "K_pF, proportional on e_F")
+    k_if: float = _gain(0.5, "K_iF, integral on e_F")
+    k_al: float = _gain(1.0, "K_al, heading error -> e_T")
+    k_t: float = _gain(0.01, "K_t, cross-track error -> e_T")
+    k_pt: float = _gain(0.001, "K_pT, proportional on e_T")
+    k_dt: float = _gain(0.22, "K_dT, derivative on e_T")
+
+
+@dataclass(frozen=True)
+class PidCbfOptions(BarrierOptions):
+    """The [controller] keys of type = "pid_cbf" (besides taxitest.control.options.ControllerCommon's)."""
+
+    pid: PidGains = option(PidGains(), doc="the tracker's gains")
 
 
 class PidTracker:
@@ -70,9 +85,10 @@ class PidTracker:
 class PidCbf:
     """PID-CBF controller: make_step(t, x) -> (certified u, ControlInfo with the filter's correction).
 
-    model: bounds and the model the HOCBF conditions use; reference, obstacles as for MpcCbf;
-    w [m], alpha_ref, alpha_obs (α0, α1) [1/s] (paper: 10; the authors' code used 1 for PID);
-    reference_cbf: filter with the corridor barrier too.
+    model: bounds and the model the HOCBF conditions use; reference, obstacles as for MpcCbf; w [m];
+    options: PidCbfOptions (the gains, alpha_ref and alpha_obs (α0, α1) [1/s] (paper: 10; the authors' code
+    used 1 for PID), reference_cbf: filter with the corridor barrier too); keyword changes replace single
+    options (PidCbf(model, ref, reference_cbf=False)).
     """
 
     def __init__(
@@ -81,20 +97,20 @@ class PidCbf:
         reference: Reference,
         obstacles: Sequence[Obstacle] = (),
         *,
-        dt: float = 0.1,
-        gains: PidGains = PidGains(),
-        w: float = 8.0,
-        alpha_ref: tuple[float, float] = (10.0, 10.0),
-        alpha_obs: tuple[float, float] = (10.0, 10.0),
-        reference_cbf: bool = True,
+        dt: float = 1.0 / ControllerCommon.rate_hz,
+        w: float = ControllerCommon.w,
+        options: PidCbfOptions | None = None,
+        **changes,
     ):
         if not dt > 0:
             raise ValueError(f"dt must be positive, got {dt}")
+        o = dataclasses.replace(options or PidCbfOptions(), **changes)
+        self.options = o
         self.dt = float(dt)
         self.model = model
-        self.tracker = PidTracker(reference, gains, dt)
+        self.tracker = PidTracker(reference, o.pid, dt)
         barriers = make_barriers(
-            reference, obstacles, w=w, alpha_ref=alpha_ref, alpha_obs=alpha_obs, reference_cbf=reference_cbf
+            reference, obstacles, w=w, alpha_ref=o.alpha_ref, alpha_obs=o.alpha_obs, reference_cbf=o.reference_cbf
         )
         self.filter = CbfFilter(model, barriers)
 
@@ -104,3 +120,10 @@ class PidCbf:
         u, info = self.filter.certify(x, u_nominal, t)
         info.solve_ms = 1e3 * (time.perf_counter() - start)
         return u, info
+
+
+def build(context, options: PidCbfOptions) -> PidCbf:
+    return PidCbf(context.model, context.reference, context.obstacles, dt=context.dt, w=context.w, options=options)
+
+
+CONTROLLER = ControllerType("pid_cbf", PidCbfOptions, build)

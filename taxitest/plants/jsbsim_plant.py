@@ -33,16 +33,19 @@ from taxitest.aircraft import jsbsim_model_root
 from taxitest.errors import InputError
 from taxitest.frames import LocalFrame, heading_to_theta, theta_to_heading, unwrap_near
 from taxitest.interfaces import PlantState, Pose
+from taxitest.options import option
 from taxitest.plants.adapter import Adapter, AdapterParams, MonotoneMap
 from taxitest.plants.crosswind import WindApplier, WindSpec
 from taxitest.plants.loading import apply_loading
 from taxitest.plants.surface import SurfaceApplier
+from taxitest.registry import PlantType
 from taxitest.toml_input import Table
 from taxitest.units import FT, INCH, KT, LB, LBF
 
 MAX_GROUND_SPEED = 60 * KT  # [m/s]
 MAX_START_SPEED = 30.0  # [m/s]
 TOW_MIN_STEER_SPEED = 0.3  # [m/s] speed floor of the towbar's steering law (it steers from rest)
+JSBSIM_SEEDS = 2**31  # simulation/randomseed is a C int: the scenario's seed modulo this
 
 
 @dataclass(frozen=True)
@@ -189,6 +192,7 @@ class JsbsimPlant:
         surface=None,
         loading=None,
         actuation=None,
+        seed: int = 0,
     ):
         if not aircraft.jsbsim_model:
             raise InputError(f"aircraft {aircraft.name!r} has no jsbsim_model; it cannot drive the JSBSim plant")
@@ -205,6 +209,7 @@ class JsbsimPlant:
         self.dt = dt
         self.aircraft_root = aircraft_root or jsbsim_model_root(aircraft.jsbsim_model, aircraft.path)
         self.adapter = Adapter(adapter_params(aircraft, self.config), dt)
+        self.seed = int(seed) % JSBSIM_SEEDS  # JSBSim's random numbers (a model's noise, turbulence), per run
         self.fdm = None
         self._fresh = open_fdm(aircraft.jsbsim_model, dt, self.aircraft_root)  # fails early on a bad model
         self.override = None  # (throttle, brake, steer_cmd) bypassing the adapter; for calibration
@@ -240,6 +245,7 @@ class JsbsimPlant:
             raise InputError(f"start pose ({pose.x:.0f}, {pose.y:.0f}) m is more than 50 km from the airport")
         fresh, self._fresh = self._fresh, None
         self.fdm = fdm = fresh or open_fdm(self.aircraft.jsbsim_model, self.dt, self.aircraft_root)
+        fdm["simulation/randomseed"] = self.seed
         self._nodes = _Nodes(fdm, self.config.engines)
         psi = float(theta_to_heading(pose.theta))
         fdm["ic/terrain-elevation-ft"] = self.elevation_m / FT
@@ -456,3 +462,46 @@ class JsbsimPlant:
         if ground_speed > MAX_GROUND_SPEED:
             return f"overspeed: {ground_speed / KT:.1f} kt on the ground (limit 60 kt)"
         return None
+
+
+@dataclass(frozen=True)
+class JsbsimOptions:
+    """The [plant] keys of type = "jsbsim"."""
+
+    rate_hz: float = option(120.0, low=60.0, high=480.0,
+                            doc="[Hz] JSBSim's step rate; the plant's dt is 1 / rate_hz (30 Hz rocks the c172p)")
+
+
+def build(parts, options: JsbsimOptions) -> JsbsimPlant:
+    """The run's aircraft on its gear at the airport, under the scenario's wind (a constant disturbance force
+    becomes the same acceleration on the aircraft: force / the model's mass), surface, loading and actuation."""
+    from taxitest.plants.crosswind import WindSpec
+
+    s = parts.scenario
+    d = s.disturbance
+    if any(d.force):
+        if d.wind_model != "none":
+            raise InputError(
+                f"{s.where('disturbance.force')}: key disturbance.force: give either a constant force or "
+                f"wind_model = {d.wind_model!r}, not both (the JSBSim plant has one external force)"
+            )
+        wind = WindSpec("constant_force", accel_xy=tuple(f / parts.aircraft.model.mass for f in d.force))
+    else:
+        wind = WindSpec(d.wind_model, speed=d.wind_speed, from_deg=d.wind_from_deg)
+    surface = parts.surface_in_frame()
+    try:
+        return JsbsimPlant(parts.aircraft, parts.airport.frame, parts.airport.elevation_m, wind=wind,
+                           dt=1.0 / options.rate_hz, surface=surface, loading=s.loading, actuation=s.actuation,
+                           seed=s.seed)
+    except InputError as exc:
+        raise InputError(f"{s.source}: {exc}") from None
+
+
+def start_hold_s(aircraft) -> float:
+    """How long the aircraft stands braked at a start [s] (the descriptor's start_hold_s)."""
+    return JsbsimConfig.from_dict(dict(aircraft.jsbsim), str(aircraft.path or aircraft.name)).start_hold_s
+
+
+PLANT = PlantType("jsbsim", JsbsimOptions, build, applies=frozenset({"force", "wind", "surface", "loading", "delay",
+                                                                     "tow"}),
+                  rate_limits=("throttle_rate", "brake_rate", "steer_rate_deg_s"), start_hold_s=start_hold_s)

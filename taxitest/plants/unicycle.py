@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from taxitest.actuation import Actuation
 from taxitest.dynamics import ModelParams, rk4_step, state_from_pose
 from taxitest.interfaces import PlantState, Pose
+from taxitest.options import option
+from taxitest.registry import PlantType
 
 TUG_YAW_TIME_S = 0.2  # [s] time constant with which the tug brings the yaw rate to the towing law's
 TUG_SIDE_GRIP = 2.0  # [1/s] rate at which the tug damps the model's sideways velocity
@@ -95,3 +99,21 @@ class UnicyclePlant:
         if self._towed:
             raw.update(tug_force=0.0, tug_torque=0.0)
         return PlantState(t=self._steps * self.dt, x=self._x.copy(), raw=raw, status=status)
+
+
+@dataclass(frozen=True)
+class UnicycleOptions:
+    """The [plant] keys of type = "unicycle"."""
+
+    rate_hz: float = option(100.0, low=1.0, high=2000.0, doc="[Hz] integration rate; the plant's dt is 1 / rate_hz")
+
+
+def build(parts, options: UnicycleOptions) -> UnicyclePlant:
+    """The controller's own model (the run's aircraft [model]) with the scenario's constant force."""
+    s = parts.scenario
+    return UnicyclePlant(parts.aircraft.model, dt=1.0 / options.rate_hz, disturbance=np.array(s.disturbance.force),
+                         actuation=s.actuation)
+
+
+PLANT = PlantType("unicycle", UnicycleOptions, build, applies=frozenset({"force", "delay", "tow"}),
+                  rate_limits=("force_rate", "torque_rate"))

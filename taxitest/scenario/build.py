@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from taxitest import registry
 from taxitest.aircraft import Aircraft, bounds_problem, load_aircraft
 from taxitest.errors import InputError
 from taxitest.interfaces import Pose, Reference, RunInfo
@@ -38,6 +39,11 @@ class RunParts:
     info: RunInfo
     pushback: object | None = None  # taxitest.pushback.Pushback when the route starts with one
     control_reference: object | None = None  # what the controller tracks (None: reference)
+
+    def surface_in_frame(self):
+        """The scenario's surface with its lat/lon regions in local metres, each within LOCAL_EXTENT_M of the
+        airport (for a plant that applies a surface)."""
+        return _surface_in_frame(self.scenario, self.airport)
 
 
 def _keyed(scenario: Scenario, key: str, exc: InputError) -> InputError:
@@ -128,14 +134,13 @@ def build_parts(scenario: Scenario) -> RunParts:
 
 
 def _handover_hold_s(scenario: Scenario, aircraft: Aircraft) -> float:
-    """How long the aircraft stands braked after the tug leaves [s]: on JSBSim the plant's start hold
-    (engines brought to break-away thrust, as at any start), none on the unicycle."""
-    if scenario.plant.kind != "jsbsim":
+    """How long the aircraft stands braked after the tug leaves [s]: the plant type's start hold (JSBSim: engines
+    brought to break-away thrust, as at any start), none for a plant without one (the unicycle)."""
+    hold = registry.plant_type(scenario.plant.kind).start_hold_s
+    if hold is None:
         return 0.0
-    from taxitest.plants.jsbsim_plant import JsbsimConfig
-
     try:
-        return JsbsimConfig.from_dict(dict(aircraft.jsbsim), str(aircraft.path or aircraft.name)).start_hold_s
+        return hold(aircraft)
     except InputError as exc:
         raise InputError(f"{scenario.source}: {exc}") from None
 
@@ -230,40 +235,15 @@ def _place(scenario: Scenario, spec, airport, reference) -> Obstacle:
 
 
 def build_plant(parts: RunParts):
-    """The plant the scenario asks for, with its disturbance."""
+    """The plant the scenario asks for (its type's build, taxitest.registry), after refusing what the scenario
+    asks of it that it would not apply; towed through a pushback first when the route starts with one."""
     s = parts.scenario
-    d = s.disturbance
-    model = parts.aircraft.model
-    _check_plant_keys(s)
-    if s.plant.kind == "unicycle":
-        from taxitest.plants.unicycle import UnicyclePlant
-
-        return _towed(parts, UnicyclePlant(model, dt=1.0 / s.plant.rate_hz, disturbance=np.array(d.force),
-                                           actuation=s.actuation))
-    from taxitest.plants.crosswind import WindSpec
-    from taxitest.plants.jsbsim_plant import JsbsimPlant
-
-    if any(d.force):
-        if d.wind_model != "none":
-            raise InputError(
-                f"{s.where('disturbance.force')}: key disturbance.force: give either a constant force or "
-                f"wind_model = {d.wind_model!r}, not both (the JSBSim plant has one external force)"
-            )
-        # The model's disturbance force carried over as the same acceleration on the real aircraft.
-        wind = WindSpec("constant_force", accel_xy=tuple(f / model.mass for f in d.force))
-    else:
-        wind = WindSpec(d.wind_model, speed=d.wind_speed, from_deg=d.wind_from_deg)
-    surface = _surface_in_frame(s, parts.airport)
-    try:
-        plant = JsbsimPlant(parts.aircraft, parts.airport.frame, parts.airport.elevation_m, wind=wind,
-                            dt=1.0 / s.plant.rate_hz, surface=surface, loading=s.loading, actuation=s.actuation)
-    except InputError as exc:
-        raise InputError(f"{s.source}: {exc}") from None
-    return _towed(parts, plant)
-
-
-def _towed(parts: RunParts, plant):
-    """The plant, towed through the route's pushback first when it starts with one."""
+    kind = registry.plant_type(s.plant.kind)
+    _check_plant_keys(s, kind)
+    if parts.pushback is not None and "tow" not in kind.applies:
+        raise InputError(f"{s.where('route')}: key route: the route starts with a pushback from a stand, and "
+                         f"plant.type = \"{kind.name}\" cannot be towed; expected a route that starts off a stand")
+    plant = kind.build(parts, s.plant.options)
     if parts.pushback is None:
         return plant
     from taxitest.plants.tug import TowedPlant
@@ -271,39 +251,41 @@ def _towed(parts: RunParts, plant):
     return TowedPlant(plant, parts.pushback)
 
 
-# Keys that act on one plant only: given for the other, they would silently not apply.
-JSBSIM_ONLY_ACTUATION = ("throttle_rate", "brake_rate", "steer_rate_deg_s")
-UNICYCLE_ONLY_ACTUATION = ("force_rate", "torque_rate")
+def _check_plant_keys(s: Scenario, kind) -> None:
+    """Refuse, not ignore, what the scenario asks of a plant that would not apply it (taxitest.registry.FEATURES):
+    tyres and a mass distribution on the unicycle (a surface, a loading, a wind model), another plant's actuator
+    rate limits."""
+    def refuse(key: str, feature: str, what: str):
+        takers = [name for name, other in registry.plant_types().items() if feature in other.applies]
+        needs = " or ".join(f'plant.type = "{name}"' for name in takers) or "a plant that applies it"
+        raise InputError(f"{s.where(key)}: key {key}: {what} needs {needs}; the {kind.name} plant does not apply it")
 
-
-def _check_plant_keys(s: Scenario) -> None:
-    """Refuse, not ignore, what the scenario's plant does not have: tyres and a mass distribution on the
-    unicycle (a surface, a loading, a wind model), the other plant's actuator rate limits."""
-    def refuse(key: str, what: str):
-        raise InputError(f"{s.where(key)}: key {key}: {what}")
-
-    a = s.actuation
-    if s.plant.kind == "unicycle":
-        if s.disturbance.wind_model != "none":
-            refuse("disturbance.wind_model", f"{s.disturbance.wind_model!r} needs plant.type = \"jsbsim\"; the "
-                                             "unicycle plant takes disturbance.force only")
+    d, a = s.disturbance, s.actuation
+    if d.wind_model != "none" and "wind" not in kind.applies:
+        refuse("disturbance.wind_model", "wind", f"wind_model = {d.wind_model!r}")
+    if any(d.force) and "force" not in kind.applies:
+        refuse("disturbance.force", "force", "a constant force")
+    if not s.surface.is_dry_default and "surface" not in kind.applies:
         surface = s.resolved.get("surface", {})
-        if not s.surface.is_dry_default:
-            key = next((f"surface.{k}" for k, dry in (("friction_factor", None), ("condition", "dry"),
-                                                      ("rolling_factor", 1.0), ("regions", []))
-                        if k in surface and surface[k] != dry), "surface")
-            refuse(key, "a runway surface other than dry needs plant.type = \"jsbsim\"; the unicycle plant has no "
-                        "tyres")
-        if not s.loading.is_default:
-            key = "loading.payload_kg" if s.loading.payload_kg else "loading.fuel_fraction"
-            refuse(key, "loading needs plant.type = \"jsbsim\"; the unicycle plant is the controller's own model")
-        limited, other, plant = JSBSIM_ONLY_ACTUATION, UNICYCLE_ONLY_ACTUATION, "jsbsim"
-    else:
-        limited, other, plant = UNICYCLE_ONLY_ACTUATION, JSBSIM_ONLY_ACTUATION, "unicycle"
-    for name in limited:
-        if not math.isinf(getattr(a, name)):
-            refuse(f"actuation.{name}", f"limits an actuator of plant.type = \"{plant}\"; this plant's rate limits "
-                                        f"are {', '.join(other)}")
+        key = next((f"surface.{k}" for k, dry in (("friction_factor", None), ("condition", "dry"),
+                                                  ("rolling_factor", 1.0), ("regions", []))
+                    if k in surface and surface[k] != dry), "surface")
+        refuse(key, "surface", "a runway surface other than dry")
+    if not s.loading.is_default and "loading" not in kind.applies:
+        refuse("loading.payload_kg" if s.loading.payload_kg else "loading.fuel_fraction", "loading", "a loading")
+    if a.delay_s and "delay" not in kind.applies:
+        refuse("actuation.delay_s", "delay", "a command delay")
+    for name in RATE_LIMITS:
+        if not math.isinf(getattr(a, name)) and name not in kind.rate_limits:
+            owners = " or ".join(f'"{n}"' for n, other in registry.plant_types().items() if name in other.rate_limits)
+            own = ", ".join(kind.rate_limits) or "none"
+            raise InputError(
+                f"{s.where('actuation.' + name)}: key actuation.{name}: limits an actuator of plant.type = "
+                f"{owners}; the {kind.name} plant's rate limits are {own}"
+            )
+
+
+RATE_LIMITS = ("throttle_rate", "brake_rate", "steer_rate_deg_s", "force_rate", "torque_rate")  # [actuation] keys
 
 
 def _surface_in_frame(s: Scenario, airport):
@@ -357,48 +339,13 @@ def build_controller(parts: RunParts):
 
 
 def _controller(parts: RunParts):
+    """The controller type's build (taxitest.registry) on the run's model, reference and obstacles."""
     s = parts.scenario
     c = s.controller
-    model = parts.aircraft.model
     # The controller may keep a margin beyond Δ (robustness to the plant it does not model); the safety
     # monitor keeps judging with Δ itself.
     obstacles = [dataclasses.replace(o, safe_distance=o.safe_distance + c.obstacle_margin) for o in parts.obstacles]
-    obstacles = obstacles if c.obstacle_cbf else []
     reference = parts.reference if parts.control_reference is None else parts.control_reference
-    dt = 1.0 / c.rate_hz
-    if c.kind == "mpc_cbf":
-        problem = dict(
-            horizon=c.horizon, dt=dt, Q=c.q_diag, R=c.r_diag, w=c.w, alpha_ref=c.alpha_ref, alpha_obs=c.alpha_obs,
-            reference_cbf=c.reference_cbf, discrete_cbf=c.discrete_cbf, gamma=c.gamma, slack_weight=c.slack_weight,
-            observer_gain=c.observer_gain, input_reference=c.input_reference,
-            obstacle_slack_weight=c.obstacle_slack_weight,
-        )
-        if c.solver == "ipopt":
-            return _nonlinear_controller(s.source)(model, reference, obstacles, **problem)
-        from taxitest.control.mpc_cbf import MpcCbf
-
-        return MpcCbf(model, reference, obstacles, sqp_iterations=c.sqp_iterations,
-                      sqp_tolerance=c.sqp_tolerance, **problem)
-    from taxitest.control.pid_cbf import PidCbf, PidGains
-
-    g = c.pid_gains
-    gains = PidGains(
-        k_s=g["k_s"], k_a=g["k_a"], k_pf=g["k_pf"], k_if=g["k_if"], k_al=g["k_al"], k_t=g["k_t"],
-        k_pt=g["k_pt"], k_dt=g["k_dt"],
-    )
-    return PidCbf(model, reference, obstacles, dt=dt, gains=gains, w=c.w, alpha_ref=c.alpha_ref,
-                  alpha_obs=c.alpha_obs, reference_cbf=c.reference_cbf)
-
-
-def _nonlinear_controller(source: str):
-    """The IPOPT MPC-CBF class; CasADi is an optional extra, so its absence is bad input, not a crash."""
-    try:
-        from taxitest.control.nonlinear_mpc_cbf import NonlinearMpcCbf
-    except ModuleNotFoundError as exc:
-        if exc.name != "casadi":
-            raise
-        raise InputError(
-            f"{source}: key controller.solver: \"ipopt\" needs CasADi, which is not installed; expected "
-            "pip install -e '.[nlp]' (or solver = \"clarabel\")"
-        ) from None
-    return NonlinearMpcCbf
+    context = registry.ControllerContext(parts.aircraft.model, reference, tuple(obstacles if c.obstacle_cbf else ()),
+                                         1.0 / c.rate_hz, c.w, s)
+    return registry.controller_type(c.kind).build(context, c.options)

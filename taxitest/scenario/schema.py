@@ -14,23 +14,22 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from taxitest import registry
 from taxitest.actuation import ActuationSpec
+from taxitest.control.options import ControllerCommon
 from taxitest.dynamics import model_bounds
-from taxitest.errors import InputError
+from taxitest.errors import InputError, warn_input
+from taxitest.options import option_names, options_dict, read_options
 from taxitest.plants.loading import LoadingSpec
 from taxitest.plants.surface import SurfaceSpec
 from taxitest.scenario import sensing_tables
 from taxitest.sensors import SensorSpec
 from taxitest.toml_input import Origin, Table, check_number, check_text, loads_toml, read_toml, where
 
-CONTROLLERS = ("mpc_cbf", "pid_cbf")
-PLANTS = ("unicycle", "jsbsim")
+DEFAULT_CONTROLLER = "mpc_cbf"  # controller.type and plant.type when not given (taxitest.registry has the types)
+DEFAULT_PLANT = "unicycle"
 WIND_MODELS = ("none", "side_force", "jsbsim")
-SOLVERS = ("clarabel", "ipopt")  # MPC-CBF: convex QP per linearisation | the nonlinear problem (needs CasADi)
 EXPECTATIONS = ("safe", "unsafe", "no_goal")  # what `taxitest batch` expects of a run (taxitest.commands.batch)
-
-PAPER_Q = [1e3, 1e3, 1e3, 1e3, 1e3, 1e3]
-PAPER_R = [1e3, 1e3]
 
 # Bounds on what a scenario may ask for; each is far beyond any real taxi run and keeps a run finite.
 # [m] local coordinates (route.line, obstacles xy) lie within this of the airport's reference point
@@ -69,34 +68,39 @@ class RouteSpec:
 
 @dataclass(frozen=True)
 class ControllerSpec:
+    """[controller]: its type (taxitest.registry), the keys every type has, and the type's own options."""
+
     kind: str
-    rate_hz: float
-    w: float  # corridor half-width [m]
-    alpha_ref: tuple[float, float]
-    alpha_obs: tuple[float, float]
-    reference_cbf: bool
-    obstacle_cbf: bool
-    horizon: int
-    q_diag: tuple[float, ...]
-    r_diag: tuple[float, ...]
-    discrete_cbf: bool
-    gamma: float
-    slack_weight: float
-    observer_gain: float  # MPC disturbance observer L (0 = off, the paper's)
-    obstacle_margin: float  # [m] the controller keeps Δ + margin; safety is still judged with Δ
-    input_reference: bool  # MPC penalises u − u_ref instead of the paper's u
-    pid_gains: dict[str, float]
-    solver: str = "clarabel"  # MPC-CBF: "clarabel" (linearised, convex) or "ipopt" (nonlinear, CasADi)
-    sqp_iterations: int = 1  # convex MPC-CBF: most linearise-and-solve rounds per step (1 = one linearisation)
-    sqp_tolerance: float = 1e-3  # stop the rounds once no planned state or input moved by more [SI units]
-    obstacle_slack_weight: float | None = None  # MPC: slack weight of the obstacle rows (None: slack_weight);
-    # like horizon or q_diag, PID-CBF has no use for it
+    common: ControllerCommon
+    options: object  # the type's options dataclass, e.g. taxitest.control.mpc_options.MpcCbfOptions
+
+    @property
+    def rate_hz(self) -> float:
+        return self.common.rate_hz
+
+    @property
+    def w(self) -> float:
+        return self.common.w
+
+    @property
+    def obstacle_cbf(self) -> bool:
+        return self.common.obstacle_cbf
+
+    @property
+    def obstacle_margin(self) -> float:
+        return self.common.obstacle_margin
 
 
 @dataclass(frozen=True)
 class PlantSpec:
+    """[plant]: its type (taxitest.registry) and the type's options (rate_hz among them)."""
+
     kind: str
-    rate_hz: float
+    options: object
+
+    @property
+    def rate_hz(self) -> float:
+        return self.options.rate_hz
 
 
 @dataclass(frozen=True)
@@ -157,7 +161,7 @@ def load_scenario(path: str | Path, overrides: list[str] = ()) -> Scenario:
     An error in a value that an override gave names that --set flag, not the file."""
     path = Path(path)
     data = read_toml(path)
-    applied = tuple(_apply_override(data, item, str(path)) for item in overrides)
+    applied = tuple(apply_override(data, item, str(path)) for item in overrides)
     return parse_scenario(data, Origin(str(path), applied), base_dir=path.parent)
 
 
@@ -332,61 +336,85 @@ def _short(value, limit: int = 80) -> str:
 
 
 def _controller(t: Table) -> ControllerSpec:
-    kind = t.take("type", str, "mpc_cbf", choices=CONTROLLERS)
-    rate_hz = t.take("rate_hz", float, 10.0, low=0.1, high=1000.0)
-    w = t.take("w", float, 8.0, low=0.01, high=100.0)
-    alpha_ref = _pair(t, "alpha_ref", [10.0, 10.0], low=0.0, high=1e4)
-    alpha_obs = _pair(t, "alpha_obs", [10.0, 10.0], low=0.0, high=1e4)
-    for key, alphas in (("alpha_ref", alpha_ref), ("alpha_obs", alpha_obs)):
-        if min(alphas) <= 0:
-            t.fail(key, f"{list(alphas)} must be positive class-K gains; expected both > 0")
-    reference_cbf = t.take("reference_cbf", bool, True)
-    obstacle_cbf = t.take("obstacle_cbf", bool, True)
-    horizon = t.take("horizon", int, 20, low=1, high=200)
-    q_diag = t.take_numbers("q_diag", 6, list(PAPER_Q), low=0.0, high=1e12, what="non-negative numbers")
-    r_diag = t.take_numbers("r_diag", 2, list(PAPER_R), low=0.0, high=1e12, what="positive numbers")
-    if min(r_diag) <= 0:
-        t.fail("r_diag", f"expected 2 positive numbers, got {list(r_diag)!r}")
-    discrete_cbf = t.take("discrete_cbf", bool, False)
-    gamma = t.take("gamma", float, 0.2, low=1e-6, high=1.0)
-    slack_weight = t.take("slack_weight", float, 1e6, low=0.0, high=1e12)
-    observer_gain = t.take("observer_gain", float, 0.0, low=0.0, high=1.0)
-    obstacle_margin = t.take("obstacle_margin", float, 0.0, low=0.0, high=50.0)
-    input_reference = t.take("input_reference", bool, False)
-    solver = t.take("solver", str, "clarabel", choices=SOLVERS)
-    sqp_iterations = t.take("sqp_iterations", int, 1, low=1, high=100)
-    sqp_tolerance = t.take("sqp_tolerance", float, 1e-3, low=0.0, high=1e3)
-    if solver == "ipopt" and kind != "mpc_cbf":
-        t.fail("solver", f"\"ipopt\" is a solver of type = \"mpc_cbf\", not of {kind!r}; "
-               f"expected \"clarabel\" or no solver")
-    if solver == "ipopt" and sqp_iterations != 1:
-        t.fail("sqp_iterations", f"{sqp_iterations} applies to solver = \"clarabel\" (IPOPT solves the nonlinear "
-               f"problem to convergence); expected 1 or no sqp_iterations")
-    pid = t.table("pid")
-    gains = {
-        name: pid.take(name, float, default, low=0.0, high=1e6)
-        for name, default in (
-            ("k_s", 1.0), ("k_a", 0.001), ("k_pf", 1.0), ("k_if", 0.5),
-            ("k_al", 1.0), ("k_t", 0.01), ("k_pt", 0.001), ("k_dt", 0.22),
-        )
-    }
-    pid.finish()
-    obstacle_slack_weight = t.take("obstacle_slack_weight", float, None, low=0.0, high=1e15)
+    """[controller]: the type, the keys every type has (ControllerCommon), then the type's own options."""
+    kind = _type(t, "controller", DEFAULT_CONTROLLER)
+    kind_type = registry.controller_type(kind)
+    common = read_options(ControllerCommon, t)
+    options = read_options(kind_type.options, t)
+    _refuse_other_types(t, "controller", kind, option_names(ControllerCommon))
     t.finish()
-    return ControllerSpec(
-        kind, rate_hz, w, alpha_ref, alpha_obs, reference_cbf, obstacle_cbf, horizon,
-        tuple(float(v) for v in q_diag), tuple(float(v) for v in r_diag), discrete_cbf, gamma, slack_weight,
-        observer_gain, obstacle_margin, input_reference, gains,
-        solver=solver, sqp_iterations=sqp_iterations, sqp_tolerance=sqp_tolerance,
-        obstacle_slack_weight=obstacle_slack_weight,
-    )
+    return ControllerSpec(kind, common, options)
 
 
 def _plant(t: Table) -> PlantSpec:
-    kind = t.take("type", str, "unicycle", choices=PLANTS)
-    rate_hz = t.take("rate_hz", float, 100.0 if kind == "unicycle" else 120.0, low=1.0, high=2000.0)
+    """[plant]: the type, then its options (each type its own default rate_hz)."""
+    kind = _type(t, "plant", DEFAULT_PLANT)
+    options = read_options(registry.plant_type(kind).options, t)
+    _refuse_other_types(t, "plant", kind, ())
     t.finish()
-    return PlantSpec(kind, rate_hz)
+    return PlantSpec(kind, options)
+
+
+def _type(t: Table, table: str, default: str) -> str:
+    """The table's type = "...", one of the registered types (taxitest.registry)."""
+    kind = t.take("type", str, default, max_chars=MAX_NAME_CHARS)
+    find = registry.controller_type if table == "controller" else registry.plant_type
+    try:
+        find(kind)
+    except registry.UnknownType as exc:
+        t.fail("type", f"{kind!r} is not one of {', '.join(map(repr, exc.args[0]))}")
+    return kind
+
+
+def _refuse_other_types(t: Table, table: str, kind: str, common: tuple[str, ...]) -> None:
+    """A key left in the table that is an option of another type would not apply to this one: refused naming both
+    types, unless the type itself came from a --set over the file and the key from the file (the file's options of
+    its own type; left out with a warning). Any other key left is the table's unknown-key error (Table.finish)."""
+    left = t.remaining()
+    if not left:
+        return
+    types = registry.controller_types() if table == "controller" else registry.plant_types()
+    own = common + option_names(types[kind].options)
+    retyped = _from_flag(t.source, f"{table}.type")
+    dropped = []
+    for key in left:
+        owners = [name for name, other in types.items() if name != kind and key in option_names(other.options)]
+        if not owners:
+            continue
+        if retyped and not _from_flag(t.source, t.key(key)):
+            t.take(key, object)
+            dropped.append(t.key(key))
+            continue
+        quoted = " or ".join(f'"{name}"' for name in owners)
+        t.fail(key, f'is an option of {table}.type = {quoted}, not of "{kind}"; "{kind}" takes {", ".join(own)}')
+    if dropped:
+        warn_input(f"{where(t.source, table + '.type')}: the file's {', '.join(dropped)} are not options of "
+                   f"{table}.type = \"{kind}\" and are left out")
+
+
+def drop_other_type_options(data: dict, table: str) -> list[str]:
+    """Take out of data[table] (a raw [controller] or [plant] table) the keys that are options of other types
+    but not of its own type; returns them. For a table whose type was changed over a resolved scenario (a
+    campaign parameter), so that the old type's options do not refuse the new type."""
+    values = data.get(table)
+    if not isinstance(values, dict):
+        return []
+    default = DEFAULT_CONTROLLER if table == "controller" else DEFAULT_PLANT
+    types = registry.controller_types() if table == "controller" else registry.plant_types()
+    own = types.get(values.get("type", default))
+    if own is None:
+        return []  # an unknown type: the schema says so
+    keep = set(option_names(own.options)) | set(option_names(ControllerCommon) if table == "controller" else ())
+    others = {k for name, other in types.items() for k in option_names(other.options)}
+    dropped = [k for k in values if k in others and k not in keep]
+    for k in dropped:
+        del values[k]
+    return dropped
+
+
+def _from_flag(source, key: str) -> bool:
+    """Whether a --set flag gave the key (or a table holding it)."""
+    return isinstance(source, Origin) and source.of(key) != source.file
 
 
 def _disturbance(t: Table) -> DisturbanceSpec:
@@ -476,21 +504,11 @@ def _resolved_route(r: RouteSpec) -> dict:
 
 
 def _resolved_controller(c: ControllerSpec) -> dict:
-    return {
-        "type": c.kind, "rate_hz": c.rate_hz, "w": c.w, "alpha_ref": list(c.alpha_ref),
-        "alpha_obs": list(c.alpha_obs), "reference_cbf": c.reference_cbf, "obstacle_cbf": c.obstacle_cbf,
-        "horizon": c.horizon, "q_diag": list(c.q_diag), "r_diag": list(c.r_diag),
-        "discrete_cbf": c.discrete_cbf, "gamma": c.gamma, "slack_weight": c.slack_weight,
-        "observer_gain": c.observer_gain, "obstacle_margin": c.obstacle_margin,
-        "input_reference": c.input_reference, "solver": c.solver, "sqp_iterations": c.sqp_iterations,
-        "sqp_tolerance": c.sqp_tolerance,
-        "pid": dict(c.pid_gains),
-        "obstacle_slack_weight": c.obstacle_slack_weight,
-    }
+    return {"type": c.kind, **options_dict(c.common), **options_dict(c.options)}
 
 
 def _resolved_plant(p: PlantSpec) -> dict:
-    return {"type": p.kind, "rate_hz": p.rate_hz}
+    return {"type": p.kind, **options_dict(p.options)}
 
 
 def _resolved(s: Scenario) -> dict:
@@ -532,7 +550,7 @@ def _resolved_traffic(s: Scenario) -> dict:
     return resolved_traffic(s.traffic, _resolved_route, _resolved_controller, _resolved_plant)
 
 
-def _apply_override(data: dict, item: str, source: str) -> tuple[str, str]:
+def apply_override(data: dict, item: str, source: str) -> tuple[str, str]:
     """Apply `a.b.c=value` (or `obstacles[1].xy=...`) to the raw scenario data; value is read as TOML,
     else as a bare string. Returns (dotted key, item) for the Origin that blames errors on this flag."""
     key, sep, text = item.partition("=")

@@ -143,5 +143,6 @@ def test_ipopt_without_casadi_is_one_line_and_exit_2(tmp_path, capsys, monkeypat
     assert main(["run", str(path), "--out", str(out), "--set", 'controller.solver="ipopt"']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
-    assert str(path) in err[0] and "controller.solver" in err[0] and "CasADi" in err[0] and ".[nlp]" in err[0]
+    assert err[0].startswith('taxitest: error: --set controller.solver="ipopt": key controller.solver: ')  # the flag
+    assert "CasADi" in err[0] and ".[nlp]" in err[0]
     assert not (out / "log.csv").exists() and not (out / "metrics.json").exists()

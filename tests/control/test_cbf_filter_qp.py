@@ -118,14 +118,14 @@ def test_closed_form_equals_the_generic_qp_on_random_rows(generic):
         assert model.force_min - 1e-12 <= u[0] <= model.force_max + 1e-12
         if violation is None:
             counts["feasible"] += 1
-            assert info.feasible and info.status == "ok" and info.slack == 0.0
+            assert info.feasible and info.status == "ok" and info.slack_applied == 0.0 and info.slack == 0.0
             assert u[0] == pytest.approx(u_qp[0], abs=1e-6)
             assert info.correction == pytest.approx(np.linalg.norm(u_qp - u_nom), abs=1e-6)
         else:
             counts["infeasible"] += 1
             assert not info.feasible and info.status == "infeasible_least_violation"
             check_least_violation(rows, model, u_nom[0], u[0], violation)
-            assert info.slack == pytest.approx(max(max(0.0, -(r.a_force * u[0] + r.b)) for r in rows))
+            assert info.slack_applied == pytest.approx(max(max(0.0, -(r.a_force * u[0] + r.b)) for r in rows))
     assert min(counts.values()) >= 100, counts  # both branches were exercised
 
 

@@ -132,7 +132,7 @@ def test_a_damaged_or_foreign_cache_file_is_rebuilt_never_used(damage, tmp_path)
 
 def test_a_changed_shape_source_or_package_version_is_another_key(tmp_path, monkeypatch):
     base = _mpc(tmp_path, horizon=5).shape.key_material()
-    heavier = _mpc(tmp_path, horizon=5, Q=(1e3, 1e3, 1e3, 1e3, 2e3, 1e3)).shape.key_material()
+    heavier = _mpc(tmp_path, horizon=5, q_diag=(1e3, 1e3, 1e3, 1e3, 2e3, 1e3)).shape.key_material()
     assert conic_map.cache_key(base, MAP_SOURCES) != conic_map.cache_key(heavier, MAP_SOURCES)
     assert len(_files(tmp_path)) == 2
     edited = tmp_path / "mpc_problem.py"

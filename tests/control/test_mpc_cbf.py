@@ -106,7 +106,7 @@ def test_obstacle_on_the_reference_is_avoided_without_the_corridor_barrier():
 @pytest.mark.slow
 def test_crosswind_pushes_mpc_without_reference_cbf_out_of_the_corridor():
     ref = Reference.straight((0.0, 0.0), (90.0, 0.0), 3.0)
-    mpc = MpcCbf(MODEL, ref, Q=AUTHORS_Q, reference_cbf=False)
+    mpc = MpcCbf(MODEL, ref, q_diag=AUTHORS_Q, reference_cbf=False)
     _, h_ref, _, _ = _run(mpc, ref, wind=(0.0, -1.5))
     assert h_ref.min() < -100.0
 
@@ -114,7 +114,7 @@ def test_crosswind_pushes_mpc_without_reference_cbf_out_of_the_corridor():
 @pytest.mark.slow
 def test_crosswind_with_reference_cbf_keeps_far_closer_than_without():
     ref = Reference.straight((0.0, 0.0), (90.0, 0.0), 3.0)
-    mpc = MpcCbf(MODEL, ref, Q=AUTHORS_Q, reference_cbf=True)
+    mpc = MpcCbf(MODEL, ref, q_diag=AUTHORS_Q, reference_cbf=True)
     xs, h_ref, _, _ = _run(mpc, ref, wind=(0.0, -1.5))
     assert h_ref.min() > -40.0  # measured ≈ −17 m² (≈ 1 m beyond w); without the barrier < −2000
     assert np.max(np.abs(xs[:, 1])) < 10.0
@@ -125,7 +125,7 @@ def test_crosswind_with_reference_cbf_keeps_far_closer_than_without():
                    "0.1 s has no robustness margin: measured min h_ref ≈ −17 m² (≈ 9 m from p_ref, w = 8)")
 def test_crosswind_with_reference_cbf_stays_inside_the_corridor():
     ref = Reference.straight((0.0, 0.0), (90.0, 0.0), 3.0)
-    mpc = MpcCbf(MODEL, ref, Q=AUTHORS_Q, reference_cbf=True)
+    mpc = MpcCbf(MODEL, ref, q_diag=AUTHORS_Q, reference_cbf=True)
     _, h_ref, _, _ = _run(mpc, ref, wind=(0.0, -1.5))
     assert h_ref.min() >= 0.0
 
@@ -149,7 +149,7 @@ def test_failed_solve_is_reported_and_handled_by_the_stated_policy():
 def test_bad_options_are_rejected():
     ref = Reference.straight((0.0, 0.0), (100.0, 0.0), 3.0)
     with pytest.raises(ValueError):
-        MpcCbf(MODEL, ref, Q=(1.0, 2.0))
+        MpcCbf(MODEL, ref, q_diag=(1.0, 2.0))
     with pytest.raises(ValueError):
         MpcCbf(MODEL, ref, backend="nope")
     with pytest.raises(TypeError):

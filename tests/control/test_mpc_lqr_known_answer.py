@@ -52,7 +52,7 @@ def affine_lq_first_input(x0, a, b, c, x_ref, u_ref, q, r):
 
 
 def make_mpc(backend: str, input_reference: bool = True) -> MpcCbf:
-    return MpcCbf(MODEL, LINE, horizon=N, dt=DT, Q=Q, R=R, reference_cbf=False, first_iterations=1,
+    return MpcCbf(MODEL, LINE, horizon=N, dt=DT, q_diag=Q, r_diag=R, reference_cbf=False, first_iterations=1,
                   input_reference=input_reference, backend=backend)
 
 

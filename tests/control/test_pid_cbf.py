@@ -39,7 +39,7 @@ def test_filter_projects_onto_the_safe_interval_exactly():
     if upper >= MODEL.force_min:
         assert info.feasible and u[0] == pytest.approx(min(4.0, upper))
     else:
-        assert not info.feasible and u[0] == MODEL.force_min and info.slack > 0
+        assert not info.feasible and u[0] == MODEL.force_min and info.slack_applied > 0
     assert u[1] == 0.5
     assert info.correction == pytest.approx(np.linalg.norm(u - [4.0, 0.5]))
 
@@ -58,7 +58,7 @@ def test_infeasible_filter_is_reported_never_silent():
     x = np.array([5.0, 0.0, 5.0, 0.0, 0.0, 0.0])  # 7 m from it (Δ = 10), closing fast, no brake available
     u, info = filt.certify(x, [3.0, 0.0], 0.0)
     assert not info.feasible and info.status == "infeasible_least_violation"
-    assert u[0] == MODEL.force_min and info.slack > 0
+    assert u[0] == MODEL.force_min and info.slack_applied > 0
 
 
 def test_pid_cbf_tracks_a_straight_line():

@@ -24,7 +24,7 @@ def _error(data) -> str:
 
 def test_defaults_are_filled_in_and_written_back():
     s = parse_scenario(MINIMAL, "s.toml")
-    assert s.controller.kind == "mpc_cbf" and s.controller.w == 8.0 and s.controller.alpha_ref == (10.0, 10.0)
+    assert s.controller.kind == "mpc_cbf" and s.controller.w == 8.0 and s.controller.options.alpha_ref == (10.0, 10.0)
     assert s.plant.kind == "unicycle" and s.plant.rate_hz == 100.0
     again = parse_scenario(tomllib.loads(dumps(s.resolved)), "s.toml")
     assert again.resolved == s.resolved
@@ -83,7 +83,7 @@ def test_overrides_apply_before_checking(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('airport = "KLAF"\n[route]\nfrom = "A"\nto = "B"\n[[obstacles]]\nat_sample = 10\n')
     s = load_scenario(path, ["controller.horizon=33", "route.speed=2.5", "obstacles[0].offset=4"])
-    assert s.controller.horizon == 33 and s.route.speed == 2.5 and s.obstacles[0].offset == 4.0
+    assert s.controller.options.horizon == 33 and s.route.speed == 2.5 and s.obstacles[0].offset == 4.0
     with pytest.raises(InputError, match="controller.horizn"):
         load_scenario(path, ["controller.horizn=3"])
 
@@ -104,8 +104,7 @@ FULL = {
               "max_lateral_accel": 0.5, "decel": 0.3, "sample_dt": 0.1},
     "controller": {"rate_hz": 10.0, "w": 8.0, "alpha_ref": [10.0, 10.0], "alpha_obs": [10.0, 10.0], "horizon": 20,
                    "q_diag": [1e3] * 6, "r_diag": [1e3] * 2, "gamma": 0.2, "slack_weight": 1e6, "observer_gain": 0.3,
-                   "obstacle_margin": 0.5, "sqp_iterations": 3, "sqp_tolerance": 1e-3,
-                   "pid": {k: 1.0 for k in ("k_s", "k_a", "k_pf", "k_if", "k_al", "k_t", "k_pt", "k_dt")}},
+                   "obstacle_margin": 0.5, "sqp_iterations": 3, "sqp_tolerance": 1e-3},
     "plant": {"rate_hz": 100.0},
     "disturbance": {"force": [-1.5, 0.0], "wind_speed": 0.0, "wind_from_deg": 90.0},
     "obstacles": [{"at_sample": 10, "offset": 9.0, "velocity": [0.5, 0.0], "safe_distance": 10.0},
@@ -126,8 +125,8 @@ def _numeric_leaves(value, path=()):
         yield path
 
 
-def _with(path, new):
-    data = copy.deepcopy(FULL)
+def _with(path, new, full=None):
+    data = copy.deepcopy(FULL if full is None else full)
     node = data
     for p in path[:-1]:
         node = node[p]
@@ -142,18 +141,25 @@ def _dotted(path) -> str:
     return text
 
 
+# and the PID-CBF controller's own numbers, on the same scenario
+FULL_PID = {**FULL, "controller": {"type": "pid_cbf", "rate_hz": 10.0, "w": 8.0, "alpha_ref": [10.0, 10.0],
+                                   "alpha_obs": [10.0, 10.0], "obstacle_margin": 0.5,
+                                   "pid": {k: 1.0 for k in ("k_s", "k_a", "k_pf", "k_if", "k_al", "k_t", "k_pt",
+                                                            "k_dt")}}}
 LEAVES = list(_numeric_leaves(FULL))
+PID_LEAVES = [p for p in _numeric_leaves(FULL_PID) if p[0] == "controller"]
 
 
 def test_the_full_scenario_is_valid():
     s = parse_scenario(FULL, "s.toml")
-    assert len(s.obstacles) == 4 and s.controller.obstacle_margin == 0.5 and len(LEAVES) > 60
+    assert len(s.obstacles) == 4 and s.controller.obstacle_margin == 0.5 and len(LEAVES) > 55
+    assert parse_scenario(FULL_PID, "s.toml").controller.options.pid.k_dt == 1.0 and len(PID_LEAVES) == 15
 
 
 @pytest.mark.parametrize("nonsense", [math.nan, math.inf, -math.inf, 1e30, -1e30, True])
 def test_every_number_refuses_nan_infinity_huge_values_and_booleans(nonsense):
-    for path in LEAVES:
-        message = _error(_with(path, nonsense))
+    for full, path in [(FULL, p) for p in LEAVES] + [(FULL_PID, p) for p in PID_LEAVES]:
+        message = _error(_with(path, nonsense, full))
         key = _dotted(path)
         # the error names the key itself, or (for a pair's element or bound order) its list or table
         assert key in message or key.rsplit("[", 1)[0] in message, (key, message)

@@ -35,7 +35,7 @@ def test_an_entry_defaults_to_the_egos_tables():
     b = spec.aircraft[0]
     assert (b.aircraft, b.start_time, b.cooperative) == ("c172p", 12.0, True)
     assert (b.route.start, b.route.goal, b.route.speed, b.route.stop_at_end) == ("C", "D", 4.0, True)
-    assert (b.controller.horizon, b.controller.w, b.plant.kind, b.plant.rate_hz) == (25, 6.0, "jsbsim", 120.0)
+    assert (b.controller.options.horizon, b.controller.w, b.plant.kind, b.plant.rate_hz) == (25, 6.0, "jsbsim", 120.0)
     assert b.model == {"force_min": -0.5}  # the same aircraft: the ego's [model] overrides
     assert spec.coordination.resolution and spec.coordination.priority == ()
     assert spec.names == ["ego", "b"]
@@ -46,7 +46,7 @@ def test_own_tables_override_key_by_key_and_another_aircraft_gets_no_model_overr
                                "controller": {"horizon": 30}, "plant": {"type": "unicycle"}}]})
     big = spec.aircraft[0]
     assert big.route.nodes == ("C", "D") and big.route.start is None and big.route.speed == 2.5
-    assert (big.controller.horizon, big.controller.w) == (30, 6.0)
+    assert (big.controller.options.horizon, big.controller.w) == (30, 6.0)
     assert (big.plant.kind, big.plant.rate_hz) == ("unicycle", 100.0)  # the unicycle's own default rate
     assert big.model == {}
 
