@@ -18,7 +18,14 @@ from pathlib import Path
 
 from taxitest.campaign.spec import Campaign, Parameter
 from taxitest.errors import InputError
-from taxitest.scenario.schema import Scenario, apply_override, drop_other_type_options, load_scenario, parse_scenario
+from taxitest.scenario.schema import (
+    Scenario,
+    apply_override,
+    drop_replaced_options,
+    load_scenario,
+    parse_scenario,
+    table_type,
+)
 from taxitest.scenario.toml_writer import dumps
 
 MIN_TIMEOUT_S = 120.0  # [s] the per-sample limit is this plus the run's simulated duration (real time)
@@ -79,8 +86,8 @@ class Resolver:
             except InputError as exc:
                 raise InputError(f'{self.campaign.path}: key parameters."{key}": {exc}') from None
         for table in ("controller", "plant"):  # a parameter of the type: the base type's own options do not carry over
-            if f"{table}.type" in params:
-                drop_other_type_options(data, table)
+            given = {key.split(".")[1].split("[")[0] for key in params if key.startswith(table + ".")}
+            drop_replaced_options(data, table, table_type(self.base_data, table), keep=given)
         data["name"] = f"{self.campaign.name}-{name}"
         data["description"] = f"campaign {self.campaign.name}, sample {name}: {what}"
         source = str(self.campaign.scenario)

@@ -28,6 +28,7 @@ from taxitest.toml_input import Origin, Table, check_number, check_text, loads_t
 
 DEFAULT_CONTROLLER = "mpc_cbf"  # controller.type and plant.type when not given (taxitest.registry has the types)
 DEFAULT_PLANT = "unicycle"
+DEFAULTS = {"controller": DEFAULT_CONTROLLER, "plant": DEFAULT_PLANT}
 WIND_MODELS = ("none", "side_force", "jsbsim")
 EXPECTATIONS = ("safe", "unsafe", "no_goal")  # what `taxitest batch` expects of a run (taxitest.commands.batch)
 
@@ -158,10 +159,20 @@ class Scenario:
 def load_scenario(path: str | Path, overrides: list[str] = ()) -> Scenario:
     """Read and check a scenario file; overrides are `dotted.key=value` (TOML values) applied first.
 
-    An error in a value that an override gave names that --set flag, not the file."""
+    An error in a value that an override gave names that --set flag, not the file. A flag that changes
+    controller.type or plant.type leaves out the file's options of its old type that the new one does not have
+    (drop_replaced_options), with a warning naming them; the resolved scenario holds what the run used."""
     path = Path(path)
     data = read_toml(path)
+    types = {table: table_type(data, table) for table in DEFAULTS}
     applied = tuple(apply_override(data, item, str(path)) for item in overrides)
+    for table, old in types.items():
+        given = {key.split(".")[1].split("[")[0] for key, _ in applied if key.startswith(table + ".")}
+        dropped = drop_replaced_options(data, table, old, keep=given)
+        if dropped:
+            flag = where(Origin(str(path), applied), table + ".type")
+            warn_input(f"{flag}: the file's {', '.join(dropped)} (options of {table}.type = \"{old}\") are left out: "
+                       f"they are not options of \"{table_type(data, table)}\"")
     return parse_scenario(data, Origin(str(path), applied), base_dir=path.parent)
 
 
@@ -368,53 +379,48 @@ def _type(t: Table, table: str, default: str) -> str:
 
 def _refuse_other_types(t: Table, table: str, kind: str, common: tuple[str, ...]) -> None:
     """A key left in the table that is an option of another type would not apply to this one: refused naming both
-    types, unless the type itself came from a --set over the file and the key from the file (the file's options of
-    its own type; left out with a warning). Any other key left is the table's unknown-key error (Table.finish)."""
+    types. Any other key left is the table's unknown-key error (Table.finish)."""
     left = t.remaining()
     if not left:
         return
-    types = registry.controller_types() if table == "controller" else registry.plant_types()
+    types = _types(table)
     own = common + option_names(types[kind].options)
-    retyped = _from_flag(t.source, f"{table}.type")
-    dropped = []
     for key in left:
         owners = [name for name, other in types.items() if name != kind and key in option_names(other.options)]
-        if not owners:
-            continue
-        if retyped and not _from_flag(t.source, t.key(key)):
-            t.take(key, object)
-            dropped.append(t.key(key))
-            continue
-        quoted = " or ".join(f'"{name}"' for name in owners)
-        t.fail(key, f'is an option of {table}.type = {quoted}, not of "{kind}"; "{kind}" takes {", ".join(own)}')
-    if dropped:
-        warn_input(f"{where(t.source, table + '.type')}: the file's {', '.join(dropped)} are not options of "
-                   f"{table}.type = \"{kind}\" and are left out")
+        if owners:
+            quoted = " or ".join(f'"{name}"' for name in owners)
+            t.fail(key, f'is an option of {table}.type = {quoted}, not of "{kind}"; "{kind}" takes {", ".join(own)}')
 
 
-def drop_other_type_options(data: dict, table: str) -> list[str]:
-    """Take out of data[table] (a raw [controller] or [plant] table) the keys that are options of other types
-    but not of its own type; returns them. For a table whose type was changed over a resolved scenario (a
-    campaign parameter), so that the old type's options do not refuse the new type."""
+def table_type(data: dict, table: str) -> str | None:
+    """The type a raw [controller] or [plant] table names (its default when it names none); None when it is not a
+    table or its type is not a string (the schema says so)."""
+    values = data.get(table, {})
+    kind = values.get("type", DEFAULTS[table]) if isinstance(values, dict) else None
+    return kind if isinstance(kind, str) else None
+
+
+def drop_replaced_options(data: dict, table: str, old: str | None, keep=()) -> list[str]:
+    """The retype rule: when a [controller] or [plant] table's type was replaced over a base table (a --set of
+    controller.type over the file, a campaign parameter of it, a traffic entry's type over the ego's table), the
+    base's options of its old type that the new type does not have are taken out of data[table] and returned
+    (dotted keys), so that they neither refuse the new type nor apply to it. keep: the keys given together with the
+    new type (by --set flags, a campaign's parameters, the entry's own table); they stay, and an option of another
+    type among them is refused naming both types. Nothing is dropped when the type is unchanged or unknown."""
     values = data.get(table)
-    if not isinstance(values, dict):
+    new = table_type(data, table)
+    types = _types(table)
+    if not isinstance(values, dict) or new == old or new not in types or old not in types:
         return []
-    default = DEFAULT_CONTROLLER if table == "controller" else DEFAULT_PLANT
-    types = registry.controller_types() if table == "controller" else registry.plant_types()
-    own = types.get(values.get("type", default))
-    if own is None:
-        return []  # an unknown type: the schema says so
-    keep = set(option_names(own.options)) | set(option_names(ControllerCommon) if table == "controller" else ())
-    others = {k for name, other in types.items() for k in option_names(other.options)}
-    dropped = [k for k in values if k in others and k not in keep]
+    own = set(option_names(types[new].options)) | set(option_names(ControllerCommon) if table == "controller" else ())
+    dropped = [k for k in values if k in option_names(types[old].options) and k not in own and k not in keep]
     for k in dropped:
         del values[k]
-    return dropped
+    return [f"{table}.{k}" for k in dropped]
 
 
-def _from_flag(source, key: str) -> bool:
-    """Whether a --set flag gave the key (or a table holding it)."""
-    return isinstance(source, Origin) and source.of(key) != source.file
+def _types(table: str) -> dict:
+    return registry.controller_types() if table == "controller" else registry.plant_types()
 
 
 def _disturbance(t: Table) -> DisturbanceSpec:

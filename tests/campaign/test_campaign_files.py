@@ -157,3 +157,19 @@ def test_fixed_overrides_and_integer_keys(write_campaign):
         assert -0.5 <= s.data["disturbance"]["force"][1] <= 0.5 and s.data["disturbance"]["force"][0] == -1.5
         assert s.data["route"]["to"] == "HS 05/23 A#24"
     assert len({s.digest for s in plan.samples}) == 10
+
+
+def test_a_parameter_of_the_controller_type_leaves_out_the_base_types_options(write_campaign):
+    """The retype rule of --set (taxitest.scenario.schema.drop_replaced_options) for a campaign's parameter: a
+    PID-CBF sample of an MPC scenario runs PID-CBF with the shared keys (w, alpha) of the base and no MPC key."""
+    path = write_campaign(
+        campaign_text("klaf_mpc_crosswind.toml", '[parameters."controller.type"]\nchoice = ["mpc_cbf", "pid_cbf"]\n',
+                      samples=12)
+    )
+    plan = make_plan(load_campaign(path))
+    kinds = {s.data["controller"]["type"]: s.data["controller"] for s in plan.samples}
+    assert set(kinds) == {"mpc_cbf", "pid_cbf"}
+    assert kinds["mpc_cbf"]["horizon"] == 20 and "pid" not in kinds["mpc_cbf"]
+    assert "horizon" not in kinds["pid_cbf"] and "q_diag" not in kinds["pid_cbf"] and "pid" in kinds["pid_cbf"]
+    pid, mpc = kinds["pid_cbf"], kinds["mpc_cbf"]
+    assert pid["w"] == mpc["w"] and pid["alpha_ref"] == mpc["alpha_ref"]

@@ -242,3 +242,56 @@ def test_expect_key():
     assert s.resolved["controller"]["solver"] == "clarabel" and s.resolved["controller"]["sqp_iterations"] == 1
     message = _error({**MINIMAL, "expect": "ok"})
     assert "key expect" in message and "'unsafe'" in message
+
+
+MPC_FILE = (
+    'airport = "KLAF"\n[route]\nfrom = "A"\nto = "B"\n'
+    '[controller]\ntype = "mpc_cbf"\nhorizon = 7\nq_diag = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\nalpha_ref = [4.0, 5.0]\n'
+    'w = 6.0\n'
+)
+
+
+def test_a_set_of_the_type_leaves_out_the_files_options_of_the_old_type_and_says_so(tmp_path):
+    """The retype rule: --set controller.type=pid_cbf over an MPC file neither refuses the run nor applies the
+    MPC's horizon and Q; the keys both types have (w, alpha_ref) carry over; the resolved scenario holds no MPC key."""
+    path = tmp_path / "s.toml"
+    path.write_text(MPC_FILE)
+    with pytest.warns(UserWarning) as caught:
+        s = load_scenario(path, ["controller.type=pid_cbf"])
+    (warning,) = [str(w.message) for w in caught]
+    assert "--set controller.type=pid_cbf" in warning and "controller.horizon, controller.q_diag" in warning
+    assert "alpha_ref" not in warning and '"mpc_cbf"' in warning and '"pid_cbf"' in warning
+    assert s.controller.kind == "pid_cbf" and s.controller.w == 6.0 and s.controller.options.alpha_ref == (4.0, 5.0)
+    assert not {"horizon", "q_diag", "r_diag", "solver"} & set(s.resolved["controller"])
+    again = parse_scenario(tomllib.loads(dumps(s.resolved)), "s.toml")  # the resolved scenario reruns as it ran
+    assert again.controller == s.controller
+
+
+def test_an_option_of_the_old_type_given_with_the_new_type_is_refused_naming_both(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(MPC_FILE)
+    with pytest.raises(InputError) as info:
+        load_scenario(path, ["controller.type=pid_cbf", "controller.horizon=3"])
+    message = str(info.value)
+    assert message.startswith("--set controller.horizon=3: key controller.horizon:")
+    assert '"mpc_cbf"' in message and '"pid_cbf"' in message
+
+
+def test_a_file_with_another_types_option_stays_refused_whatever_is_set(tmp_path):
+    """The rule leaves out only what a type change replaced: a PID file that says horizon is wrong on its own, and
+    a --set of its own type, or of another key, does not excuse it."""
+    path = tmp_path / "s.toml"
+    path.write_text(MPC_FILE.replace('type = "mpc_cbf"', 'type = "pid_cbf"'))
+    for flags in ([], ["controller.type=pid_cbf"], ["controller.w=5"]):
+        with pytest.raises(InputError, match=f"{path}: key controller.horizon: is an option of controller.type = "
+                                             '"mpc_cbf", not of "pid_cbf"'):
+            load_scenario(path, flags)
+
+
+def test_a_set_back_to_mpc_leaves_out_the_pid_gains(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('airport = "KLAF"\n[route]\nfrom = "A"\nto = "B"\n[controller]\ntype = "pid_cbf"\n'
+                    '[controller.pid]\nk_s = 2.0\n')
+    with pytest.warns(UserWarning, match="controller.pid"):
+        s = load_scenario(path, ["controller.type=mpc_cbf"])
+    assert s.controller.kind == "mpc_cbf" and "pid" not in s.resolved["controller"]
