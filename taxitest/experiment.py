@@ -2,8 +2,9 @@
 
 results/<run>/ holds scenario.toml (resolved, every default filled in; it runs again as it is),
 log.csv (one row per control step) with columns.csv beside it (each column's unit and meaning),
-metrics.json, and the plots. A run that stops early keeps
-what it logged and says where it stopped.
+metrics.json, and the plots. scenario.toml's [provenance] and metrics.json's "provenance" say what
+else produced them (taxitest.provenance: versions, commit, the airport and aircraft files read).
+A run that stops early keeps what it logged and says where it stopped.
 
 The verdict comes from this run alone: the run holds an exclusive lock on its folder while it writes
 there (taxitest.results_folder: a second run into it is refused), removes whatever an earlier run left,
@@ -24,6 +25,7 @@ from taxitest.interrupts import deferred
 from taxitest.log_columns import columns_text
 from taxitest.metrics import compute_metrics, is_safe
 from taxitest.progress import ProgressBar
+from taxitest.provenance import json_ready, run_provenance, without_none
 from taxitest.recorder import CsvRecorder
 from taxitest.results_folder import ResultsFolder, write_file
 from taxitest.runner import Loop, Outcome
@@ -130,7 +132,9 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
         plant, measure = build_sensing(parts, build_plant(parts))
         try:
             controller = build_controller(parts)
-            _write(out / "scenario.toml", dumps(scenario.resolved), "the run did not start")
+            provenance = run_provenance(parts)
+            _write(out / "scenario.toml", dumps({**scenario.resolved, "provenance": without_none(provenance)}),
+                   "the run did not start")
         except BaseException:
             plant.close()
             raise
@@ -149,6 +153,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
         with deferred():
             outcome = _finish(outcome, recorder, plant, bar)
             metrics = _metrics(scenario, parts, recorder, outcome, controller.dt)
+            metrics["provenance"] = json_ready(provenance)
             what = f"the run ended as {outcome.status}"
             folder.release_reserve()  # room for the verdict when the log has filled the disk
             _write(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n", what)

@@ -74,7 +74,9 @@ class PlantType:
     """name: the value of plant.type; options: its options dataclass, which has rate_hz (the plant's step is
     1 / rate_hz) with the type's own default; build(parts, options) -> a taxitest.interfaces.Plant, parts being
     the run's taxitest.scenario.build.RunParts. applies: the FEATURES the plant applies; rate_limits: the
-    [actuation] rate limits it applies; start_hold_s(aircraft): how long it stands braked at a start [s]."""
+    [actuation] rate limits it applies; start_hold_s(aircraft): how long it stands braked at a start [s];
+    provenance(parts) -> a TOML-ready dict of what the plant uses beyond the scenario and the descriptor's [model]
+    (taxitest.provenance records it beside the results)."""
 
     name: str
     options: type
@@ -82,6 +84,7 @@ class PlantType:
     applies: frozenset = frozenset()
     rate_limits: tuple[str, ...] = ()
     start_hold_s: Callable | None = None
+    provenance: Callable | None = None
 
     def __post_init__(self):
         if not is_options(self.options) or "rate_hz" not in option_names(self.options):

@@ -108,12 +108,13 @@ def load_airport(spec: str) -> Airport:
     NAME.geojson in the working folder, in TAXITEST_PATH, then the bundled airports ("KLAF")."""
     path = Path(spec)
     if path.exists() or looks_like_path(spec):
-        if source_format(path) == "geojson":
-            return read_geojson(path)
-        return import_airport([path])
-    named = find_named(spec, "airports", ".geojson")
-    if named is not None:
-        return read_geojson(named)
+        airport = read_geojson(path) if source_format(path) == "geojson" else import_airport([path])
+    else:
+        path = find_named(spec, "airports", ".geojson")
+        airport = None if path is None else read_geojson(path)
+    if airport is not None:
+        airport.file = str(path.resolve())
+        return airport
     known = known_names("airports", ".geojson")
     hint = nearest_choice(spec.upper(), known)
     more = f"did you mean {hint!r}?" if hint else f"the airports are {', '.join(known) or '(none)'}"

@@ -88,6 +88,7 @@ class Airport:
     edges: list[Edge] = field(default_factory=list)
     runways: list[Runway] = field(default_factory=list)
     sources: list[str] = field(default_factory=list)  # provenance: one line per input file
+    file: str | None = None  # the file it was loaded from (taxitest.airport.load_airport), for the run's provenance
 
     @cached_property
     def frame(self) -> LocalFrame:

@@ -22,6 +22,7 @@ gear along it; hold() sets the brakes and the start hold's throttle once the tug
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -497,6 +498,23 @@ def build(parts, options: JsbsimOptions) -> JsbsimPlant:
         raise InputError(f"{s.source}: {exc}") from None
 
 
+def provenance(parts) -> dict:
+    """What the JSBSim plant uses beyond the scenario: the descriptor's [jsbsim] values as read (defaults filled
+    in), the adapter's values built from them, and the JSBSim model file loaded with its sha256."""
+    from taxitest.provenance import file_record
+
+    aircraft = parts.aircraft
+    cfg = JsbsimConfig.from_dict(dict(aircraft.jsbsim), str(aircraft.path or aircraft.name))
+    adapter = dataclasses.asdict(adapter_params(aircraft, cfg))
+    del adapter["model"]  # the descriptor's [model] (with the scenario's [model]) is in the resolved scenario
+    config = {k: v for k, v in dataclasses.asdict(cfg).items() if k not in ("thrust", "brake", "gains")}
+    model_file = aircraft_root_for(aircraft.jsbsim_model) / aircraft.jsbsim_model / f"{aircraft.jsbsim_model}.xml"
+    import jsbsim
+
+    return {"jsbsim_config": config, "adapter": adapter, "jsbsim_model": aircraft.jsbsim_model,
+            "jsbsim_root": str(jsbsim.get_default_root_dir()), "model_file": file_record(model_file)}
+
+
 def start_hold_s(aircraft) -> float:
     """How long the aircraft stands braked at a start [s] (the descriptor's start_hold_s)."""
     return JsbsimConfig.from_dict(dict(aircraft.jsbsim), str(aircraft.path or aircraft.name)).start_hold_s
@@ -504,4 +522,5 @@ def start_hold_s(aircraft) -> float:
 
 PLANT = PlantType("jsbsim", JsbsimOptions, build, applies=frozenset({"force", "wind", "surface", "loading", "delay",
                                                                      "tow"}),
-                  rate_limits=("throttle_rate", "brake_rate", "steer_rate_deg_s"), start_hold_s=start_hold_s)
+                  rate_limits=("throttle_rate", "brake_rate", "steer_rate_deg_s"), start_hold_s=start_hold_s,
+                  provenance=provenance)

@@ -210,6 +210,7 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
     plots = out.take("plots", bool, True)
     out.finish()
     traffic = _traffic(top, data, aircraft, base_dir)
+    top.take("provenance", dict, {})  # what produced a results folder's scenario.toml (taxitest.provenance): not input
     top.finish()
 
     ratio = plant.rate_hz / controller.rate_hz
