@@ -7,7 +7,8 @@
     start_time = 40.0            # [s] it stands at its start until then
     speed = 3.0                  # and the other [route] keys; default: the ego's [route] values
     cooperative = true           # it broadcasts its plan (else the others predict it at constant velocity)
-    [traffic.controller]         # optional: keys over the ego's [controller] (default: the ego's)
+    [traffic.controller]         # optional: keys over the ego's [controller] (default: the ego's; another type
+                                 # inherits only the ego's keys that it has, e.g. w, not horizon)
     [traffic.plant]              # optional: keys over the ego's [plant]
     [traffic.model]              # optional: [model] overrides (default: the ego's when the aircraft is the same)
 
@@ -202,8 +203,11 @@ def _aircraft_entry(t: Table, raw: dict, ego_aircraft: str, parsers: Parsers, se
     route = parsers.route(Table(route_raw, t.source, t.prefix))
     ego_plant = raw.get("plant", {}) if isinstance(raw.get("plant"), dict) else {}
     own_plant = t.take("plant", dict, {})
-    controller_raw = _merged(raw.get("controller", {}), t.take("controller", dict, {}))
+    own_controller = t.take("controller", dict, {})
+    controller_raw = _merged(raw.get("controller", {}), own_controller)
     plant_raw = _merged(ego_plant, own_plant)
+    for table, merged, own in (("controller", controller_raw, own_controller), ("plant", plant_raw, own_plant)):
+        retype(table, merged, table_type(raw, table), own)
     if "rate_hz" not in own_plant and plant_raw.get("type", "unicycle") != ego_plant.get("type", "unicycle"):
         plant_raw.pop("rate_hz", None)  # another plant type than the ego's: that type's default rate
     controller = parsers.controller(Table(controller_raw, t.source, t.key("controller")))
@@ -218,6 +222,21 @@ def _aircraft_entry(t: Table, raw: dict, ego_aircraft: str, parsers: Parsers, se
     t.finish()
     return TrafficAircraftSpec(name, aircraft, route, start_time, cooperative, controller, plant, model, t.prefix,
                                controller_raw, plant_raw)
+
+
+def retype(table: str, merged: dict, ego_type: str | None, own: dict) -> None:
+    """An entry of another controller or plant type than the ego's inherits the ego's keys that its type has, not
+    the ego's type's own options (the retype rule, taxitest.scenario.schema.drop_replaced_options); its own table's
+    keys are all checked against its type."""
+    from taxitest.scenario.schema import drop_replaced_options
+
+    drop_replaced_options({table: merged}, table, ego_type, keep=set(own))
+
+
+def table_type(raw: dict, table: str) -> str | None:
+    from taxitest.scenario.schema import table_type as of
+
+    return of(raw, table)
 
 
 def _merged(base: dict, over: dict) -> dict:

@@ -123,3 +123,14 @@ def test_names_that_differ_only_in_case_are_refused(extra, message):
     with pytest.raises(InputError, match=message) as err:
         parse(extra)
     assert "\n" not in str(err.value)
+
+
+def test_an_entry_of_another_controller_type_inherits_only_the_keys_its_type_has():
+    """The retype rule for traffic: a PID-CBF entry beside an MPC ego takes the ego's w, not its horizon; a horizon in
+    the entry's own table is refused naming both types."""
+    spec = parse({"traffic": [{"name": "b", "from": "C", "to": "D", "controller": {"type": "pid_cbf"}}]})
+    b = spec.aircraft[0]
+    assert b.controller.kind == "pid_cbf" and b.controller.w == 6.0 and not hasattr(b.controller.options, "horizon")
+    with pytest.raises(InputError, match=r'traffic\[0\].controller.horizon: is an option of controller.type = '
+                                         r'"mpc_cbf", not of "pid_cbf"'):
+        parse({"traffic": [{"name": "b", "from": "C", "to": "D", "controller": {"type": "pid_cbf", "horizon": 5}}]})
