@@ -13,7 +13,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 BASELINE = Path(__file__).with_name("paper_metrics.json")
-VOLATILE = ("wall_s", "real_time_factor", "solve_ms_median", "solve_ms_p95", "solve_ms_max")
+VOLATILE = ("wall_s", "real_time_factor", "solve_ms_median", "solve_ms_p95", "solve_ms_max",
+            "provenance")  # provenance: the machine, commit and files of the run, not its outcome
 
 
 def paper_scenarios() -> list[Path]:

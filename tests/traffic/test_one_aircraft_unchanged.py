@@ -16,6 +16,7 @@ from paper_baseline import BASELINE, metrics_of, paper_scenarios
 
 pytestmark = pytest.mark.slow
 EXPECTED = json.loads(BASELINE.read_text())
+ADDED = ("applied_slack_steps",)  # metrics added since the baseline was made (issue 11); every old one is compared
 
 
 def same(a, b) -> bool:
@@ -38,5 +39,6 @@ def test_the_baseline_covers_every_paper_scenario():
 def test_a_paper_scenario_gives_the_metrics_it_gave_before_traffic(path, tmp_path):
     got = metrics_of(path, tmp_path)
     want = EXPECTED[path.name]
-    changed = {k: (want.get(k), got.get(k)) for k in set(want) | set(got) if not same(want.get(k), got.get(k))}
+    keys = set(want) | (set(got) - set(ADDED))
+    changed = {k: (want.get(k), got.get(k)) for k in keys if not same(want.get(k), got.get(k))}
     assert not changed, changed
