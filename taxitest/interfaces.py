@@ -90,6 +90,12 @@ class Plant(Protocol):
         """Advance one plant step dt holding the command u."""
         ...
 
+    def begin_hold(self) -> None:
+        """The next step() starts a new hold of a command: the runner says so at every control step, also when
+        the command equals the last one. A plant with inner loops over the command (the JSBSim adapter) restarts
+        their references from the measured state; a plant that applies u as it is does nothing."""
+        ...
+
     def close(self) -> None:
         """Release what the plant holds (a simulator instance); reset() may start it again."""
         ...

@@ -100,5 +100,8 @@ class ObservedPlant:
         self.perception.observe(u, state)
         return state
 
+    def begin_hold(self) -> None:
+        self.plant.begin_hold()
+
     def close(self) -> None:
         self.plant.close()

@@ -126,6 +126,7 @@ class Stack:
                 return Outcome("non_finite", t, "the state the controller sees (the estimate) is not finite")
             u, cinfo = self.controller.make_step(t, seen.copy())
             self._u, self.t_control = u, t
+            self.plant.begin_hold()
             self._pending = (t, state, u, cinfo, seen)
             self._held_t, self._held_p = [t], [p]
             if not np.all(np.isfinite(u)):

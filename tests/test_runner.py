@@ -27,6 +27,9 @@ class ConstantVelocityPlant:
         self.p = self.p + self.dt * np.array([u[0], self.drift])
         return self._state("wheels off the ground" if self.t >= self.fail_at else None)
 
+    def begin_hold(self):
+        self.holds = getattr(self, "holds", []) + [round(self.t, 9)]
+
     def _state(self, status):
         return PlantState(self.t, np.array([*self.p, 0.0, 0.0, 0.0, 0.0]), {"probe": 1.0}, status)
 
@@ -172,3 +175,13 @@ def test_sigterm_and_ctrl_c_end_the_run_as_interrupted():
 
         outcome, records = _loop(ConstantVelocityPlant(), Stopping())
         assert outcome.status == "interrupted" and words in outcome.reason and len(records) == 10
+
+
+def test_the_plant_is_told_where_every_hold_starts_even_when_the_command_repeats():
+    """The explicit hold-start signal: one begin_hold per control step, before its first plant step, although the
+    counting controller commands the same u every time (a hold cannot be told from a change of u)."""
+    plant, controller = ConstantVelocityPlant(), CountingController()
+    outcome, records = _loop(plant, controller)
+    assert outcome.status == "reached_goal"
+    assert plant.holds == [round(t, 9) for t in controller.calls]
+    assert len({tuple(r.u) for r, _ in records}) == 1

@@ -105,6 +105,7 @@ class HilServer:
         self.result = ServerResult()
         self._pending: deque[Command | BadCommand] = deque()  # lockstep: one command per step
         self._held: Command | BadCommand | None = None  # free run: the latest command
+        self._last_u: tuple[float, float] | None = None  # the command of the last plant step (hold starts)
         self._direct = isinstance(plant, ActuatorPlant)  # the plant takes actuator positions itself
         self._last_command_wall: float | None = None
         self._failsafe = False
@@ -157,9 +158,15 @@ class HilServer:
                 return
 
     def _step(self, command: Command) -> PlantState:
-        """One plant step holding command: positions straight to a plant that takes them, else u."""
+        """One plant step holding command: positions straight to a plant that takes them, else u. The stream
+        says nothing of the client's control steps (it answers every state with its held command), so a hold
+        starts here where the command changes (Plant.begin_hold)."""
         if self._direct:
             self.plant.hold_actuators(command.actuators)
+        u = tuple(map(float, command.u))
+        if u != self._last_u:
+            self.plant.begin_hold()
+            self._last_u = u
         return self.plant.step(command.u)
 
     def _finish(self) -> ServerResult:

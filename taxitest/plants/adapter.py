@@ -30,8 +30,9 @@ Lateral (yaw rate ω [rad/s], counter-clockwise positive):
     δ       = δ_ff + k_r (ω_ref − ω) + k_ri ∫(ω_ref − ω) dt,  |δ| ≤ δ_max
     steer_cmd = −δ / δ_max                           JSBSim steers right for a positive command
 
-with u floored at u_min in the feedforward. "A new command" is a change of u between two plant
-steps: the runner holds u between controller steps, so u_ref and ω_ref are the model's own
+with u floored at u_min in the feedforward. "A new command" is the start of a hold, which the plant is
+told (begin_hold, from Plant.begin_hold: the runner at every control step, even when u equals the last
+command, as it does at saturation or after float32 encoding); u_ref and ω_ref are the model's own
 prediction over one hold, started from the measured state.
 
 Why the lead term: the model's yaw is an integrator (ω̇ = u_τ / I) but the aircraft's yaw rate
@@ -127,19 +128,23 @@ class Adapter:
         self.reset(0.0, 0.0)
 
     def reset(self, speed: float, omega: float) -> None:
-        self._last_u = None
+        self._new_hold = True  # the first step after a reset starts a hold
         self._u_ref = speed
         self._w_ref = omega
         self._speed_int = 0.0
         self._yaw_int = 0.0
 
+    def begin_hold(self) -> None:
+        """The next step starts a new hold of a command: u_ref and ω_ref restart from the measured state."""
+        self._new_hold = True
+
     def step(self, u_cmd: np.ndarray, speed: float, omega: float) -> AdapterOutput:
         """Actuator commands for this step from the held command, speed u [m/s] and yaw rate ω [rad/s]."""
         p = self.p
         u_f, u_tau = float(u_cmd[0]), float(u_cmd[1])
-        if (u_f, u_tau) != self._last_u:
+        if self._new_hold:
             self._u_ref, self._w_ref = speed, omega
-            self._last_u = (u_f, u_tau)
+            self._new_hold = False
         a_model = acceleration(speed, 1.0, u_f, p.model)  # along the heading: v = u e, e·e = 1
         throttle, brake = self._longitudinal(a_model, u_f <= 0.0, speed)
         steer = self._lateral(u_tau, speed, omega)

@@ -366,6 +366,10 @@ class JsbsimPlant:
             self.override = (positions.throttle, brake, positions.steering)
 
     # -- stepping ---------------------------------------------------------------------------------
+    def begin_hold(self) -> None:
+        """A new command hold starts: the adapter's speed and yaw-rate references restart from the measured state."""
+        self.adapter.begin_hold()
+
     def step(self, u: np.ndarray) -> PlantState:
         if self._tug_force:
             self._set_tug(0.0, 0.0)

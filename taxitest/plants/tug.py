@@ -113,7 +113,8 @@ class TowedPlant:
         self._state = state
         return state
 
+    def begin_hold(self) -> None:
+        self.plant.begin_hold()
+
     def close(self) -> None:
-        close = getattr(self.plant, "close", None)
-        if close is not None:
-            close()
+        self.plant.close()

@@ -55,6 +55,9 @@ class UnicyclePlant:
         status = None if np.isfinite(self._x).all() else "unicycle state is not finite"
         return self._state(applied, status)
 
+    def begin_hold(self) -> None:
+        """Nothing to restart: the command acts on the model as it is."""
+
     # -- the pushback tug (taxitest.plants.tug) -----------------------------------------------------
     def start_tow(self, pose: Pose) -> PlantState:
         """Reset for a towed start (the unicycle has no engines to keep at idle)."""

@@ -102,3 +102,21 @@ def test_yaw_lead_steers_for_where_the_lagging_yaw_rate_must_go(params):
         steady = u * math.tan(delta) / (params.wheelbase + params.understeer * u * u)
         omega += (steady - omega) * DT / tau
     assert omega == pytest.approx(out.omega_ref, rel=0.1)  # without the lead it trails by τ u_τ (~3x ω_ref)
+
+
+def test_a_hold_restarts_the_references_when_told_even_with_the_same_command(params):
+    """u_ref runs on as the model's prediction within a hold, whatever the command; begin_hold (the runner's
+    signal at each control step) restarts it from the measured speed, also for a command equal to the last."""
+    adapter = Adapter(params, DT)
+    adapter.reset(3.0, 0.0)
+    u = np.array([0.3, 0.2])
+    for _ in range(12):
+        out = adapter.step(u, speed=3.0, omega=0.0)
+    a_model = out.a_model
+    assert out.u_ref == pytest.approx(3.0 + 12 * a_model * DT) and out.omega_ref == pytest.approx(12 * 0.2 * DT)
+    before = out.u_ref
+    out = adapter.step(u, speed=2.5, omega=0.05)  # the same command, no new hold: the prediction runs on
+    assert out.u_ref == pytest.approx(before + out.a_model * DT) and abs(out.u_ref - 2.5) > 0.1
+    adapter.begin_hold()
+    out = adapter.step(u, speed=2.5, omega=0.05)  # the same command, a new hold: from the measured state
+    assert out.u_ref == pytest.approx(2.5 + out.a_model * DT) and out.omega_ref == pytest.approx(0.05 + 0.2 * DT)
