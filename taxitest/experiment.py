@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from taxitest.errors import RunFault
@@ -40,6 +40,7 @@ class RunResult:
     outcome: Outcome
     metrics: dict
     parts: RunParts
+    log: dict = field(default_factory=dict, repr=False)  # log.csv's columns as written (for plots after the run)
 
     @property
     def ok(self) -> bool:
@@ -161,7 +162,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
                 _write(out / "error.txt", outcome.traceback, what)
             if recorder.rows_written:
                 _write(out / "columns.csv", columns_text(list(recorder.columns()), parts.aircraft.input_units), what)
-        result = RunResult(out, outcome, metrics, parts)
+        result = RunResult(out, outcome, metrics, parts, recorder.columns() if recorder.rows_written else {})
         plotted = outcome.status not in ("interrupted", "io_error")  # an io_error: the disk is full
         if (scenario.plots if plots is None else plots) and recorder.rows_written and plotted:
             try:

@@ -50,6 +50,7 @@ def test_resolved_scenario_runs_again_unchanged(straight_run):
     data = tomllib.loads(text)
     assert data["controller"]["horizon"] == 20 and data["route"]["turn_radius"] == 5.0
     again = load_scenario(straight_run.out_dir / "scenario.toml")
+    assert "taxitest" in data.pop("provenance")  # what produced the run (taxitest.provenance); not an input
     assert again.resolved == data
 
 
@@ -92,6 +93,17 @@ def test_metrics_are_those_of_the_log_on_disk(straight_run):
                             obstacles=0)
     for key, value in again.items():
         assert straight_run.metrics[key] == value, key
+
+
+def test_the_result_keeps_the_log_as_written(straight_run):
+    """What a command draws after a run (mismatch's figure) is the log the run wrote, without reading it back."""
+    on_disk = read_log(straight_run.out_dir / "log.csv")
+    assert list(straight_run.log) == list(on_disk)
+    def cells(values):  # an empty cell: NaN in a column of numbers, "" in a text column (read_log cannot tell)
+        return ["" if isinstance(v, float) and math.isnan(v) else v for v in values]
+
+    for key, column in on_disk.items():
+        assert cells(straight_run.log[key]) == cells(column), key
 
 
 def test_the_plant_is_closed_when_the_run_ends(tmp_path, monkeypatch):

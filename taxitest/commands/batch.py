@@ -71,18 +71,44 @@ def main(args) -> int:
 
 
 def _batch(args, out: Path) -> int:
+    rows: list[dict] = []
+    unexpected: list[str] = []
+
+    def judged(scenario, result):
+        rows.append(summary_row(scenario, result))
+        miss = expectation_mismatch(scenario.expect, result.metrics)
+        when = f" ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)" if result.ok else ""
+        verdict = "" if miss is None and result.ok else (
+            f"; as expected ({scenario.expect})" if miss is None else f"; NOT AS EXPECTED: {miss}")
+        print(f"{scenario.name}: {result.verdict()}{when}{verdict}")
+        if miss is not None:
+            unexpected.append(f"{scenario.name} ({miss})")
+
+    worst, loaded = load_each([(path, args.overrides, "") for path in args.scenarios])
+    worst = max(worst, run_each(loaded, out, judged, what="batch", plots=False if args.no_plots else None,
+                                quiet=args.quiet, jobs=args.jobs))
+    if unexpected and worst == EXIT_OK:
+        worst = EXIT_RUN_FAILED
+    _summary(out, rows)
+    if rows:
+        print(f"{len(rows) - len(unexpected)} of {len(rows)} runs as their scenarios expect"
+              + (f"; not as expected: {'; '.join(unexpected)}" if unexpected else ""))
+    return worst
+
+
+def load_each(items) -> tuple[int, list]:
+    """items: (path, overrides, sub): each scenario file read with its overrides, to run into out/<name>/<sub>
+    (out/<name>/ when sub is empty). Bad input is one line on stderr and the others go on; a folder that two
+    items would share is refused naming both files. Returns (EXIT_BAD_INPUT if any was bad else EXIT_OK,
+    [(path, scenario, folder)])."""
     from taxitest.results_folder import folder_name
     from taxitest.scenario import load_scenario
 
-    worst = EXIT_OK
-    rows: list[dict] = []
-    seen: dict[str, str] = {}
-    unexpected: list[str] = []
-    loaded = []
-    for path in args.scenarios:
+    worst, loaded, seen = EXIT_OK, [], {}
+    for path, overrides, sub in items:
         try:
-            scenario = load_scenario(path, args.overrides)
-            folder = folder_name(scenario.name)
+            scenario = load_scenario(path, overrides)
+            folder = folder_name(scenario.name) + (f"/{sub}" if sub else "")
             if folder in seen:
                 raise InputError(f"{path}: key name: {scenario.name!r} is also the name of {seen[folder]}; "
                                  f"expected a name of its own (each run gets out/<name>/)")
@@ -92,37 +118,34 @@ def _batch(args, out: Path) -> int:
             worst = EXIT_BAD_INPUT
             continue
         loaded.append((path, scenario, folder))
+    return worst, loaded
+
+
+def run_each(loaded, out: Path, on_result, *, what: str, plots: bool | None, quiet: bool = False,
+             jobs: int = 1) -> int:
+    """The loop of batch and mismatch: run each loaded (path, scenario, folder) into out/folder in order (or on
+    the campaign executor with jobs > 1) and hand each finished run to on_result(scenario, result). A run's
+    bad input or fault is one line and the others go on; an interrupted run, or Ctrl-C while one is built or
+    plotted, stops the loop after that run (its result still handed over). Returns the exit code of what went
+    wrong here (EXIT_BAD_INPUT, EXIT_RUN_FAILED, else EXIT_OK); judging each run is on_result's."""
+    worst = EXIT_OK
     total, i = len(loaded), 0
     try:
-        for i, (scenario, result) in enumerate(_results(loaded, out, args), 1):
+        for i, (scenario, result) in enumerate(_results(loaded, out, plots=plots, quiet=quiet, jobs=jobs), 1):
             if isinstance(result, (InputError, RunFault)):  # a RunFault: e.g. a plot that cannot be written
                 print(f"taxitest: error: {result}", file=sys.stderr)
                 worst = max(worst, EXIT_BAD_INPUT if isinstance(result, InputError) else EXIT_RUN_FAILED)
                 continue
-            rows.append(summary_row(scenario, result))
-            miss = expectation_mismatch(scenario.expect, result.metrics)
-            when = f" ({result.outcome.status}, t = {result.outcome.stopped_at:.1f} s)" if result.ok else ""
-            judged = "" if miss is None and result.ok else (
-                f"; as expected ({scenario.expect})" if miss is None else f"; NOT AS EXPECTED: {miss}")
-            print(f"{scenario.name}: {result.verdict()}{when}{judged}")
-            if miss is not None:
-                unexpected.append(f"{scenario.name} ({miss})")
+            on_result(scenario, result)
             if result.outcome.status == "interrupted":
-                print(f"taxitest: batch stopped after run {i}/{total}: {result.outcome.reason}", file=sys.stderr)
-                worst = max(worst, EXIT_RUN_FAILED)
-                break
-    except KeyboardInterrupt as exc:  # while a run was built or plotted: stop, keep the summary so far
+                print(f"taxitest: {what} stopped after run {i}/{total}: {result.outcome.reason}", file=sys.stderr)
+                return max(worst, EXIT_RUN_FAILED)
+    except KeyboardInterrupt as exc:  # while a run was built or plotted: stop, keep what finished
         done = getattr(exc, "result", None)
-        if done is not None:
-            rows.append(summary_row(scenario, done))
-        print(f"taxitest: batch stopped at run {i + 1}/{total}: {str(exc) or 'interrupted'}", file=sys.stderr)
+        if done is not None:  # interrupted while plotting: the run itself is complete
+            on_result(done.parts.scenario, done)
+        print(f"taxitest: {what} stopped at run {i + 1}/{total}: {str(exc) or 'interrupted'}", file=sys.stderr)
         worst = max(worst, EXIT_RUN_FAILED)
-    if unexpected and worst == EXIT_OK:
-        worst = EXIT_RUN_FAILED
-    _summary(out, rows)
-    if rows:
-        print(f"{len(rows) - len(unexpected)} of {len(rows)} runs as their scenarios expect"
-              + (f"; not as expected: {'; '.join(unexpected)}" if unexpected else ""))
     return worst
 
 
@@ -144,22 +167,21 @@ def _summary(out: Path, rows: list[dict]) -> None:
     print(f"summary: {out / 'summary.csv'}, {out / 'summary.md'}")
 
 
-def _results(loaded, out: Path, args):
+def _results(loaded, out: Path, *, plots: bool | None, quiet: bool, jobs: int):
     """(scenario, RunResult or InputError) in the order of the files: here one by one, or on the campaign
     executor with -j N."""
-    plots = False if args.no_plots else None
-    if args.jobs < 1:
-        raise InputError(f"-j {args.jobs}: expected at least 1")
-    if args.jobs > 1:
+    if jobs < 1:
+        raise InputError(f"-j {jobs}: expected at least 1")
+    if jobs > 1:
         from taxitest.campaign.parallel import run_scenarios
 
-        yield from run_scenarios(loaded, out, args.jobs, plots)
+        yield from run_scenarios(loaded, out, jobs, plots)
         return
     from taxitest.experiment import run_scenario
 
     for i, (_, scenario, folder) in enumerate(loaded, 1):
         try:
-            yield scenario, run_scenario(scenario, out / folder, plots=plots, progress=False if args.quiet else None,
+            yield scenario, run_scenario(scenario, out / folder, plots=plots, progress=False if quiet else None,
                                          label=f"run {i}/{len(loaded)} {scenario.name}")
         except (InputError, RunFault) as exc:
             yield scenario, exc

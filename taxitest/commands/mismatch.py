@@ -7,10 +7,9 @@ writes the table of the runs so far (exit 1); an earlier study's table and figur
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
-from taxitest.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, InputError
+from taxitest.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
 PLANTS = (("unicycle", ["plant.type=\"unicycle\"", "plant.rate_hz=100.0"]),
           ("jsbsim", ["plant.type=\"jsbsim\"", "plant.rate_hz=120.0"]))
@@ -36,55 +35,32 @@ def main(args) -> int:
 
 
 def _mismatch(args, out: Path) -> int:
+    """The batch's loop (taxitest.commands.batch: load_each, run_each) over each scenario on each plant, then a
+    figure per scenario from the logs its two runs kept and the table of every run."""
+    from taxitest.commands.batch import load_each, run_each
     from taxitest.commands.compare import table
-    from taxitest.experiment import run_scenario
     from taxitest.plotting.run_plots import plot_comparison
-    from taxitest.recorder import read_log
-    from taxitest.results_folder import folder_name
-    from taxitest.scenario import load_scenario
 
-    worst = EXIT_OK
-    rows = []
-    seen: dict[str, str] = {}
-    stopped = None
-    for path in args.scenarios:
-        runs = []
-        for plant, overrides in PLANTS:
-            try:
-                scenario = load_scenario(path, list(args.overrides) + overrides)
-                folder = folder_name(scenario.name)
-                if seen.setdefault(folder, path) != path:
-                    raise InputError(f"{path}: key name: {scenario.name!r} is also the name of {seen[folder]}; "
-                                     f"expected a name of its own (each scenario gets out/<name>/)")
-                if not runs:
-                    (out / folder / "mismatch.png").unlink(missing_ok=True)
-                result = run_scenario(scenario, out / folder / plant, plots=False)
-            except InputError as exc:
-                print(f"taxitest: error: {exc}", file=sys.stderr)
-                worst = EXIT_BAD_INPUT
-                break
-            except KeyboardInterrupt as exc:  # while a run was built: stop the study
-                stopped = str(exc) or "interrupted"
-                break
-            m = result.metrics
-            rows.append((f"{scenario.name} / {plant}", m))
-            runs.append((plant, result))
-            print(f"{scenario.name} on {plant}: {result.outcome.status} at t = {result.outcome.stopped_at:.1f} s")
-            if not result.ok and worst == EXIT_OK:
-                worst = EXIT_RUN_FAILED
-            if result.outcome.status == "interrupted":
-                stopped = result.outcome.reason
-                break
-        if stopped is not None:
-            print(f"taxitest: mismatch study stopped at {path}: {stopped}", file=sys.stderr)
-            worst = max(worst, EXIT_RUN_FAILED)
-            break
-        if len(runs) == len(PLANTS) and all((r.out_dir / "log.csv").exists() for _, r in runs):
-            parts = runs[0][1].parts
-            logs = [(plant, read_log(r.out_dir / "log.csv")) for plant, r in runs]
-            figure = plot_comparison(out / folder_name(scenario.name) / "mismatch.png", logs, parts.reference,
-                                     parts.obstacles,
-                                     parts.scenario.controller.w, parts.airport)
+    worst, loaded = load_each([(path, list(args.overrides) + overrides, plant)
+                               for path in args.scenarios for plant, overrides in PLANTS])
+    for _, _, folder in loaded:
+        (out / folder).parent.joinpath("mismatch.png").unlink(missing_ok=True)
+    rows, runs = [], {}
+
+    def compared(scenario, result):
+        plant = scenario.plant.kind
+        rows.append((f"{scenario.name} / {plant}", result.metrics))
+        runs.setdefault(scenario.name, []).append((plant, result))
+        print(f"{scenario.name} on {plant}: {result.outcome.status} at t = {result.outcome.stopped_at:.1f} s")
+
+    worst = max(worst, run_each(loaded, out, compared, what="mismatch study", plots=False))
+    if any(not r.ok for pair in runs.values() for _, r in pair) and worst == EXIT_OK:
+        worst = EXIT_RUN_FAILED
+    for pair in runs.values():
+        if len(pair) == len(PLANTS) and all(r.log for _, r in pair):
+            parts = pair[0][1].parts
+            figure = plot_comparison(pair[0][1].out_dir.parent / "mismatch.png", [(p, r.log) for p, r in pair],
+                                     parts.reference, parts.obstacles, parts.scenario.controller.w, parts.airport)
             print(f"  figure: {figure}")
     if rows:
         md = table(rows, markdown=True)

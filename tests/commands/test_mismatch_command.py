@@ -12,7 +12,13 @@ SCENARIO = (
 
 
 @pytest.mark.jsbsim
-def test_mismatch_runs_both_plants_and_writes_table_and_figure(tmp_path, capsys):
+def test_mismatch_runs_both_plants_and_writes_table_and_figure(tmp_path, capsys, monkeypatch):
+    import taxitest.recorder
+
+    def no_reread(path):
+        raise AssertionError(f"{path} read back after its run")
+
+    monkeypatch.setattr(taxitest.recorder, "read_log", no_reread)  # the figure is drawn from the runs' own logs
     path = tmp_path / "s.toml"
     path.write_text(SCENARIO)
     code = main(["mismatch", str(path), "--out", str(tmp_path / "out")])
