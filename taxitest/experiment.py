@@ -152,7 +152,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
         except KeyboardInterrupt as exc:  # arrived while the loop was closing its sinks
             outcome = Outcome("interrupted", loop._t, str(exc) or "interrupted by the user")
         with deferred():
-            outcome = _finish(outcome, recorder, plant, bar)
+            outcome = finish_run(outcome, [recorder], [plant], bar)
             metrics = _metrics(scenario, parts, recorder, outcome, controller.dt)
             metrics["provenance"] = json_ready(provenance)
             what = f"the run ended as {outcome.status}"
@@ -173,16 +173,20 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
     return result
 
 
-def _finish(outcome: Outcome, recorder: CsvRecorder, plant, bar) -> Outcome:
-    """Close the log, the plant and the bar; a log that cannot be completed makes the run an io_error."""
+def finish_run(outcome: Outcome, writers, plants, bar) -> Outcome:
+    """Close every log, then (whatever happens) every plant and the bar; a log that cannot be completed makes
+    the run an io_error. Shared by the traffic run (taxitest.traffic.experiment)."""
     try:
-        recorder.close()
-    except OSError as exc:
-        if outcome.status != "io_error":
-            outcome = Outcome("io_error", outcome.stopped_at, f"{exc.filename}: {exc.strerror}",
-                              wall_s=outcome.wall_s)
+        for writer in writers:
+            try:
+                writer.close()
+            except OSError as exc:
+                if outcome.status != "io_error":
+                    outcome = Outcome("io_error", outcome.stopped_at, f"{exc.filename}: {exc.strerror}",
+                                      wall_s=outcome.wall_s)
     finally:
-        plant.close()
+        for plant in plants:
+            plant.close()
         if bar is not None:
             bar.finish(outcome.status == "reached_goal")
     return outcome

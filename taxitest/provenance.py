@@ -29,13 +29,11 @@ PACKAGES = ("numpy", "scipy", "jsbsim", "cvxpy", "clarabel", "casadi")  # those 
 GIT_TIMEOUT_S = 5.0
 
 
-def run_provenance(parts) -> dict:
+def run_provenance(parts, traffic: dict | None = None) -> dict:
     """The provenance of a run from its parts (taxitest.scenario.build.RunParts); None values where a fact is
-    unknown (not in a checkout, a package not installed)."""
-    from taxitest import registry
-
+    unknown (not in a checkout, a package not installed). traffic: the parts of each other aircraft by name (a
+    traffic run), whose aircraft and plant are recorded under "traffic"."""
     commit, dirty = git_commit(Path(taxitest.__file__).resolve().parent)
-    aircraft = parts.aircraft
     out = {
         "taxitest": taxitest.__version__,
         "git_commit": commit,
@@ -43,12 +41,23 @@ def run_provenance(parts) -> dict:
         "python": platform.python_version(),
         "packages": {name: package_version(name) for name in PACKAGES},
         "airport": {"name": parts.scenario.airport, **file_record(getattr(parts.airport, "file", None))},
-        "aircraft": {
-            "name": aircraft.name, **file_record(aircraft.path), "wingspan_m": aircraft.wingspan_m,
-            "jsbsim_model": aircraft.jsbsim_model, "routing": dataclasses.asdict(aircraft.routing),
-            "model": dataclasses.asdict(aircraft.model), "jsbsim": dict(aircraft.jsbsim),
-        },
+        **vehicle_provenance(parts),
     }
+    if traffic:
+        out["traffic"] = {name: vehicle_provenance(other) for name, other in traffic.items()}
+    return out
+
+
+def vehicle_provenance(parts) -> dict:
+    """{"aircraft": the descriptor read (file, sha256, values), "plant": what its plant type reports}."""
+    from taxitest import registry
+
+    aircraft = parts.aircraft
+    out = {"aircraft": {
+        "name": aircraft.name, **file_record(aircraft.path), "wingspan_m": aircraft.wingspan_m,
+        "jsbsim_model": aircraft.jsbsim_model, "routing": dataclasses.asdict(aircraft.routing),
+        "model": dataclasses.asdict(aircraft.model), "jsbsim": dict(aircraft.jsbsim),
+    }}
     describe = registry.plant_type(parts.scenario.plant.kind).provenance
     if describe is not None:
         out["plant"] = describe(parts)

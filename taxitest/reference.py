@@ -45,6 +45,18 @@ class _Profile:
     alpha: np.ndarray
 
 
+
+def sample_times(duration: float, dt: float) -> np.ndarray:
+    """t = 0, dt, 2dt, … and finally duration [s] (the last step may be shorter): where a reference of that
+    duration is sampled every dt (Reference.samples)."""
+    if not dt > 0:
+        raise InputError(f"reference sampling step dt={dt!r}; expected a positive time in seconds")
+    n = int(math.floor(duration / dt + 1e-9))
+    t = np.arange(n + 1) * dt
+    if duration - t[-1] > 1e-9 * max(dt, 1.0):
+        t = np.append(t, duration)
+    return t
+
 class Reference:
     """A time-parametrised path made of lines and arcs (taxitest.interfaces.Reference). Build it with
     build_reference()."""
@@ -133,13 +145,7 @@ class Reference:
     def samples(self, dt: float) -> ReferenceSample:
         """The trajectory every dt [s]: t = 0, dt, 2dt, … and finally t = duration (the last step
         may be shorter)."""
-        if not dt > 0:
-            raise InputError(f"reference sampling step dt={dt!r}; expected a positive time in seconds")
-        n = int(math.floor(self.duration / dt + 1e-9))
-        t = np.arange(n + 1) * dt
-        if self.duration - t[-1] > 1e-9 * max(dt, 1.0):
-            t = np.append(t, self.duration)
-        return self.sample(t)
+        return self.sample(sample_times(self.duration, dt))
 
     def project(self, point) -> tuple[float, float]:
         """Nearest point of the path to a point [m]: (s along the path [m], signed cross-track

@@ -19,6 +19,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from taxitest.errors import RunFault
+from taxitest.experiment import finish_run
 from taxitest.interrupts import deferred
 from taxitest.metrics import compute_metrics, is_safe
 from taxitest.progress import ProgressBar
@@ -79,6 +80,7 @@ def run_traffic(scenario, ego_parts, folder, *, telemetry=None, pacer=None, prog
                 plots: bool | None = None, label: str | None = None):
     """Run a traffic scenario into a claimed results folder; a taxitest.experiment.RunResult."""
     from taxitest.experiment import RunResult, _write
+    from taxitest.provenance import json_ready, run_provenance, without_none
 
     out = folder.path
     clear_traffic(folder)
@@ -86,7 +88,9 @@ def run_traffic(scenario, ego_parts, folder, *, telemetry=None, pacer=None, prog
     tp, built = build_all(scenario, ego_parts)
     try:
         scenario.resolved["duration"] = tp.duration
-        _write(out / "scenario.toml", dumps(scenario.resolved), "the run did not start")
+        provenance = run_provenance(ego_parts, {m.name: parts for m, parts, *_ in built if m.name != EGO})
+        _write(out / "scenario.toml", dumps({**scenario.resolved, "provenance": without_none(provenance)}),
+               "the run did not start")
         traffic_dir.mkdir(exist_ok=True)
     except BaseException:
         for entry in built:
@@ -138,10 +142,11 @@ def run_traffic(scenario, ego_parts, folder, *, telemetry=None, pacer=None, prog
             telemetry.close()
     with deferred():
         outcome = result.outcome if result is not None else interrupted
-        outcome = _finish(outcome, list(recorders.values()) + [writer], [e[2] for e in built], bar)
+        outcome = finish_run(outcome, list(recorders.values()) + [writer], [e[2] for e in built], bar)
         each = result.aircraft if result is not None else {m.name: outcome for m in tp.members}
         metrics = _metrics(scenario, tp, built, recorders, each, outcome, out / "separation.csv",
                            result.deadlock if result is not None else None)
+        metrics["provenance"] = json_ready(provenance)
         what = f"the run ended as {outcome.status}"
         folder.release_reserve()  # room for the verdict when the logs have filled the disk
         _write(out / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n", what)
@@ -163,22 +168,6 @@ def _observed(recorder, telemetry, name: str):
         telemetry.observe(name, record.t, record.x)
 
     return on_step
-
-
-def _finish(outcome: Outcome, writers: list, plants: list, bar) -> Outcome:
-    """Close every log and plant and the bar; a log that cannot be completed makes the run an io_error."""
-    for w in writers:
-        try:
-            w.close()
-        except OSError as exc:
-            if outcome.status != "io_error":
-                outcome = Outcome("io_error", outcome.stopped_at, f"{exc.filename}: {exc.strerror}",
-                                  wall_s=outcome.wall_s)
-    for plant in plants:
-        plant.close()
-    if bar is not None:
-        bar.finish(outcome.status == "reached_goal")
-    return outcome
 
 
 def _clean(d: dict) -> dict:

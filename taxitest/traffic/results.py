@@ -50,15 +50,10 @@ class SeparationWriter:
 
 
 def read_separation(path: Path) -> dict[str, list[float]]:
-    """separation.csv as columns of floats (an empty cell: NaN)."""
-    with open(path, newline="") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None:
-            return {}
-        rows = list(reader)
-    return {name: [float(r[i]) if i < len(r) and r[i] != "" else math.nan for r in rows]
-            for i, name in enumerate(header)}
+    """separation.csv as columns of floats (an empty cell: NaN), read as log.csv is."""
+    from taxitest.recorder import read_log
+
+    return read_log(path)
 
 
 def separation_metrics(columns: dict[str, list[float]], safe: dict[str, float]) -> dict:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from taxitest.errors import InputError
-from taxitest.reference import ReferenceSample
+from taxitest.reference import ReferenceSample, sample_times
 
 MIN_RAMP_S = 0.5  # [s] the shortest ramp, so that a hold on a slow stretch still brakes smoothly
 
@@ -174,13 +174,7 @@ class RetimedReference:
         return ReferenceSample(t, b.p, b.theta, velocity, acceleration, b.curvature, b.s, b.speed * rate)
 
     def samples(self, dt: float) -> ReferenceSample:
-        if not dt > 0:
-            raise InputError(f"reference sampling step dt={dt!r}; expected a positive time in seconds")
-        n = int(math.floor(self.duration / dt + 1e-9))
-        t = np.arange(n + 1) * dt
-        if self.duration - t[-1] > 1e-9 * max(dt, 1.0):
-            t = np.append(t, self.duration)
-        return self.sample(t)
+        return self.sample(sample_times(self.duration, dt))
 
     def project(self, point) -> tuple[float, float]:
         return self.base.project(point)
