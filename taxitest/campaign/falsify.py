@@ -421,14 +421,10 @@ def _plot_convergence(path: Path, campaign, searches: list[Search]) -> None:
 
 
 def _write_report(out, campaign, space, searches, budget, best, confirmation, shown_dir, timeout, corners):
-    from taxitest.campaign.report import rerun_command
+    from taxitest.campaign.report import report_head, rerun_command
 
-    lines = [f"# Falsification: {campaign.name}", ""]
-    if campaign.description:
-        lines += [campaign.description, ""]
+    lines = report_head(f"Falsification: {campaign.name}", campaign)
     lines += [
-        f"- base scenario: `{campaign.scenario}`"
-        + (f", with {', '.join(f'`{s}`' for s in campaign.fixed)}" if campaign.fixed else ""),
         f"- budget: {budget} evaluations per search; per-evaluation timeout {timeout:g} s",
         "- objective: robustness [m], the least over every plant step of w − ‖p − p_ref(t)‖ and ‖p − o_i‖ − Δ_i; "
         "a violation is robustness < 0",

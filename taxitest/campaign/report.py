@@ -28,6 +28,16 @@ def failure_definition(failure: str) -> str:
     )
 
 
+def report_head(title: str, campaign) -> list[str]:
+    """The first lines of a campaign's or a falsification's report: the title, the description, the base scenario
+    with the campaign's fixed overrides."""
+    lines = [f"# {title}", ""]
+    if campaign.description:
+        lines += [campaign.description, ""]
+    fixed = f", with {', '.join(f'`{s}`' for s in campaign.fixed)}" if campaign.fixed else ""
+    return lines + [f"- base scenario: `{campaign.scenario}`{fixed}"]
+
+
 def write_report(
     out: Path, plan, records: list, *, shown_dir: str, executor: str = "", ran: int = 0, wall_s: float | None = None
 ) -> Path:
@@ -36,12 +46,8 @@ def write_report(
     keys = plan.keys
     n_planned = len(plan.samples)
     est = clopper_pearson(sum(r.failed for r in records), len(records))
-    lines = [f"# Campaign {campaign.name}", ""]
-    if campaign.description:
-        lines += [campaign.description, ""]
+    lines = report_head(f"Campaign {campaign.name}", campaign)
     lines += [
-        f"- base scenario: `{campaign.scenario}`"
-        + (f", with {', '.join(f'`{s}`' for s in campaign.fixed)}" if campaign.fixed else ""),
         f"- design: {_design(campaign, n_planned)}",
         f"- failure: {failure_definition(campaign.failure)}",
         f"- per-sample timeout: {plan.timeout_s:g} s",

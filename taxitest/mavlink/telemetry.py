@@ -73,6 +73,17 @@ class RateSchedule:
         return True
 
 
+
+def close_links(links, tlog) -> None:
+    """Close a sink's MAVLink connections (an OS error on one does not keep the others open) and its tlog."""
+    for conn in links:
+        try:
+            conn.close()
+        except OSError:
+            pass
+    if tlog is not None:
+        tlog.close()
+
 class TelemetrySink:
     """A Sink streaming to open pymavlink links and/or a TlogWriter (both optional).
 
@@ -157,14 +168,8 @@ class TelemetrySink:
         self._flush()
         if self.shared:  # the owner closes what it shares
             return
-        for conn in self.links:
-            try:
-                conn.close()
-            except OSError:
-                pass
+        close_links(self.links, self.tlog)
         self.links = []
-        if self.tlog is not None:
-            self.tlog.close()
 
     def emit(self, msg, t: float) -> None:
         """Send a message built elsewhere (e.g. ADSB_VEHICLE traffic) from this system, at once."""

@@ -20,7 +20,7 @@ import numpy as np
 from taxitest.errors import InputError
 from taxitest.interfaces import RunInfo, StepRecord
 from taxitest.mavlink import link, messages
-from taxitest.mavlink.telemetry import RateSchedule, TelemetrySink, resolve_rates
+from taxitest.mavlink.telemetry import RateSchedule, TelemetrySink, close_links, resolve_rates
 from taxitest.mavlink.tlog import TlogWriter
 
 ADSB_RATE_HZ = 2.0
@@ -118,14 +118,8 @@ class TrafficTelemetry:
     def close(self) -> None:
         for sink in self.sinks.values():
             sink.close()
-        for conn in self.links:
-            try:
-                conn.close()
-            except OSError:
-                pass
+        close_links(self.links, self.tlog)
         self.links = []
-        if self.tlog is not None:
-            self.tlog.close()
 
 
 class _Channel:
