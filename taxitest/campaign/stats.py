@@ -38,13 +38,3 @@ def clopper_pearson(failures: int, n: int, level: float = LEVEL) -> Estimate:
     return Estimate(failures, n, float(ci.low), float(ci.high), level)
 
 
-def by_value(records, key: str) -> list[tuple[object, Estimate]]:
-    """The failure probability for each value of one parameter, in the order the values first appear."""
-    groups: dict[str, list] = {}
-    values: dict[str, object] = {}
-    for rec in records:
-        value = rec.params.get(key)
-        label = repr(value)
-        groups.setdefault(label, []).append(rec)
-        values.setdefault(label, value)
-    return [(values[label], clopper_pearson(sum(r.failed for r in recs), len(recs))) for label, recs in groups.items()]

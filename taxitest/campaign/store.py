@@ -238,11 +238,6 @@ def _rename_run(folder: Path, data: dict) -> None:
         metrics.write_text(json.dumps(values, indent=2, default=float) + "\n")
 
 
-def read_summary(path: Path) -> list[dict]:
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
 def _cell(value):
     if value is None:
         return ""

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taxitest.interfaces import PlantState, Pose
+from taxitest.interfaces import PlantState
 from taxitest.reference import build_reference
 from taxitest.traffic.sizes import vehicle_radius
 from taxitest.traffic.timing import RetimedReference
@@ -59,7 +59,3 @@ class GroundVehicle:
         omega = float(smp.curvature) * float(smp.speed)
         x = np.array([*np.asarray(smp.p), *np.asarray(smp.velocity), float(smp.theta), omega])
         return PlantState(float(t), x)
-
-    def start_pose(self) -> Pose:
-        smp = self.path.sample(0.0)
-        return Pose(float(smp.p[0]), float(smp.p[1]), float(smp.theta), 0.0)
