@@ -40,7 +40,7 @@ def run_provenance(parts, traffic: dict | None = None) -> dict:
         "git_dirty": dirty,
         "python": platform.python_version(),
         "packages": {name: package_version(name) for name in PACKAGES},
-        "airport": {"name": parts.scenario.airport, **file_record(getattr(parts.airport, "file", None))},
+        "airport": {"name": parts.scenario.airport, **file_record(parts.airport.file)},
         **vehicle_provenance(parts),
     }
     if traffic:
