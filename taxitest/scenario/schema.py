@@ -160,20 +160,43 @@ def load_scenario(path: str | Path, overrides: list[str] = ()) -> Scenario:
     """Read and check a scenario file; overrides are `dotted.key=value` (TOML values) applied first.
 
     An error in a value that an override gave names that --set flag, not the file. A flag that changes
-    controller.type or plant.type leaves out the file's options of its old type that the new one does not have
-    (drop_replaced_options), with a warning naming them; the resolved scenario holds what the run used."""
+    controller.type or plant.type (or a traffic entry's) leaves out the file's options of its old type that the new
+    one does not have (drop_replaced_options), with a warning naming them; the resolved scenario holds what the run
+    used."""
     path = Path(path)
     data = read_toml(path)
-    types = {table: table_type(data, table) for table in DEFAULTS}
+    before = _typed_tables(data)
     applied = tuple(apply_override(data, item, str(path)) for item in overrides)
-    for table, old in types.items():
-        given = {key.split(".")[1].split("[")[0] for key, _ in applied if key.startswith(table + ".")}
-        dropped = drop_replaced_options(data, table, old, keep=given)
+    after = _typed_tables(data)
+    origin = Origin(str(path), applied)
+    for where_key, (old, _) in before.items():
+        table, (new, values) = where_key.rsplit(".", 1)[-1], after.get(where_key, (None, None))
+        if values is None or new == old or any(where_key == k or where_key.startswith((k + ".", k + "["))
+                                               for k, _ in applied):
+            continue  # unchanged, or the whole table given by a flag: nothing in it is the file's
+        given = {key[len(where_key) + 1:].split(".")[0].split("[")[0] for key, _ in applied
+                 if key.startswith(where_key + ".")}
+        dropped = drop_replaced_options({table: values}, table, old, keep=given)
         if dropped:
-            flag = where(Origin(str(path), applied), table + ".type")
-            warn_input(f"{flag}: the file's {', '.join(dropped)} (options of {table}.type = \"{old}\") are left out: "
-                       f"they are not options of \"{table_type(data, table)}\"")
-    return parse_scenario(data, Origin(str(path), applied), base_dir=path.parent)
+            shown = ", ".join(f"{where_key}.{k.split('.', 1)[1]}" for k in dropped)
+            warn_input(f"{where(origin, where_key + '.type')}: the file's {shown} (options of {table}.type = "
+                       f"\"{old}\") are left out: they are not options of \"{new}\"")
+    return parse_scenario(data, origin, base_dir=path.parent)
+
+
+def _typed_tables(data: dict) -> dict[str, tuple[str | None, dict | None]]:
+    """(type, raw table) of [controller], [plant] and each [[traffic]] entry's own controller and plant tables (an
+    entry's type defaults to the ego's), by dotted key: what drop_replaced_options compares before and after --set."""
+    out = {table: (table_type(data, table), data.get(table) if isinstance(data.get(table), dict) else None)
+           for table in DEFAULTS}
+    entries = data.get("traffic")
+    for i, entry in enumerate(entries if isinstance(entries, list) else []):
+        for table in DEFAULTS:
+            own = entry.get(table) if isinstance(entry, dict) else None
+            if isinstance(own, dict):
+                kind = own.get("type", out[table][0])
+                out[f"traffic[{i}].{table}"] = (kind if isinstance(kind, str) else None, own)
+    return out
 
 
 def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = None) -> Scenario:
@@ -410,8 +433,10 @@ def drop_replaced_options(data: dict, table: str, old: str | None, keep=()) -> l
     type among them is refused naming both types. Nothing is dropped when the type is unchanged or unknown."""
     values = data.get(table)
     new = table_type(data, table)
+    if not isinstance(values, dict) or new == old:
+        return []
     types = _types(table)
-    if not isinstance(values, dict) or new == old or new not in types or old not in types:
+    if new not in types or old not in types:
         return []
     own = set(option_names(types[new].options)) | set(option_names(ControllerCommon) if table == "controller" else ())
     dropped = [k for k in values if k in option_names(types[old].options) and k not in own and k not in keep]

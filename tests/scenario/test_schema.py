@@ -295,3 +295,22 @@ def test_a_set_back_to_mpc_leaves_out_the_pid_gains(tmp_path):
     with pytest.warns(UserWarning, match="controller.pid"):
         s = load_scenario(path, ["controller.type=mpc_cbf"])
     assert s.controller.kind == "mpc_cbf" and "pid" not in s.resolved["controller"]
+
+
+def test_a_whole_table_given_by_a_flag_is_checked_as_given(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(MPC_FILE)
+    with pytest.raises(InputError, match='controller.horizon: is an option of controller.type = "mpc_cbf"'):
+        load_scenario(path, ['controller={type = "pid_cbf", horizon = 3}'])
+
+
+def test_a_set_of_a_traffic_entrys_type_leaves_out_its_own_tables_old_options(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(MPC_FILE + '[[traffic]]\nname = "b"\nfrom = "C"\nto = "D"\n[traffic.controller]\nhorizon = 30\n'
+                    'w = 5.0\n')
+    assert load_scenario(path).traffic.aircraft[0].controller.options.horizon == 30
+    with pytest.warns(UserWarning, match=r"--set traffic\[0\].controller.type=pid_cbf: the file's "
+                                         r"traffic\[0\].controller.horizon"):
+        s = load_scenario(path, ["traffic[0].controller.type=pid_cbf"])
+    b = s.traffic.aircraft[0].controller
+    assert b.kind == "pid_cbf" and b.w == 5.0 and s.controller.kind == "mpc_cbf" and s.controller.options.horizon == 7
