@@ -109,13 +109,26 @@ def plant_type(name: str) -> PlantType:
 
 
 def controller_types() -> dict[str, ControllerType]:
-    """Every controller type, built in and from entry points, by name."""
-    return {name: controller_type(name) for name in _names("controller", BUILTIN_CONTROLLERS)}
+    """Every controller type, built in and from entry points, by name (an entry point that cannot be loaded is
+    left out with a warning: it breaks only the scenarios that name it)."""
+    return _loadable("controller", BUILTIN_CONTROLLERS, ControllerType)
 
 
 def plant_types() -> dict[str, PlantType]:
-    """Every plant type, built in and from entry points, by name."""
-    return {name: plant_type(name) for name in _names("plant", BUILTIN_PLANTS)}
+    """Every plant type, built in and from entry points, by name (see controller_types)."""
+    return _loadable("plant", BUILTIN_PLANTS, PlantType)
+
+
+def _loadable(kind: str, builtin: dict[str, str], cls) -> dict:
+    from taxitest.errors import InputError, warn_input
+
+    out = {}
+    for name in _names(kind, builtin):
+        try:
+            out[name] = _find(kind, name, builtin, cls)
+        except InputError as exc:
+            warn_input(str(exc))
+    return out
 
 
 def _find(kind: str, name: str, builtin: dict[str, str], cls):
@@ -124,7 +137,15 @@ def _find(kind: str, name: str, builtin: dict[str, str], cls):
         target = _entry_points(kind).get(name)
     if target is None:
         raise UnknownType(_names(kind, builtin))
-    value = _load(target)
+    try:
+        value = _load(target)
+    except Exception as exc:  # noqa: BLE001 - another package's entry point: its failure is said in one line
+        if name in builtin:
+            raise
+        from taxitest.errors import InputError
+
+        raise InputError(f"{kind} type {name!r}: its entry point {target} cannot be loaded "
+                         f"({type(exc).__name__}: {exc})") from None
     if not isinstance(value, cls) or value.name != name:
         raise TypeError(f"{target} is not the {cls.__name__} named {name!r}")
     return value

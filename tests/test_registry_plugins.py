@@ -89,3 +89,16 @@ def test_a_run_of_the_new_controller_on_the_new_plant_meets_the_known_answer(tmp
     resolved = tomllib.loads((tmp_path / "out" / "scenario.toml").read_text())
     assert resolved["controller"]["type"] == "track" and resolved["controller"]["k_p"] == 1.0
     assert resolved["plant"] == {"type": "rail", "rate_hz": 50.0}
+
+
+def test_a_broken_entry_point_breaks_only_the_scenarios_that_name_it(tmp_path, monkeypatch):
+    (tmp_path / "broken-0.1.dist-info").mkdir()
+    (tmp_path / "broken-0.1.dist-info" / "METADATA").write_text("Metadata-Version: 2.1\nName: broken\nVersion: 0.1\n")
+    (tmp_path / "broken-0.1.dist-info" / "entry_points.txt").write_text(
+        "[taxitest.controllers]\nbroken = no_such_module_here:CONTROLLER\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.warns(UserWarning, match="'broken': its entry point no_such_module_here:CONTROLLER cannot be loaded"):
+        assert "broken" not in registry.controller_types() and "mpc_cbf" in registry.controller_types()
+    with pytest.raises(InputError, match="^toy.toml: key controller.type: controller type 'broken': its entry point"):
+        parse_scenario({**TOY, "controller": {"type": "broken"}}, "toy.toml")
+    assert parse_scenario({**TOY, "controller": {"type": "mpc_cbf"}, "plant": {"type": "unicycle"}}, "toy.toml")

@@ -398,6 +398,8 @@ def _type(t: Table, table: str, default: str) -> str:
         find(kind)
     except registry.UnknownType as exc:
         t.fail("type", f"{kind!r} is not one of {', '.join(map(repr, exc.args[0]))}")
+    except InputError as exc:  # another package's type that cannot be loaded
+        t.fail("type", str(exc))
     return kind
 
 
