@@ -87,7 +87,9 @@ def package_version(name: str) -> str | None:
 @cache
 def git_commit(folder: Path) -> tuple[str | None, bool | None]:
     """(commit, dirty) of the git checkout that tracks folder/__init__.py; (None, None) when there is none (an
-    installed copy, no git, a copy of the tree), never an error. dirty: tracked files differ from the commit."""
+    installed copy, no git, a copy of the tree), never an error. dirty: tracked files differ from the commit.
+    Asked once per process: a batch's runs record the commit of the code the process loaded, even when a commit
+    is made while it runs."""
     def git(*args) -> str | None:
         try:
             done = subprocess.run(["git", "-C", str(folder), *args], capture_output=True, text=True,

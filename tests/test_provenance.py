@@ -26,11 +26,17 @@ def _sha(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def _head() -> str | None:
-    done = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True)
-    tracked = subprocess.run(["git", "-C", str(REPO), "ls-files", "--error-unmatch", "taxitest/__init__.py"],
-                             capture_output=True)
-    return done.stdout.strip() if done.returncode == 0 and tracked.returncode == 0 else None
+def _git(*args) -> subprocess.CompletedProcess:
+    return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True)
+
+
+def _is_this_checkouts_commit(commit) -> bool:
+    """None outside a checkout; in one, HEAD or (when a commit was made since this process first asked) one of
+    its ancestors: the commit of the code this process loaded."""
+    if _git("ls-files", "--error-unmatch", "taxitest/__init__.py").returncode != 0:
+        return commit is None
+    return (isinstance(commit, str) and len(commit) == 40
+            and _git("merge-base", "--is-ancestor", commit, "HEAD").returncode == 0)
 
 
 def test_metrics_and_the_resolved_scenario_record_what_produced_the_run(tmp_path, monkeypatch):
@@ -40,7 +46,7 @@ def test_metrics_and_the_resolved_scenario_record_what_produced_the_run(tmp_path
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     written = tomllib.loads((tmp_path / "out" / "scenario.toml").read_text())
     p = metrics["provenance"]
-    assert p["taxitest"] == taxitest.__version__ and p["git_commit"] == _head()
+    assert p["taxitest"] == taxitest.__version__ and _is_this_checkouts_commit(p["git_commit"])
     assert p["packages"]["numpy"] == np.__version__ and p["packages"]["jsbsim"] == metadata.version("jsbsim")
     assert p["packages"]["cvxpy"] == metadata.version("cvxpy")
     assert p["packages"]["clarabel"] == metadata.version("clarabel")

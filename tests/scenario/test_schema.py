@@ -270,7 +270,7 @@ def test_a_set_of_the_type_leaves_out_the_files_options_of_the_old_type_and_says
 def test_an_option_of_the_old_type_given_with_the_new_type_is_refused_naming_both(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text(MPC_FILE)
-    with pytest.raises(InputError) as info:
+    with pytest.raises(InputError) as info, pytest.warns(UserWarning, match="controller.q_diag"):
         load_scenario(path, ["controller.type=pid_cbf", "controller.horizon=3"])
     message = str(info.value)
     assert message.startswith("--set controller.horizon=3: key controller.horizon:")
