@@ -32,7 +32,9 @@ GIT_TIMEOUT_S = 5.0
 def run_provenance(parts, traffic: dict | None = None) -> dict:
     """The provenance of a run from its parts (taxitest.scenario.build.RunParts); None values where a fact is
     unknown (not in a checkout, a package not installed). traffic: the parts of each other aircraft by name (a
-    traffic run), whose aircraft and plant are recorded under "traffic"."""
+    traffic run): under "traffic", each one's descriptor file and JSBSim model file with their sha256 (their
+    values follow from those files and the resolved scenario; in full, 16 JSBSim aircraft would not fit the
+    16 KiB that a results folder keeps for metrics.json on a full disk)."""
     commit, dirty = git_commit(Path(taxitest.__file__).resolve().parent)
     out = {
         "taxitest": taxitest.__version__,
@@ -44,7 +46,7 @@ def run_provenance(parts, traffic: dict | None = None) -> dict:
         **vehicle_provenance(parts),
     }
     if traffic:
-        out["traffic"] = {name: vehicle_provenance(other) for name, other in traffic.items()}
+        out["traffic"] = {name: _files_of(vehicle_provenance(other)) for name, other in traffic.items()}
     return out
 
 
@@ -61,6 +63,14 @@ def vehicle_provenance(parts) -> dict:
     describe = registry.plant_type(parts.scenario.plant.kind).provenance
     if describe is not None:
         out["plant"] = describe(parts)
+    return out
+
+
+def _files_of(record: dict) -> dict:
+    aircraft = record["aircraft"]
+    out = {"aircraft": {k: aircraft[k] for k in ("name", "file", "sha256")}}
+    if "model_file" in record.get("plant", {}):
+        out["jsbsim_model_file"] = record["plant"]["model_file"]
     return out
 
 

@@ -142,7 +142,7 @@ def test_a_c172p_follows_a_737_on_one_taxiway(tmp_path):
     check_separation(result, "ego", "b737", radius("c172p") + radius("737") + CLEARANCE)
     assert m["traffic"]["b737"]["aircraft"] == "737"
     other = m["provenance"]["traffic"]["b737"]  # the other aircraft's descriptor and adapter are recorded too
-    assert other["aircraft"]["file"].endswith("737.toml") and other["plant"]["jsbsim_model"] == "737"
+    assert other["aircraft"]["file"].endswith("737.toml") and other["jsbsim_model_file"]["file"].endswith("737.xml")
     assert m["provenance"]["aircraft"]["file"].endswith("c172p.toml")
 
 
