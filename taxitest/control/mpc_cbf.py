@@ -55,17 +55,14 @@ import numpy as np
 
 from taxitest.barriers import BarrierStack
 from taxitest.control import conic_map, mpc_problem
-from taxitest.control.barrier_set import make_barriers
-from taxitest.control.mpc_options import MpcCbfOptions, check_problem, mpc_options
+from taxitest.control.mpc_options import MpcCbfOptions
 from taxitest.control.mpc_parts import (
     SLACK_TOL,
-    DisturbanceObserver,
-    PlanKeeper,
-    check_weights,
     physical_slack,
     reference_targets,
     rollout_guess,
     row_scale,
+    set_up_shared,
     unwrap_heading,
 )
 from taxitest.control.options import ControllerCommon
@@ -120,39 +117,16 @@ class MpcCbf:
         map_cache_dir: Path | None = None,
         **changes,
     ):
-        o = mpc_options(options, changes)
-        q, r = check_weights(o.q_diag, o.r_diag)
-        check_problem(o, dt)
-        self.options = o
-        self.model = model
-        self.reference = reference
-        self.obstacles = list(obstacles)
-        self.horizon = int(o.horizon)
-        self.dt = float(dt)
-        self.discrete_cbf = bool(o.discrete_cbf)
-        self.gamma = float(o.gamma)
-        self.active_tol = float(active_tol)
+        q, r = set_up_shared(self, model, reference, obstacles, dt, w, options, changes, max_obstacles, active_tol)
+        o = self.options
         self.sqp_iterations = int(o.sqp_iterations)
         self.sqp_tolerance = float(o.sqp_tolerance)
         self.first_iterations = max(1, int(first_iterations))
-        n_obs = len(self.obstacles) if max_obstacles is None else int(max_obstacles)
-        if n_obs < len(self.obstacles):
-            raise ValueError(f"max_obstacles={n_obs} is below the {len(self.obstacles)} obstacles given")
-        self.barriers = make_barriers(
-            reference, self.obstacles, w=w, alpha_ref=o.alpha_ref, alpha_obs=o.alpha_obs, reference_cbf=o.reference_cbf
-        )
         self._stack = BarrierStack(self.barriers)
-        self._n_rows = len(self.barriers) + (n_obs - len(self.obstacles))
-        self._reference_row = 0 if o.reference_cbf else None  # make_barriers puts the corridor first
         if backend not in ("direct", "cvxpy"):
             raise ValueError(f"backend must be 'direct' or 'cvxpy', got {backend!r}")
         self.backend = backend
-        self.input_reference = bool(o.input_reference)
         self.solver_options = dict(DEFAULT_SOLVER_OPTIONS if solver_options is None else solver_options)
-        self._observer = DisturbanceObserver(model, self.dt, o.observer_gain)
-        self._plan = PlanKeeper(model, self.horizon, self.dt)
-        self._rows: np.ndarray | None = None  # the accepted plan's CBF rows before scaling, (barriers, N)
-        self._obstacle_slack_weight = None if o.obstacle_slack_weight is None else float(o.obstacle_slack_weight)
         self._jacobians = Rk4Jacobians(self.dt, model)
         self._offsets = self.dt * np.arange(self.horizon + 1)  # t_k − t [s]
         self._build(q, r, float(o.slack_weight), map_cache_dir)

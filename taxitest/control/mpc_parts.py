@@ -84,6 +84,43 @@ def shifted_plan(plan_x: np.ndarray, plan_u: np.ndarray, x: np.ndarray, dt: floa
     return np.vstack([x[None, :], plan_x[2:], tail[None, :]]), u_bar
 
 
+def set_up_shared(ctrl, model: ModelParams, reference, obstacles, dt: float, w: float, options, changes: dict,
+                  max_obstacles: int | None, active_tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Give an MPC controller (convex or nonlinear) what both build alike from their arguments: the checked
+    options, the barriers (corridor first) with spare obstacle rows up to max_obstacles, the observer and the
+    plan keeper. Returns the checked weights (q, r)."""
+    from taxitest.control.barrier_set import make_barriers
+    from taxitest.control.mpc_options import check_problem, mpc_options
+
+    o = mpc_options(options, changes)
+    q, r = check_weights(o.q_diag, o.r_diag)
+    check_problem(o, dt)
+    ctrl.options = o
+    ctrl.model = model
+    ctrl.reference = reference
+    ctrl.obstacles = list(obstacles)
+    ctrl.horizon = int(o.horizon)
+    ctrl.dt = float(dt)
+    ctrl.discrete_cbf = bool(o.discrete_cbf)
+    ctrl.gamma = float(o.gamma)
+    ctrl.active_tol = float(active_tol)
+    ctrl.input_reference = bool(o.input_reference)
+    n_obs = len(ctrl.obstacles) if max_obstacles is None else int(max_obstacles)
+    if n_obs < len(ctrl.obstacles):
+        raise ValueError(f"max_obstacles={n_obs} is below the {len(ctrl.obstacles)} obstacles given")
+    ctrl.barriers = make_barriers(
+        reference, ctrl.obstacles, w=w, alpha_ref=o.alpha_ref, alpha_obs=o.alpha_obs, reference_cbf=o.reference_cbf
+    )
+    ctrl._reference_row = 0 if o.reference_cbf else None  # make_barriers puts the corridor first
+    # spare obstacle rows (max_obstacles) are copies of no barrier: factor 0, so only s >= 0 remains
+    ctrl._n_rows = len(ctrl.barriers) + (n_obs - len(ctrl.obstacles))
+    ctrl._observer = DisturbanceObserver(model, ctrl.dt, o.observer_gain)
+    ctrl._plan = PlanKeeper(model, ctrl.horizon, ctrl.dt)
+    ctrl._rows = None  # the accepted plan's CBF rows before scaling, (barriers, N)
+    ctrl._obstacle_slack_weight = None if o.obstacle_slack_weight is None else float(o.obstacle_slack_weight)
+    return q, r
+
+
 class DisturbanceObserver:
     """d̂ ← d̂ + L m (v_meas − v_pred)/dt: how the measured velocity departs from the model's one-step
     prediction, blamed on an unknown constant force (offset-free MPC). gain L = 0 keeps d̂ = 0."""

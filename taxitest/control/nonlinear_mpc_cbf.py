@@ -27,17 +27,14 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-from taxitest.control.barrier_set import make_barriers
-from taxitest.control.mpc_options import MpcCbfOptions, check_problem, mpc_options
+from taxitest.control.mpc_options import MpcCbfOptions
 from taxitest.control.mpc_parts import (
     SLACK_TOL,
-    DisturbanceObserver,
-    PlanKeeper,
-    check_weights,
     physical_slack,
     reference_targets,
     rollout_guess,
     row_scale,
+    set_up_shared,
     unwrap_heading,
 )
 from taxitest.control.options import ControllerCommon
@@ -82,32 +79,8 @@ class NonlinearMpcCbf:
         ipopt_options: dict | None = None,
         **changes,
     ):
-        o = mpc_options(options, changes)
-        q, r = check_weights(o.q_diag, o.r_diag)
-        check_problem(o, dt)
-        self.options = o
-        self.model = model
-        self.reference = reference
-        self.obstacles = list(obstacles)
-        self.horizon = int(o.horizon)
-        self.dt = float(dt)
-        self.discrete_cbf = bool(o.discrete_cbf)
-        self.gamma = float(o.gamma)
-        self.active_tol = float(active_tol)
-        self.input_reference = bool(o.input_reference)
-        n_obs = len(self.obstacles) if max_obstacles is None else int(max_obstacles)
-        if n_obs < len(self.obstacles):
-            raise ValueError(f"max_obstacles={n_obs} is below the {len(self.obstacles)} obstacles given")
-        self.barriers = make_barriers(
-            reference, self.obstacles, w=w, alpha_ref=o.alpha_ref, alpha_obs=o.alpha_obs, reference_cbf=o.reference_cbf
-        )
-        self._reference_row = 0 if o.reference_cbf else None  # make_barriers puts the corridor first
-        # spare obstacle rows (max_obstacles) are copies of no barrier: factor 0, so only s ≥ 0 remains
-        self._n_rows = len(self.barriers) + (n_obs - len(self.obstacles))
-        self._observer = DisturbanceObserver(model, self.dt, o.observer_gain)
-        self._plan = PlanKeeper(model, self.horizon, self.dt)
-        self._rows: np.ndarray | None = None
-        self._obstacle_slack_weight = None if o.obstacle_slack_weight is None else float(o.obstacle_slack_weight)
+        q, r = set_up_shared(self, model, reference, obstacles, dt, w, options, changes, max_obstacles, active_tol)
+        o = self.options
         options = dict(DEFAULT_IPOPT_OPTIONS)
         options.update(ipopt_options or {})
         self._build(q, r, float(o.slack_weight), options)
