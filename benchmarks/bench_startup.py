@@ -5,7 +5,9 @@ Each repeat is a fresh process running the CLI on scenarios/klaf_mpc_none.toml (
 own CPU time (user + system, since the process started: interpreter, imports, parser, airport, route,
 reference, controller) when the controller is asked for its first step, and stops the run there. Also
 printed: a bare interpreter's CPU (`python -c pass`) as the floor, and which optional heavy packages the
-run imported. Target: <= 0.4 s.
+run imported. The children write and read their .pyc files in a private folder (PYTHONPYCACHEPREFIX;
+PYTHONDONTWRITEBYTECODE is dropped), as an installed taxitest has them: without them every one of our
+~90 modules is compiled from source at every start (+0.1 s), which --no-pyc shows. Target: <= 0.4 s.
 
     python benchmarks/bench_startup.py [--repeats 5] [--scenario FILE]
 """
@@ -60,12 +62,18 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "klaf_mpc_none.toml")
+    ap.add_argument("--no-pyc", action="store_true", help="measure without .pyc files (every module compiled)")
     args = ap.parse_args()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"machine: {os.cpu_count()} cores, Python {platform.python_version()}, load average {load:.2f}")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cpu, wall, heavy = [], [], None
     with tempfile.TemporaryDirectory() as tmp:
+        if args.no_pyc:
+            env["PYTHONDONTWRITEBYTECODE"] = "1"
+        else:
+            env.pop("PYTHONDONTWRITEBYTECODE", None)
+            env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pyc")
         for i in range(args.repeats + 1):  # the first warms the map cache and the .pyc files
             proc = child_cpu(["-c", CHILD, str(args.scenario), str(Path(tmp) / f"run{i}"), *HEAVY], env)
             lines = proc.stdout.strip().splitlines()
@@ -77,14 +85,16 @@ def main() -> int:
                 cpu.append(got["cpu"])
                 wall.append(got["wall"])
                 heavy = got["heavy"]
-    bare = []
-    for _ in range(args.repeats):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        child_cpu(["-c", "pass"], env)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        bare.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+        bare = []  # in the same .pyc folder (with PYTHONPYCACHEPREFIX the standard library's are there too)
+        for _ in range(args.repeats + 1):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            child_cpu(["-c", "pass"], env)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            bare.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+        bare = bare[1:]
     med = statistics.median(cpu)
-    print(f"{args.scenario.name}, --no-plots, no MAVLink, warm map cache; {args.repeats} fresh processes")
+    print(f"{args.scenario.name}, --no-plots, no MAVLink, warm map cache, "
+          f"{'no .pyc files' if args.no_pyc else 'warm .pyc files'}; {args.repeats} fresh processes")
     print(f"  CPU to the first control step [s]: {' '.join(f'{c:.3f}' for c in cpu)}; median {med:.3f}")
     print(f"  wall to the first control step (after interpreter start) [s]: median {statistics.median(wall):.3f}")
     print(f"  a bare interpreter (python -c pass): median {statistics.median(bare):.3f} s CPU")

@@ -32,11 +32,14 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser with every sub-command, or, when argv names one (its first word), with that one only: a
+    command then imports its own module and not the other ten (start-up time; issue 15)."""
     parser = _Parser(prog="taxitest", description="A testbed for safe autonomous aircraft taxiing: airport routing, "
                      "MPC-CBF and PID-CBF on the paper's unicycle model, JSBSim aircraft, MAVLink.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMANDS:
+    named = [name for name in COMMANDS if argv and argv[0] == name.replace("_", "-")]  # hil_client: hil-client
+    for name in named or COMMANDS:
         try:
             module = importlib.import_module(f"taxitest.commands.{name}")
         except ModuleNotFoundError as exc:
@@ -69,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
             reconfigure(errors="backslashreplace")
     with terminate_like_interrupt():
         try:
-            args = build_parser().parse_args(argv)
+            args = build_parser(sys.argv[1:] if argv is None else argv).parse_args(argv)
             return int(_with_warnings(args.func, args) or 0)
         except InputError as exc:
             print(f"taxitest: error: {exc}", file=sys.stderr)

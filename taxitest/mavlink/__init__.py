@@ -7,12 +7,28 @@ Entry points for the rest of the package:
   HilServer / HilClient                               plant and controller over MAVLink (hil_server.py, hil_client.py)
   open_peer_link(url, ...)                            the server's link to several peers (peers.py)
   check_link(url, allow_remote)                       link strings: the allow-list and loopback guard (urls.py)
-pymavlink is imported lazily (link.py), so importing this package costs nothing.
+pymavlink is imported lazily (link.py), and so are these names (on first use), so importing the package, or
+only its cli_options as every `taxitest run` does, costs next to nothing.
 """
 
-from taxitest.mavlink.cli_options import add_stream_arguments, pacer_from_args, sinks_from_args, streams_from_args
-from taxitest.mavlink.pacing import Pacer
-from taxitest.mavlink.telemetry import DEFAULT_RATES, make_sinks
+import importlib
+
+_HOMES = {  # name -> the module that defines it
+    "DEFAULT_RATES": "telemetry",
+    "Pacer": "pacing",
+    "add_stream_arguments": "cli_options",
+    "make_sinks": "telemetry",
+    "pacer_from_args": "cli_options",
+    "sinks_from_args": "cli_options",
+    "streams_from_args": "cli_options",
+}
+
+
+def __getattr__(name: str):
+    if name not in _HOMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_HOMES[name]}"), name)
+
 
 __all__ = [
     "DEFAULT_RATES",

@@ -42,16 +42,20 @@ REALTIME_RANGE = (0.01, 1000.0)  # --realtime FACTOR: 100x slower to 1000x faste
 
 def check_stream_args(args: argparse.Namespace) -> None:
     """Every streaming option checked as a run would (ids, rates, the loopback guard of each link, --realtime),
-    without opening anything: `run --check` says exit 2 exactly where the run would."""
-    from taxitest.mavlink.telemetry import check_sink_options
+    without opening anything: `run --check` says exit 2 exactly where the run would. Without any of them
+    there is nothing to check (and telemetry, with numpy under it, is not imported for it)."""
+    if args.mavlink or args.tlog is not None or args.mavlink_rate or (args.mavlink_sysid, args.mavlink_compid) != (1, 1):
+        from taxitest.mavlink.telemetry import check_sink_options
 
-    check_sink_options(args.mavlink, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
-                       rates=dict(args.mavlink_rate), allow_remote=args.allow_remote)
+        check_sink_options(args.mavlink, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
+                           rates=dict(args.mavlink_rate), allow_remote=args.allow_remote)
     pacer_from_args(args)
 
 
 def sinks_from_args(args: argparse.Namespace) -> list:
     """The sinks the options ask for (empty list when neither --mavlink nor --tlog is given)."""
+    if not args.mavlink and args.tlog is None:
+        return []
     from taxitest.mavlink.background import BackgroundSink
     from taxitest.mavlink.telemetry import make_sinks
 

@@ -5,8 +5,8 @@ Every message is scheduled by SIMULATED time, so the same run always emits the s
 Requests from ground stations (parameters, mission download, home position) are read without
 blocking in update() and answered at once. Sending never feeds back into the run.
 
-The packets of one call (start, update, close) go out together: one write per link, i.e. one UDP
-datagram holding several MAVLink packets (as PX4 does; pymavlink, MAVProxy and QGroundControl
+The packets of one call (start, update, update_many, close) go out together: one write per link of up to
+DATAGRAM_BYTES, i.e. one UDP datagram holding several MAVLink packets (as PX4 does; pymavlink, MAVProxy and QGroundControl
 parse datagrams as byte streams). The packets are the ones conn.mav.send would make, with the
 same sequence numbers and signatures; only the number of system calls differs.
 """
@@ -18,7 +18,7 @@ from pathlib import Path
 
 from taxitest.errors import InputError
 from taxitest.interfaces import RunInfo, StepRecord
-from taxitest.mavlink import link, messages
+from taxitest.mavlink import framing, link, messages
 from taxitest.mavlink.mission import mission_item, route_points
 from taxitest.mavlink.tlog import TlogWriter
 from taxitest.mavlink.urls import check_link
@@ -107,6 +107,7 @@ class TelemetrySink:
         self._points: list[tuple[float, float]] = []
         self._t = 0.0
         self._batches: dict[int, list[bytes]] = {}  # per link (by index): packets not yet written
+        self._batch_bytes: dict[int, int] = {}  # per link: their total length [bytes]
         self.params = {
             "TT_SYSID": float(system_id),
             "TT_COMPID": float(component_id),
@@ -128,11 +129,25 @@ class TelemetrySink:
         self._flush()
 
     def update(self, record: StepRecord) -> None:
+        self.update_many((record,))
+
+    def update_many(self, records) -> None:
+        """Stream several control steps, in order: the ground stations' requests are read once, before the
+        first, and each link gets its datagrams once, after the last (BackgroundSink hands over batches)."""
         if self._info is None:
             raise RuntimeError("TelemetrySink.update before start")
-        self._t = t = float(record.t)
+        if not records:
+            return
+        self._t = float(records[0].t)
         if not self.shared:
             self._answer_requests()
+        for record in records:
+            self._stream(record)
+        self._flush()
+
+    def _stream(self, record: StepRecord) -> None:
+        """Queue the messages that are due at the record's simulated time."""
+        self._t = t = float(record.t)
         ml, due = self.ml, self.schedule.due
         if due("HEARTBEAT", t):
             self._emit(messages.heartbeat(ml), t)
@@ -160,7 +175,6 @@ class TelemetrySink:
             for name, value in values.items():
                 if value is not None and math.isfinite(value):
                     self._emit(messages.named_value_float(ml, t, name, value), t)
-        self._flush()
 
     def close(self) -> None:
         if self._info is not None:
@@ -192,7 +206,7 @@ class TelemetrySink:
         if self.tlog is not None:
             # the bytes just packed for a link (packing costs more than anything else here)
             if packet is None:  # no link: pack with the tlog's own encoder, which numbers its packets
-                packet = msg.pack(self._encoder)
+                packet = framing.pack(self.ml, msg, self._encoder)
                 self._encoder.seq = (self._encoder.seq + 1) % 256
             self.tlog.write(t, packet)
         self.sent += 1
@@ -200,17 +214,19 @@ class TelemetrySink:
     def _queue(self, index: int, conn, msg) -> bytes:
         """Pack msg as conn.mav.send would (its sequence number and signing) and add it to the link's batch."""
         mav = self._link_encoders[index] if self.shared else conn.mav
-        packet = msg.pack(mav)
+        packet = framing.pack(self.ml, msg, mav)
         mav.seq = (mav.seq + 1) % 256
         mav.total_packets_sent += 1
         mav.total_bytes_sent += len(packet)
         batch = self._batches.get(index)
-        if batch and sum(map(len, batch)) + len(packet) > DATAGRAM_BYTES:
+        if batch and self._batch_bytes[index] + len(packet) > DATAGRAM_BYTES:
             self._write(index, conn)
             batch = None
         if batch is None:
             batch = self._batches[index] = []
+            self._batch_bytes[index] = 0
         batch.append(packet)
+        self._batch_bytes[index] += len(packet)
         return packet
 
     def _flush(self) -> None:

@@ -126,3 +126,64 @@ def test_ctrl_c_with_mavlink_ends_the_telemetry_child_quietly(tmp_path):
     assert len((out / "log.csv").read_text().splitlines()) > 20
     packets = _read(tlog)
     assert len(packets) > 20 and b"finished" in packets[-1]  # the child closed the sink, after the last record
+
+
+def test_records_cross_the_pipe_unchanged():
+    """pack_record/unpack_records keep every field a sink is given, in order, status texts of any length."""
+    from dataclasses import replace
+
+    from taxitest.interfaces import ControlInfo
+    from taxitest.mavlink.background import pack_record, unpack_records
+
+    statuses = ["ok", "", "slack: 0.3 m über", "x" * 300, "solver_error"]
+    records = [replace(r, info=ControlInfo(status=s, solve_ms=2.5)) for r, s in zip(straight_records(5), statuses)]
+    back = unpack_records(b"".join(pack_record(r) for r in records))
+    assert len(back) == len(records)
+    for a, b in zip(records, back):
+        assert (b.t, b.theta_ref, b.h_ref, b.h_obs_min, b.cross_track) == (a.t, a.theta_ref, a.h_ref, a.h_obs_min,
+                                                                          a.cross_track)
+        assert list(b.x) == list(a.x) and list(b.u) == list(a.u) and list(b.p_ref) == list(a.p_ref)
+        assert (b.info.status, b.info.solve_ms, b.raw["throttle"]) == (a.info.status, 2.5, a.raw["throttle"])
+
+
+def test_update_many_sends_the_packets_of_updates_one_by_one(tmp_path):
+    """A batch streams exactly what its records streamed one at a time (TelemetrySink, in process)."""
+    records = straight_records(60)
+    _feed(make_sinks([], tmp_path / "one.tlog")[0], records)
+    sink = make_sinks([], tmp_path / "many.tlog")[0]
+    sink.start(klaf_run())
+    for i in range(0, len(records), 17):
+        sink.update_many(records[i:i + 17])
+    sink.close()
+    assert _read(tmp_path / "one.tlog") == _read(tmp_path / "many.tlog")
+
+
+def test_a_paced_run_streams_each_step_at_once(tmp_path):
+    """Control steps further apart than PACED_GAP_S (a --realtime run) reach the link before the next one is
+    made, not at the end of a batch; close() sends what a batch still held."""
+    import socket
+
+    from taxitest.mavlink.background import PACED_GAP_S
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs:
+        gcs.bind(("127.0.0.1", 0))
+        gcs.settimeout(5.0)
+        sink = BackgroundSink(make_sinks([f"udpout:127.0.0.1:{gcs.getsockname()[1]}"], None)[0])
+        sink.start(klaf_run())
+        gcs.recv(4096)  # the run's opening STATUSTEXT
+        for record in straight_records(4):
+            time.sleep(2 * PACED_GAP_S)
+            sink.update(record)
+            assert gcs.recv(4096)  # this step's messages, while the run is still going
+        for record in straight_records(40)[4:]:
+            sink.update(record)  # full speed: batched (unless the machine stalls this loop)
+        sink.close()
+        gcs.settimeout(5.0)
+        rest = []
+        while True:
+            try:
+                rest.append(gcs.recv(4096))
+            except socket.timeout:
+                break
+            gcs.settimeout(0.3)
+    assert rest and b"finished" in rest[-1]
