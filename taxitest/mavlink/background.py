@@ -148,8 +148,9 @@ def pack_record(record: StepRecord) -> bytes:
     info, x, u, p_ref = record.info, record.x, record.u, record.p_ref
     throttle = float(record.raw.get("throttle", 0.0)) if record.raw else 0.0
     status = info.status.encode()[:65535]
-    return RECORD.pack(record.t, x[0], x[1], x[2], x[3], x[4], x[5], u[0], u[1], p_ref[0], p_ref[1], record.theta_ref,
-                       record.h_ref, record.h_obs_min, record.cross_track, info.solve_ms, throttle, len(status)) + status
+    return RECORD.pack(record.t, x[0], x[1], x[2], x[3], x[4], x[5], u[0], u[1], p_ref[0], p_ref[1],
+                       record.theta_ref, record.h_ref, record.h_obs_min, record.cross_track, info.solve_ms, throttle,
+                       len(status)) + status
 
 
 def unpack_records(data: bytes) -> list[StepRecord]:
@@ -158,10 +159,11 @@ def unpack_records(data: bytes) -> list[StepRecord]:
     while offset < len(data):
         v = RECORD.unpack_from(data, offset)
         end = offset + size + v[17]
+        status = data[offset + size:end].decode(errors="replace")
         vectors = np.array(v[1:11])
         records.append(StepRecord(
             t=v[0], x=vectors[0:6], u=vectors[6:8], p_ref=vectors[8:10], theta_ref=v[11], h_ref=v[12],
-            h_obs_min=v[13], cross_track=v[14], info=ControlInfo(status=data[offset + size:end].decode(errors="replace"), solve_ms=v[15]),
+            h_obs_min=v[13], cross_track=v[14], info=ControlInfo(status=status, solve_ms=v[15]),
             raw={"throttle": v[16]},
         ))
         offset = end

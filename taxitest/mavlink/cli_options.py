@@ -44,7 +44,8 @@ def check_stream_args(args: argparse.Namespace) -> None:
     """Every streaming option checked as a run would (ids, rates, the loopback guard of each link, --realtime),
     without opening anything: `run --check` says exit 2 exactly where the run would. Without any of them
     there is nothing to check (and telemetry, with numpy under it, is not imported for it)."""
-    if args.mavlink or args.tlog is not None or args.mavlink_rate or (args.mavlink_sysid, args.mavlink_compid) != (1, 1):
+    defaults = (args.mavlink_sysid, args.mavlink_compid) == (1, 1) and not args.mavlink_rate
+    if args.mavlink or args.tlog is not None or not defaults:
         from taxitest.mavlink.telemetry import check_sink_options
 
         check_sink_options(args.mavlink, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,

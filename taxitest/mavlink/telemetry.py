@@ -5,9 +5,9 @@ Every message is scheduled by SIMULATED time, so the same run always emits the s
 Requests from ground stations (parameters, mission download, home position) are read without
 blocking in update() and answered at once. Sending never feeds back into the run.
 
-The packets of one call (start, update, update_many, close) go out together: one write per link of up to
-DATAGRAM_BYTES, i.e. one UDP datagram holding several MAVLink packets (as PX4 does; pymavlink, MAVProxy and QGroundControl
-parse datagrams as byte streams). The packets are the ones conn.mav.send would make, with the
+The packets of one call (start, update, update_many, close) go out together: one write per link of up
+to DATAGRAM_BYTES, i.e. one UDP datagram holding several MAVLink packets (as PX4 does; pymavlink, MAVProxy
+and QGroundControl parse datagrams as byte streams). The packets are the ones conn.mav.send would make, with the
 same sequence numbers and signatures; only the number of system calls differs.
 """
 
