@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from ground_station import MavProxy
 
 from taxitest.mavlink import link, make_sinks
 
 from mavlink_helpers import KLAF, free_port, klaf_run, straight_records
-from prerequisites import program
 
 
 def gpi_from_tlog(path: Path, system_id: int) -> list:
@@ -29,39 +27,24 @@ def gpi_from_tlog(path: Path, system_id: int) -> list:
 
 @pytest.mark.slow
 def test_mavproxy_receives_the_stream_at_klaf(tmp_path):
-    mavproxy = program("mavproxy.py")  # the test extra installs it; skips without it, fails under CI
     port = free_port()
-    state = tmp_path / "state"
-    state.mkdir()
-    env = dict(os.environ, HOME=str(tmp_path))
-    proc = subprocess.Popen(
-        [str(mavproxy), f"--master=udpin:127.0.0.1:{port}", "--daemon", f"--state-basedir={state}",
-         "--non-interactive"],
-        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, cwd=tmp_path,
-    )
     system_id = 7
     (sink,) = make_sinks([f"udpout:127.0.0.1:{port}"], None, system_id=system_id)
     records = straight_records(400)
     found = []
-    try:
+    with MavProxy(tmp_path, port) as gcs:
         sink.start(klaf_run())
         deadline = time.monotonic() + 25.0
         k = 0
-        while time.monotonic() < deadline and len(found) < 5 and proc.poll() is None:
+        while time.monotonic() < deadline and len(found) < 5 and gcs.running():
             sink.update(replace(records[k % len(records)], t=k * 0.1))
             k += 1
             time.sleep(0.02)
             if k % 25 == 0:
-                found = gpi_from_tlog(state / "mav.tlog", system_id)
+                found = gpi_from_tlog(gcs.tlog, system_id)
         sink.close()
-    finally:
-        proc.terminate()
-        try:
-            out = proc.communicate(timeout=10)[0].decode(errors="replace")
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out = proc.communicate()[0].decode(errors="replace")
-    found = gpi_from_tlog(state / "mav.tlog", system_id)
+    out = gcs.output()
+    found = gpi_from_tlog(gcs.tlog, system_id)
     assert len(found) >= 5, f"MAVProxy logged no GLOBAL_POSITION_INT from sysid {system_id}; output:\n{out[-2000:]}"
     lat, lon = found[0].lat * 1e-7, found[0].lon * 1e-7
     assert abs(lat - KLAF[0]) < 0.01 and abs(lon - KLAF[1]) < 0.01

@@ -3,7 +3,6 @@ ground station (MAVProxy) as the peer."""
 
 from __future__ import annotations
 
-import os
 import socket
 import subprocess
 import time
@@ -12,14 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ground_station import MavProxy
 
 from taxitest.frames import LocalFrame
 from taxitest.interfaces import ControlInfo, Pose, RunInfo, StepRecord
 from taxitest.mavlink import link
 from taxitest.mavlink.tlog import TlogWriter
 from taxitest.traffic.telemetry import ADSB_ICAO_BASE, TrafficTelemetry, make_traffic_telemetry
-
-from prerequisites import program
 
 AIRCRAFT = [("ego", 11.0), ("b737", 28.9)]
 KLAF = (40.412304, -86.936898)
@@ -121,43 +119,28 @@ def test_run_check_refuses_system_ids_beyond_255_as_the_run_does_and_the_run_wri
 
 @pytest.mark.slow
 def test_mavproxy_sees_two_vehicles(tmp_path):
-    mavproxy = program("mavproxy.py")
     port = free_port()
-    state = tmp_path / "state"
-    state.mkdir()
-    env = dict(os.environ, HOME=str(tmp_path))
-    proc = subprocess.Popen(
-        [str(mavproxy), f"--master=udpin:127.0.0.1:{port}", "--daemon", f"--state-basedir={state}",
-         "--non-interactive"],
-        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, cwd=tmp_path,
-    )
     telemetry = make_traffic_telemetry([f"udpout:127.0.0.1:{port}"], None, AIRCRAFT, ["tug"], system_id=1)
     records = straight_records(400)
     seen: set[int] = set()
-    try:
+    with MavProxy(tmp_path, port) as gcs:
         ego, other = telemetry.channel("ego"), telemetry.channel("b737")
         ego.start(klaf_run())
         other.start(klaf_run())
         deadline = time.monotonic() + 25.0
         k = 0
-        while time.monotonic() < deadline and seen != {1, 2} and proc.poll() is None:
+        while time.monotonic() < deadline and seen != {1, 2} and gcs.running():
             rec = replace(records[k % len(records)], t=k * 0.1)
             other.update(replace(rec, x=rec.x + np.array([0.0, 60.0, 0, 0, 0, 0])))
             ego.update(rec)
             k += 1
             time.sleep(0.02)
-            if k % 25 == 0 and (state / "mav.tlog").exists():
-                logged = messages_in(state / "mav.tlog")
+            if k % 25 == 0 and gcs.tlog.exists():
+                logged = messages_in(gcs.tlog)
                 seen = {m.get_srcSystem() for m in logged if m.get_type() == "GLOBAL_POSITION_INT"}
         telemetry.close()
-    finally:
-        proc.terminate()
-        try:
-            out = proc.communicate(timeout=10)[0].decode(errors="replace")
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out = proc.communicate()[0].decode(errors="replace")
-    got = messages_in(state / "mav.tlog")
+    out = gcs.output()
+    got = messages_in(gcs.tlog)
     systems = {m.get_srcSystem() for m in got if m.get_type() == "GLOBAL_POSITION_INT"}
     assert systems == {1, 2}, f"MAVProxy logged positions from {systems}; output:\n{out[-2000:]}"
     gpi = next(m for m in got if m.get_type() == "GLOBAL_POSITION_INT")
