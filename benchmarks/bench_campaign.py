@@ -14,8 +14,6 @@ printed apart (it is paid once per campaign, not per sample).
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import sys
 import tempfile
@@ -24,18 +22,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CONDITIONS = ["klaf_mpc_none", "klaf_mpc_obstacles", "klaf_mpc_crosswind", "klaf_mpc_crosswind_obstacles"]
-
-
-def machine() -> str:
-    cpu = platform.processor() or ""
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{os.cpu_count()} cores, {cpu}, Python {platform.python_version()}"
 
 
 def samples(repeats: int):
@@ -117,7 +103,9 @@ def main(argv=None) -> int:
 
     counts = [int(w) for w in args.workers.split(",")]
     items = samples(args.repeats)
-    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} (the figures need an idle machine)")
+    from bench_closed_loop import machine
+
+    print(f"machine: {machine()} (the figures need an idle machine)")
     print(f"{len(items)} samples: the four paper conditions x {args.repeats}")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

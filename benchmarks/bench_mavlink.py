@@ -16,8 +16,6 @@ machine's load.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import resource
 import signal
 import statistics
@@ -90,19 +88,6 @@ class TimedSink:
         self._timed(self.sink.close)
 
 
-def machine() -> str:
-    cpu = platform.processor() or "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return f"{os.cpu_count()} CPUs (nproc {len(os.sched_getaffinity(0))}), {cpu}, load average {load:.2f}"
-
-
 def count_messages(tlog: Path) -> int:
     from pymavlink import mavutil
 
@@ -153,6 +138,8 @@ def main() -> int:
     child = med(r[2] for r in streamed)
     s, sc = med(in_sink), med(in_sink_cpu)
     wall_overhead, cpu_overhead = (b - a) / a * 100.0, (bc - ac) / ac * 100.0
+    from bench_closed_loop import machine
+
     print(f"machine: {machine()}")
     print(f"{args.scenario.name}, duration {args.duration:g} s simulated, plots off; {args.repeats} alternating "
           f"repeats each")
