@@ -120,12 +120,14 @@ def run_scenario(scenario: Scenario, out_dir: Path, *, sinks=(), pacer=None, pro
                  plots: bool | None = None, label: str | None = None, telemetry=None) -> RunResult:
     """Run a scenario into out_dir. label: what the progress bar says (e.g. "run 3/11 name"). A scenario with
     traffic runs in taxitest.traffic.experiment, streaming to telemetry (a TrafficTelemetry) if given."""
-    from taxitest.traffic.experiment import clear_traffic, run_traffic
+    from taxitest.traffic.files import clear_traffic
 
     parts = build_parts(scenario)
     with ResultsFolder(out_dir) as folder:
         folder.clear()
         if scenario.traffic is not None:
+            from taxitest.traffic.experiment import run_traffic
+
             return run_traffic(scenario, parts, folder, telemetry=telemetry, pacer=pacer, progress=progress,
                                plots=plots, label=label)
         clear_traffic(folder)

@@ -93,7 +93,7 @@ def _report(scenario, result, out_dir):
 
     written = [name for name in RUN_FILES if (out_dir / name).exists()]  # what this run wrote (the folder is cleared)
     if "traffic" in m:  # and the traffic files (an earlier run's are cleared too)
-        from taxitest.traffic.experiment import TRAFFIC_FILES
+        from taxitest.traffic.files import TRAFFIC_FILES
 
         written += [name for name in TRAFFIC_FILES if (out_dir / name).exists()]
         written += [f"traffic/{p.name}" for p in sorted((out_dir / "traffic").glob("*.csv"))]

@@ -29,22 +29,12 @@ from taxitest.scenario.build import build_controller, build_parts, build_plant, 
 from taxitest.scenario.toml_writer import dumps
 from taxitest.traffic.build import TrafficParts, build_traffic
 from taxitest.traffic.deadlock import DeadlockDetector
+from taxitest.traffic.files import clear_traffic
 from taxitest.traffic.loop import AircraftRun, TrafficLoop, VehicleRun
 from taxitest.traffic.results import SeparationWriter, read_separation, separation_metrics
 from taxitest.traffic.schema import EGO
 from taxitest.traffic.separation import SeparationMonitor
 from taxitest.traffic.sizes import pair_key
-
-TRAFFIC_FILES = ("separation.csv", "traffic_map.png", "separation.png")
-
-
-def clear_traffic(folder) -> None:
-    """Remove the traffic files an earlier run left in a results folder (any run calls this)."""
-    folder.clear(TRAFFIC_FILES)
-    traffic_dir = folder.path / "traffic"
-    if traffic_dir.is_dir():
-        for old in traffic_dir.glob("*.csv"):  # an earlier run's aircraft must not pass for this one's
-            old.unlink(missing_ok=True)
 
 
 def build_all(scenario, ego_parts) -> tuple[TrafficParts, list]:
