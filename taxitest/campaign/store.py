@@ -38,6 +38,7 @@ NO_VERDICT = (
 SUMMARY_TAIL = (
     "status",
     "failed",
+    "unsafe",
     "reached_goal",
     "min_h_ref",
     "min_h_obs",
@@ -99,11 +100,25 @@ def make_record(sample, result: dict, failure: str) -> SampleRecord:
         reached_goal=bool(m.get("reached_goal", False)),
         min_h_ref=m.get("min_h_ref"),
         min_h_obs=m.get("min_h_obs"),
-        violation_s=m.get("time_in_violation_s"),
+        violation_s=violation_time(m),
         robustness_m=m.get("robustness_m"),
         wall_s=result.get("wall_s"),
         error=" ".join(str(result.get("error") or "").split()),
     )
+
+
+def violation_time(metrics: dict) -> float | None:
+    """[s] the run's time in violation: its own aircraft's and, for a traffic run, every other aircraft's and
+    every pair's closer than Δ (metrics.json's time_in_violation_s is the ego aircraft's alone there)."""
+    own = metrics.get("time_in_violation_s")
+    if own is None:
+        return None
+    parts = [own]
+    parts += [a.get("time_in_violation_s") for a in (metrics.get("traffic") or {}).values()]
+    parts += [pair.get("violation_s") for pair in (metrics.get("separation") or {}).values()]
+    if any(v is None for v in parts):
+        return None
+    return float(sum(parts))
 
 
 class CampaignFolder:

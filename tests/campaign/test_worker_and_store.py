@@ -185,3 +185,26 @@ def test_a_finished_sample_is_judged_by_the_campaign_that_uses_it(tmp_path):
     assert folder.finished(sample).failed
     assert not folder.rejudge(folder.finished(sample), "unsafe").failed
     assert not folder.finished(sample).failed  # and its record says so from now on
+
+
+def test_a_traffic_sample_counts_every_aircraft_and_pair_in_its_violation_time():
+    from taxitest.campaign.store import violation_time
+
+    ego_clean = {"time_in_violation_s": 0.0, "traffic": {"B": {"time_in_violation_s": 0.3}},
+                 "separation": {"A~B": {"violation_s": 1.2}}}
+    assert violation_time(ego_clean) == pytest.approx(1.5)
+    assert violation_time({"time_in_violation_s": 0.25}) == 0.25
+    assert violation_time({"time_in_violation_s": 0.0, "traffic": {"B": {}}}) is None  # unknown is not zero
+    assert violation_time({}) is None
+
+
+def test_the_summary_says_which_samples_were_unsafe():
+    from types import SimpleNamespace
+
+    from taxitest.campaign.store import make_record
+
+    sample = SimpleNamespace(name="0003", digest="d", params={"wind": 4.0})
+    metrics = dict(OK_RUN, control_steps=10, reached_goal=True, robustness_m=-0.4, min_h_ref=-1.0,
+                   time_in_violation_s=0.2)
+    row = make_record(sample, {"status": "reached_goal", "metrics": metrics}, "unsafe").row(["wind"])
+    assert row["unsafe"] is True and row["failed"] is True and row["violation_s"] == "0.2"
