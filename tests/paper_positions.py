@@ -1,6 +1,7 @@
-"""The positions of the paper runs at every 10th control step and the last, as the tree before the speed work gave them
-(issue 15: per-step work fused and vectorised without changing results); tests/test_same_positions.py
-runs them again and compares.
+"""The positions of the paper runs at every 10th control step and the last, as a trusted tree gave them (issue 15:
+per-step work fused and vectorised without changing results); tests/test_same_positions.py runs them again
+and compares. Runs are made with the numeric kernels pinned (tests/pinned_kernels.py), so the baseline holds
+on any x86-64 machine.
 
     python tests/paper_positions.py --write    # regenerate paper_positions.npz (from a tree you trust)
 """
@@ -41,7 +42,14 @@ class _Positions:
 
 
 def positions_of(path: Path, out_dir: Path) -> np.ndarray:
-    """(steps, 2) [m] of one run, plots off."""
+    """(steps, 2) [m] of one run, plots off, in an interpreter with the numeric kernels pinned."""
+    from pinned_kernels import call_pinned
+
+    return call_pinned(__file__, "positions_here", path, out_dir)
+
+
+def positions_here(path: Path, out_dir: Path) -> np.ndarray:
+    """(steps, 2) [m] of one run in this interpreter, plots off."""
     from taxitest.experiment import run_scenario
     from taxitest.scenario import load_scenario
 
@@ -75,5 +83,5 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(ROOT))
+    sys.path[:0] = [str(ROOT), str(Path(__file__).parent)]
     raise SystemExit(main(sys.argv[1:]))

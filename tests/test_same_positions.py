@@ -2,9 +2,12 @@
 place, RK4 Jacobians and barrier rows in one pass, cached JSBSim property handles) without changing results.
 
 tests/fixtures/paper_positions.npz holds the plant's position at every 10th control step (and the last) of
-each paper run (the unicycle scenarios and the JSBSim c172p without and with crosswind + obstacles) from
-main before that work (57722fc; tests/paper_positions.py made it); each run here must have the same number
-of steps and stay within 1e-6 m of it at every kept step.
+each paper run (the unicycle scenarios and the JSBSim c172p without and with crosswind + obstacles). It was
+made from main before that work (57722fc) and remade, with the numeric kernels pinned
+(tests/pinned_kernels.py), from main at 4985e9a, which had stayed within 1e-6 m of the first on the machine
+that made it, once a second machine class (AVX2 instead of AVX-512) gave 6e-6 m from the same tree; tests/
+paper_positions.py makes it. Each run here must have the same number of steps and stay within 1e-6 m of it at
+every kept step.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """The paper scenarios' metrics (without wall-time figures) as they were before traffic was wired into the
-runner: the one-aircraft path must give them unchanged.
+runner: the one-aircraft path must give them unchanged. Runs are made with the numeric kernels pinned
+(tests/pinned_kernels.py), so the baseline holds on any x86-64 machine.
 
     python tests/traffic/paper_baseline.py --write    # regenerate paper_metrics.json (from a tree you trust)
 """
@@ -22,6 +23,13 @@ def paper_scenarios() -> list[Path]:
 
 
 def metrics_of(path: Path, out_dir: Path) -> dict:
+    """The run's metrics without the volatile ones, and its log's row count, in a pinned interpreter."""
+    from pinned_kernels import call_pinned
+
+    return call_pinned(__file__, "metrics_here", path, out_dir)
+
+
+def metrics_here(path: Path, out_dir: Path) -> dict:
     from taxitest.experiment import run_scenario
     from taxitest.scenario import load_scenario
 
@@ -43,5 +51,5 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(ROOT))
+    sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
     raise SystemExit(main(sys.argv[1:]))
