@@ -1,10 +1,10 @@
 """What the controller sees: sensors sampling the true state, an estimator, and the hook the runner asks.
 
-    plant (truth) ─► SensorSuite (every plant step) ─► arrivals ─► Ekf | RawHold ─► controller
-                                                       commands ─┘
+    plant (truth) ─► SensorSuite (where a sensor is due) ─► arrivals ─► Ekf | RawHold ─► controller
+                                                              commands ─┘
 
 ObservedPlant wraps the plant: after every step it hands the true state (and the command that produced
-it) to the Perception, which samples the sensors. The runner calls Perception.measure(t, state) at
+it) to the Perception, which records the command and samples the sensors that are due. The runner calls Perception.measure(t, state) at
 control steps for the state the controller sees; the safety monitor keeps judging state.x, the truth.
 With [sensors] type = "perfect" none of this is built and the runner passes the true state on.
 """
@@ -33,7 +33,8 @@ class Perception:
         self.sensors: SensorSuite | None = None
         self.estimator: Ekf | RawHold | None = None
         self.commands: CommandLog | None = None
-        self._in_flight: deque = deque()  # measurements taken, not yet arrived (arrival order = stamp order per sensor)
+        self._in_flight: deque = deque()  # late measurements taken, not yet arrived (sampling order)
+        self._arrived: list = []  # measurements without latency, taken since the last measure() (sampling order)
         self._steps = 0
         self.covariance: np.ndarray | None = None  # the EKF's covariance at the last measure()
 
@@ -42,6 +43,7 @@ class Perception:
         self.sensors = SensorSuite(spec, self.seed, self.dt)
         self.commands = CommandLog(self.params, self.command_delay_steps)
         self._in_flight.clear()
+        self._arrived.clear()
         self._steps = 0
         x0 = np.array(state.x, dtype=float)
         if spec.estimator == "ekf":
@@ -62,10 +64,14 @@ class Perception:
 
     def _take(self, state: PlantState) -> None:
         for m in self.sensors.sample(state.t, state.x):
-            self._in_flight.append(m)
+            (self._arrived if m.arrival == m.stamp else self._in_flight).append(m)
 
     def measure(self, t: float, state: PlantState) -> np.ndarray:
-        """The state the controller sees at time t [s] (state: the truth, used only by the sensors)."""
+        """The state the controller sees at time t [s] (state: the truth, used only by the sensors).
+
+        The late measurements that have arrived are handed over first, then those without latency (the
+        order the sensors took them in, wherever a late one and one without latency share a stamp)."""
+        add = self.estimator.add
         pending = self._in_flight
         if pending:
             keep = deque()
@@ -73,10 +79,13 @@ class Perception:
             while pending:
                 m = pending.popleft()
                 if m.arrival <= horizon:
-                    self.estimator.add(m)
+                    add(m)
                 else:
                     keep.append(m)
             self._in_flight = keep
+        for m in self._arrived:
+            add(m)
+        self._arrived.clear()
         mean, cov = self.estimator.estimate(t)
         self.covariance = cov
         return np.array(mean[:6], dtype=float)

@@ -85,7 +85,9 @@ class _Schedule:
 
 
 class SensorSuite:
-    """Samples the true state every plant step and returns what was measured at that step."""
+    """Samples the true state at the plant steps where a sensor is due and returns what was measured there.
+
+    sample(t, x) may be called every plant step: until the earliest sensor's next instant it returns at once."""
 
     def __init__(self, spec: SensorSpec, seed: int, dt: float):
         self.spec = spec
@@ -103,9 +105,13 @@ class SensorSuite:
             "gyro": _Schedule(spec.yaw_rate_rate_hz, dt),
             "wheel": _Schedule(spec.speed_rate_hz, dt),
         }
+        self._slack = 1e-6 * dt  # as the schedules'
+        self._next = 0.0  # [s] the earliest instant any sensor is due
 
     def sample(self, t: float, x: np.ndarray) -> list[Measurement]:
         """The measurements taken at plant time t [s] of the true state x."""
+        if t + self._slack < self._next:
+            return []
         s = self.spec
         out: list[Measurement] = []
         sched = self._schedules
@@ -134,4 +140,5 @@ class SensorSuite:
             n = float(self._rng["wheel"].standard_normal())
             along = float(x[2]) * math.cos(x[4]) + float(x[3]) * math.sin(x[4])
             out.append(Measurement("wheel", t, t, (along + self.speed_bias + s.speed_sigma * n,)))
+        self._next = min(schedule.next for schedule in sched.values())
         return out
