@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from taxitest.dynamics import ModelParams, derivative_jacobians, rk4_steps
+from taxitest.dynamics import ModelParams, rk4_steps
 from taxitest.frames import wrap_angle
 from taxitest.sensors import Measurement, SensorSpec
 
@@ -54,13 +54,14 @@ class CommandLog:
         self.delay_steps = int(delay_steps)
         self._k: list[int] = []
         self._u: list[tuple[float, float]] = []
-        self._last = None
+        self._last = (math.nan, math.nan)
 
     def record(self, k: int, u) -> None:
         """The command u sent at plant step k (held from k dt to (k+1) dt), clipped like the unicycle plant."""
-        sent = (float(u[0]), float(u[1]))
-        if sent == self._last:
+        last = self._last
+        if u[0] == last[0] and u[1] == last[1]:  # the common case, a held command: no conversions
             return
+        sent = (float(u[0]), float(u[1]))
         self._last = sent
         p = self.params
         applied = (min(max(sent[0], p.force_min), p.force_max), min(max(sent[1], p.torque_min), p.torque_max))
@@ -115,22 +116,16 @@ class Ekf:
         self._r_heading = max(spec.heading_sigma ** 2, MIN_VARIANCE)
         self._r_gyro = max(spec.yaw_rate_sigma ** 2, MIN_VARIANCE)
         self._r_wheel = max(spec.speed_sigma ** 2, MIN_VARIANCE)
-        # Q's non-zero entries (flat indices) and their coefficients of (Δ³/3, Δ²/2, Δ)
-        index, coef = [], []
-        for q, (i, j) in ((self.q_a, (0, 2)), (self.q_a, (1, 3)), (self.q_alpha, (4, 5))):
-            index += [i * N + i, i * N + j, j * N + i, j * N + j]
-            coef += [(q, 0.0, 0.0), (0.0, q, 0.0), (0.0, q, 0.0), (0.0, 0.0, q)]
-        index += [I_BG * N + I_BG, (I_BG + 1) * N + I_BG + 1]
-        coef += [(0.0, 0.0, self.q_walk)] * 2
-        self._q_index = np.array(index)
-        self._q_coef = np.array(coef)
+        self._friction = params.friction / params.mass  # k = f0/m [1/s], as dynamics.derivative_jacobians forms it
         self._eye = np.eye(N)
+        self._q: dict[int, np.ndarray] = {}  # Q by interval length in plant steps
         z0 = np.zeros(N)
         z0[:6] = x0
-        # checkpoints: (plant step, mean, covariance, how many of _meas are folded in)
+        # checkpoints: (plant step, mean, covariance, how many measurements (counted from the run's first) are in)
         self._checks: list[tuple[int, np.ndarray, np.ndarray, int]] = [(self._step(t0), z0, np.array(P0, float), 0)]
-        self._meas: list[Measurement] = []
+        self._meas: list[Measurement] = []  # sorted by stamp; the first is the run's _dropped-th
         self._stamps: list[float] = []
+        self._dropped = 0
         self._new = False
 
     @staticmethod
@@ -150,7 +145,7 @@ class Ekf:
         i = bisect.bisect_right(self._stamps, m.stamp)
         self._stamps.insert(i, m.stamp)
         self._meas.insert(i, m)
-        checks = self._checks
+        checks, i = self._checks, i + self._dropped
         while len(checks) > 1 and checks[-1][3] > i:  # a checkpoint that folded in a later measurement
             checks.pop()
         self._new = True
@@ -166,16 +161,18 @@ class Ekf:
 
     def _replay(self) -> None:
         k, z, P, n = self._checks[-1]
-        meas, total = self._meas, len(self._meas)
+        meas, stamps, dropped = self._meas, self._stamps, self._dropped
+        n -= dropped
+        total = len(meas)
         while n < total:
-            stamp = meas[n].stamp
-            group_end = bisect.bisect_right(self._stamps, stamp, lo=n)
+            stamp = stamps[n]
+            group_end = bisect.bisect_right(stamps, stamp, lo=n)
             k_m = max(self._step(stamp), k)
             z, P = self._predict(z, P, k, k_m)
             for m in meas[n:group_end]:
                 z, P = self._update(z, P, m)
             k, n = k_m, group_end
-            self._checks.append((k, z, P, n))
+            self._checks.append((k, z, P, n + dropped))
         self._new = False
 
     def _prune(self, t: float) -> None:
@@ -187,10 +184,11 @@ class Ekf:
             cut += 1
         if cut == 0:
             return
-        drop = checks[cut][3]
+        del checks[:cut]
+        drop = checks[0][3] - self._dropped
         del self._meas[:drop], self._stamps[:drop]
-        self._checks = [(k, z, P, n - drop) for k, z, P, n in checks[cut:]]
-        self.commands.drop_before(self._checks[0][0])
+        self._dropped += drop
+        self.commands.drop_before(checks[0][0])
 
     # -- the filter --------------------------------------------------------------------------------
     def _predict(self, z: np.ndarray, P: np.ndarray, k_from: int, k_to: int) -> tuple[np.ndarray, np.ndarray]:
@@ -198,68 +196,92 @@ class Ekf:
             return z, P
         dt, params = self.dt, self.params
         x = z[:6]
-        u0 = self.commands.at(k_from)
-        fx, _ = derivative_jacobians(x, u0, params)
+        u_f = None
         for u, n in self.commands.segments(k_from, k_to):
+            if u_f is None:
+                u_f = u[0]  # the command at the interval's start, for the Jacobian
             x = rk4_steps(x, u, dt, n, params)
-        delta = (k_to - k_from) * dt
-        fd = fx * delta
-        phi6 = np.eye(6) + fd + 0.5 * (fd @ fd)
+        steps = k_to - k_from
         z_next = z.copy()
         z_next[:6] = x
-        phi = self._eye.copy()
-        phi[:6, :6] = phi6
+        phi = self._transition(float(z[4]), u_f, steps * dt)
         P_next = phi @ P @ phi.T
-        P_next.flat[self._q_index] += self._q_coef @ np.array((delta ** 3 / 3.0, delta * delta / 2.0, delta))
+        P_next += self._process_noise(steps)
         return z_next, P_next
+
+    def _transition(self, theta: float, u_f: float, delta: float) -> np.ndarray:
+        """Φ = I + FΔ + (FΔ)²/2 over Δ [s], F = ∂f/∂x of dynamics.derivative_jacobians at (θ, u_F): F's non-zero
+        entries are ∂ṗ/∂v = I, ∂v̇/∂v = −k I, ∂v̇/∂θ = (u_F/m)(−sin θ, cos θ), ∂θ̇/∂ω = 1; Φ's entries are written
+        out in the order numpy forms I + FΔ + ½ (FΔ)(FΔ), the same floats without 6×6 products."""
+        d = delta
+        m = self.params.mass
+        fk = -self._friction * d  # (FΔ)_vv
+        fa = -u_f * math.sin(theta) / m * d  # (FΔ)_{vx θ}
+        fb = u_f * math.cos(theta) / m * d  # (FΔ)_{vy θ}
+        phi = self._eye.copy()
+        phi.flat[_PHI_INDEX] = (
+            d + 0.5 * (d * fk), d + 0.5 * (d * fk),  # p_x, p_y from v
+            0.5 * (d * fa), 0.5 * (d * fb),  # p from θ
+            (1.0 + fk) + 0.5 * (fk * fk), (1.0 + fk) + 0.5 * (fk * fk),  # v from v
+            fa + 0.5 * (fk * fa), fb + 0.5 * (fk * fb),  # v from θ
+            0.5 * (fa * d), 0.5 * (fb * d),  # v from ω
+            d,  # θ from ω
+        )
+        return phi
+
+    def _process_noise(self, steps: int) -> np.ndarray:
+        """Q over an interval of steps plant steps (module docstring), made once per length."""
+        q = self._q.get(steps)
+        if q is None:
+            d = steps * self.dt
+            powers = (d ** 3 / 3.0, d * d / 2.0, d)
+            q = np.zeros((N, N))
+            for intensity, (i, j) in ((self.q_a, (0, 2)), (self.q_a, (1, 3)), (self.q_alpha, (4, 5))):
+                q[i, i], q[i, j], q[j, i], q[j, j] = (intensity * powers[0], intensity * powers[1],
+                                                      intensity * powers[1], intensity * powers[2])
+            q[I_BG, I_BG] = q[I_BG + 1, I_BG + 1] = self.q_walk * powers[2]
+            self._q[steps] = q
+        return q
 
     def _update(self, z: np.ndarray, P: np.ndarray, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
+        """One measurement, as scalar updates (GNSS: each axis of position, then of velocity, in turn; their noises
+        are independent, so this is the joint update without a matrix inverse)."""
         kind = m.sensor
         if kind == "heading":
-            return self._scalar_update(z, P, {4: 1.0}, wrap_angle(m.z[0] - z[4]), self._r_heading)
+            ph = P[:, 4]
+            return _fold(z, P, ph, ph[4] + self._r_heading, wrap_angle(m.z[0] - z[4]))
         if kind == "gyro":
-            return self._scalar_update(z, P, {5: 1.0, I_BW: 1.0}, m.z[0] - (z[5] + z[I_BW]), self._r_gyro)
+            ph = P[:, 5] + P[:, I_BW]
+            return _fold(z, P, ph, self._r_gyro + ph[5] + ph[I_BW], m.z[0] - (z[5] + z[I_BW]))
         if kind == "wheel":
             c, s = math.cos(z[4]), math.sin(z[4])
-            h = {2: c, 3: s, 4: -z[2] * s + z[3] * c, I_BS: 1.0}
-            return self._scalar_update(z, P, h, m.z[0] - (z[2] * c + z[3] * s + z[I_BS]), self._r_wheel)
+            g = -z[2] * s + z[3] * c
+            ph = P @ np.array((0.0, 0.0, c, s, g, 0.0, 0.0, 1.0, 0.0, 0.0))
+            return _fold(z, P, ph, c * ph[2] + s * ph[3] + g * ph[4] + ph[I_BS] + self._r_wheel,
+                         m.z[0] - (z[2] * c + z[3] * s + z[I_BS]))
         if kind == "gnss":
-            rows = 4 if len(m.z) == 4 else 2
-            H = np.zeros((rows, N))
-            H[0, 0] = H[1, 1] = 1.0
-            H[0, I_BG] = H[1, I_BG + 1] = 1.0
-            predicted = [z[0] + z[I_BG], z[1] + z[I_BG + 1]]
-            r = [self._r_gnss, self._r_gnss]
-            if rows == 4:
-                H[2, 2] = H[3, 3] = 1.0
-                predicted += [z[2], z[3]]
-                r += [self._r_vel, self._r_vel]
-            innovation = np.array(m.z) - np.array(predicted)
-            R = np.diag(r)
-        else:
-            raise ValueError(f"unknown sensor {kind!r}")
-        PHt = P @ H.T
-        S = H @ PHt + R
-        K = np.linalg.solve(S, PHt.T).T
-        z_next = z + K @ innovation
-        ikh = np.eye(N) - K @ H
-        P_next = ikh @ P @ ikh.T + K @ R @ K.T  # Joseph form: stays symmetric positive semi-definite
-        return z_next, P_next
+            for axis in (0, 1):
+                b = I_BG + axis
+                ph = P[:, axis] + P[:, b]
+                z, P = _fold(z, P, ph, ph[axis] + ph[b] + self._r_gnss, m.z[axis] - (z[axis] + z[b]))
+            if len(m.z) == 4:
+                for axis in (2, 3):
+                    ph = P[:, axis]
+                    z, P = _fold(z, P, ph, ph[axis] + self._r_vel, m.z[axis] - z[axis])
+            return z, P
+        raise ValueError(f"unknown sensor {kind!r}")
 
-    @staticmethod
-    def _scalar_update(z, P, h: dict[int, float], innovation: float, r: float):
-        """One scalar measurement with a sparse H row {index: value}: s = h P hᵀ + r, P ← P − (P hᵀ)(P hᵀ)ᵀ / s
-        (symmetric by construction), z ← z + P hᵀ innovation / s."""
-        items = list(h.items())
-        i0, v0 = items[0]
-        ph = P[:, i0] * v0 if v0 != 1.0 else P[:, i0].copy()
-        for i, v in items[1:]:
-            ph += v * P[:, i]
-        s = r
-        for i, v in items:
-            s += v * float(ph[i])
-        scaled = ph / s
-        return z + scaled * innovation, P - np.multiply.outer(scaled, ph)
+
+# flat indices (row · N + column) of Φ's entries that differ from I's, in Ekf._transition's order
+_PHI_INDEX = np.array([0 * N + 2, 1 * N + 3, 0 * N + 4, 1 * N + 4, 2 * N + 2, 3 * N + 3, 2 * N + 4, 3 * N + 4,
+                       2 * N + 5, 3 * N + 5, 4 * N + 5])
+
+
+def _fold(z: np.ndarray, P: np.ndarray, ph: np.ndarray, s: float, innovation: float):
+    """A scalar measurement with row h folded in, given ph = P hᵀ and s = h P hᵀ + r: z ← z + ph ν / s,
+    P ← P − (ph / s) phᵀ (new arrays: checkpoints keep the old ones)."""
+    gain = ph / s
+    return z + gain * innovation, P - gain[:, None] * ph
 
 
 class RawHold:
