@@ -99,7 +99,11 @@ class CommandLog:
 
 
 class Ekf:
-    """The EKF with buffer-and-replay for late measurements. estimate(t) gives the unicycle state at t."""
+    """The EKF with buffer-and-replay for late measurements. estimate(t) gives the unicycle state at t.
+
+    The filter's state is one (N + 1) × N array [mean; covariance]: a scalar update is then a single rank-one
+    change of both, and a prediction one product diag(1, Φ) [z; P] Φᵀ (its first row, Φ z, is then replaced
+    by the RK4 mean)."""
 
     def __init__(self, spec: SensorSpec, params: ModelParams, dt: float, x0: np.ndarray, P0: np.ndarray,
                  commands: CommandLog, t0: float = 0.0):
@@ -117,12 +121,13 @@ class Ekf:
         self._r_gyro = max(spec.yaw_rate_sigma ** 2, MIN_VARIANCE)
         self._r_wheel = max(spec.speed_sigma ** 2, MIN_VARIANCE)
         self._friction = params.friction / params.mass  # k = f0/m [1/s], as dynamics.derivative_jacobians forms it
-        self._eye = np.eye(N)
-        self._q: dict[int, np.ndarray] = {}  # Q by interval length in plant steps
-        z0 = np.zeros(N)
-        z0[:6] = x0
-        # checkpoints: (plant step, mean, covariance, how many measurements (counted from the run's first) are in)
-        self._checks: list[tuple[int, np.ndarray, np.ndarray, int]] = [(self._step(t0), z0, np.array(P0, float), 0)]
+        self._lift = np.eye(N + 1)
+        self._q: dict[int, np.ndarray] = {}  # Q (as rows 1.. of an (N + 1) × N array) by interval length in steps
+        state = np.zeros((N + 1, N))
+        state[0, :6] = x0
+        state[1:] = P0
+        # checkpoints: (plant step, [mean; covariance], how many measurements (counted from the run's first) are in)
+        self._checks: list[tuple[int, np.ndarray, int]] = [(self._step(t0), state, 0)]
         self._meas: list[Measurement] = []  # sorted by stamp; the first is the run's _dropped-th
         self._stamps: list[float] = []
         self._dropped = 0
@@ -146,7 +151,7 @@ class Ekf:
         self._stamps.insert(i, m.stamp)
         self._meas.insert(i, m)
         checks, i = self._checks, i + self._dropped
-        while len(checks) > 1 and checks[-1][3] > i:  # a checkpoint that folded in a later measurement
+        while len(checks) > 1 and checks[-1][2] > i:  # a checkpoint that folded in a later measurement
             checks.pop()
         self._new = True
 
@@ -156,11 +161,12 @@ class Ekf:
         if self._new:
             self._replay()
             self._prune(t)
-        k, z, P, _ = self._checks[-1]
-        return self._predict(z, P, k, self._step(t))
+        k, state, _ = self._checks[-1]
+        state = self._predict(state, k, self._step(t))
+        return state[0], state[1:]
 
     def _replay(self) -> None:
-        k, z, P, n = self._checks[-1]
+        k, state, n = self._checks[-1]
         meas, stamps, dropped = self._meas, self._stamps, self._dropped
         n -= dropped
         total = len(meas)
@@ -168,11 +174,11 @@ class Ekf:
             stamp = stamps[n]
             group_end = bisect.bisect_right(stamps, stamp, lo=n)
             k_m = max(self._step(stamp), k)
-            z, P = self._predict(z, P, k, k_m)
+            state = self._predict(state, k, k_m)
             for m in meas[n:group_end]:
-                z, P = self._update(z, P, m)
+                state = self._update(state, m)
             k, n = k_m, group_end
-            self._checks.append((k, z, P, n + dropped))
+            self._checks.append((k, state, n + dropped))
         self._new = False
 
     def _prune(self, t: float) -> None:
@@ -185,41 +191,41 @@ class Ekf:
         if cut == 0:
             return
         del checks[:cut]
-        drop = checks[0][3] - self._dropped
+        drop = checks[0][2] - self._dropped
         del self._meas[:drop], self._stamps[:drop]
         self._dropped += drop
         self.commands.drop_before(checks[0][0])
 
     # -- the filter --------------------------------------------------------------------------------
-    def _predict(self, z: np.ndarray, P: np.ndarray, k_from: int, k_to: int) -> tuple[np.ndarray, np.ndarray]:
+    def _predict(self, state: np.ndarray, k_from: int, k_to: int) -> np.ndarray:
         if k_to <= k_from:
-            return z, P
+            return state
         dt, params = self.dt, self.params
-        x = z[:6]
+        x = state[0, :6]
+        theta = float(x[4])
         u_f = None
         for u, n in self.commands.segments(k_from, k_to):
             if u_f is None:
                 u_f = u[0]  # the command at the interval's start, for the Jacobian
             x = rk4_steps(x, u, dt, n, params)
         steps = k_to - k_from
-        z_next = z.copy()
-        z_next[:6] = x
-        phi = self._transition(float(z[4]), u_f, steps * dt)
-        P_next = phi @ P @ phi.T
-        P_next += self._process_noise(steps)
-        return z_next, P_next
+        lift = self._transition(theta, u_f, steps * dt)
+        out = lift @ state @ lift[1:, 1:].T  # rows: Φ z (replaced below), Φ P Φᵀ
+        out += self._process_noise(steps)
+        out[0, :6] = x  # Φ leaves the biases as they are: out[0, 6:] is z's
+        return out
 
     def _transition(self, theta: float, u_f: float, delta: float) -> np.ndarray:
-        """Φ = I + FΔ + (FΔ)²/2 over Δ [s], F = ∂f/∂x of dynamics.derivative_jacobians at (θ, u_F): F's non-zero
-        entries are ∂ṗ/∂v = I, ∂v̇/∂v = −k I, ∂v̇/∂θ = (u_F/m)(−sin θ, cos θ), ∂θ̇/∂ω = 1; Φ's entries are written
-        out in the order numpy forms I + FΔ + ½ (FΔ)(FΔ), the same floats without 6×6 products."""
+        """diag(1, Φ), Φ = I + FΔ + (FΔ)²/2 over Δ [s], F = ∂f/∂x of dynamics.derivative_jacobians at (θ, u_F): F's
+        non-zero entries are ∂ṗ/∂v = I, ∂v̇/∂v = −k I, ∂v̇/∂θ = (u_F/m)(−sin θ, cos θ), ∂θ̇/∂ω = 1; Φ's entries
+        are written out in the order numpy forms I + FΔ + ½ (FΔ)(FΔ), the same floats without 6×6 products."""
         d = delta
         m = self.params.mass
         fk = -self._friction * d  # (FΔ)_vv
         fa = -u_f * math.sin(theta) / m * d  # (FΔ)_{vx θ}
         fb = u_f * math.cos(theta) / m * d  # (FΔ)_{vy θ}
-        phi = self._eye.copy()
-        phi.flat[_PHI_INDEX] = (
+        lift = self._lift.copy()
+        lift.flat[_PHI_INDEX] = (
             d + 0.5 * (d * fk), d + 0.5 * (d * fk),  # p_x, p_y from v
             0.5 * (d * fa), 0.5 * (d * fb),  # p from θ
             (1.0 + fk) + 0.5 * (fk * fk), (1.0 + fk) + 0.5 * (fk * fk),  # v from v
@@ -227,61 +233,66 @@ class Ekf:
             0.5 * (fa * d), 0.5 * (fb * d),  # v from ω
             d,  # θ from ω
         )
-        return phi
+        return lift
 
     def _process_noise(self, steps: int) -> np.ndarray:
-        """Q over an interval of steps plant steps (module docstring), made once per length."""
+        """Q over an interval of steps plant steps (module docstring) below a zero row, made once per length."""
         q = self._q.get(steps)
         if q is None:
             d = steps * self.dt
             powers = (d ** 3 / 3.0, d * d / 2.0, d)
-            q = np.zeros((N, N))
+            q = np.zeros((N + 1, N))
             for intensity, (i, j) in ((self.q_a, (0, 2)), (self.q_a, (1, 3)), (self.q_alpha, (4, 5))):
-                q[i, i], q[i, j], q[j, i], q[j, j] = (intensity * powers[0], intensity * powers[1],
-                                                      intensity * powers[1], intensity * powers[2])
-            q[I_BG, I_BG] = q[I_BG + 1, I_BG + 1] = self.q_walk * powers[2]
+                q[1 + i, i], q[1 + i, j], q[1 + j, i], q[1 + j, j] = (
+                    intensity * powers[0], intensity * powers[1], intensity * powers[1], intensity * powers[2])
+            q[1 + I_BG, I_BG] = q[2 + I_BG, I_BG + 1] = self.q_walk * powers[2]
             self._q[steps] = q
         return q
 
-    def _update(self, z: np.ndarray, P: np.ndarray, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
-        """One measurement, as scalar updates (GNSS: each axis of position, then of velocity, in turn; their noises
-        are independent, so this is the joint update without a matrix inverse)."""
+    def _update(self, state: np.ndarray, m: Measurement) -> np.ndarray:
+        """One measurement as scalar updates (GNSS: each axis of position, then of velocity, in turn; their noises
+        are independent, so this is the joint update without a matrix inverse). col = [z; P] hᵀ: its first entry
+        is h z, the rest P hᵀ (so P's (j, i) entry of a column is col[1 + j])."""
         kind = m.sensor
         if kind == "heading":
-            ph = P[:, 4]
-            return _fold(z, P, ph, ph[4] + self._r_heading, wrap_angle(m.z[0] - z[4]))
+            col = state[:, 4]
+            return _fold(state, col, self._r_heading + col[5], wrap_angle(m.z[0] - col[0]))
         if kind == "gyro":
-            ph = P[:, 5] + P[:, I_BW]
-            return _fold(z, P, ph, self._r_gyro + ph[5] + ph[I_BW], m.z[0] - (z[5] + z[I_BW]))
+            col = state[:, 5] + state[:, I_BW]
+            return _fold(state, col, self._r_gyro + col[6] + col[1 + I_BW], m.z[0] - col[0])
         if kind == "wheel":
-            c, s = math.cos(z[4]), math.sin(z[4])
-            g = -z[2] * s + z[3] * c
-            ph = P @ np.array((0.0, 0.0, c, s, g, 0.0, 0.0, 1.0, 0.0, 0.0))
-            return _fold(z, P, ph, c * ph[2] + s * ph[3] + g * ph[4] + ph[I_BS] + self._r_wheel,
-                         m.z[0] - (z[2] * c + z[3] * s + z[I_BS]))
+            _, _, vx, vy, theta = state[0, :5].tolist()
+            c, s = math.cos(theta), math.sin(theta)
+            g = -vx * s + vy * c
+            col = state @ np.array((0.0, 0.0, c, s, g, 0.0, 0.0, 1.0, 0.0, 0.0))
+            predicted = vx * c + vy * s + float(state[0, I_BS])
+            return _fold(state, col, self._r_wheel + c * col[3] + s * col[4] + g * col[5] + col[1 + I_BS],
+                         m.z[0] - predicted)
         if kind == "gnss":
             for axis in (0, 1):
                 b = I_BG + axis
-                ph = P[:, axis] + P[:, b]
-                z, P = _fold(z, P, ph, ph[axis] + ph[b] + self._r_gnss, m.z[axis] - (z[axis] + z[b]))
+                col = state[:, axis] + state[:, b]
+                state = _fold(state, col, col[1 + axis] + col[1 + b] + self._r_gnss, m.z[axis] - col[0])
             if len(m.z) == 4:
                 for axis in (2, 3):
-                    ph = P[:, axis]
-                    z, P = _fold(z, P, ph, ph[axis] + self._r_vel, m.z[axis] - z[axis])
-            return z, P
+                    col = state[:, axis]
+                    state = _fold(state, col, col[1 + axis] + self._r_vel, m.z[axis] - col[0])
+            return state
         raise ValueError(f"unknown sensor {kind!r}")
 
 
-# flat indices (row · N + column) of Φ's entries that differ from I's, in Ekf._transition's order
-_PHI_INDEX = np.array([0 * N + 2, 1 * N + 3, 0 * N + 4, 1 * N + 4, 2 * N + 2, 3 * N + 3, 2 * N + 4, 3 * N + 4,
-                       2 * N + 5, 3 * N + 5, 4 * N + 5])
+# flat indices into diag(1, Φ) ((N + 1) × (N + 1)) of Φ's entries that differ from I's, in Ekf._transition's order
+_PHI_INDEX = np.array([(1 + i) * (N + 1) + 1 + j for i, j in (
+    (0, 2), (1, 3), (0, 4), (1, 4), (2, 2), (3, 3), (2, 4), (3, 4), (2, 5), (3, 5), (4, 5))])
 
 
-def _fold(z: np.ndarray, P: np.ndarray, ph: np.ndarray, s: float, innovation: float):
-    """A scalar measurement with row h folded in, given ph = P hᵀ and s = h P hᵀ + r: z ← z + ph ν / s,
-    P ← P − (ph / s) phᵀ (new arrays: checkpoints keep the old ones)."""
-    gain = ph / s
-    return z + gain * innovation, P - gain[:, None] * ph
+def _fold(state: np.ndarray, col: np.ndarray, s: float, innovation: float) -> np.ndarray:
+    """A scalar measurement with row h folded into state = [z; P], given col = state hᵀ, s = h P hᵀ + r and the
+    innovation ν: z ← z + ν P hᵀ / s, P ← P − (P hᵀ / s) (P hᵀ)ᵀ, one rank-one change (a new array:
+    checkpoints keep the old one)."""
+    w = col / s
+    w[0] = -innovation / s
+    return state - w[:, None] * col[1:]
 
 
 class RawHold:
