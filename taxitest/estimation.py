@@ -225,14 +225,13 @@ class Ekf:
         fa = -u_f * math.sin(theta) / m * d  # (FΔ)_{vx θ}
         fb = u_f * math.cos(theta) / m * d  # (FΔ)_{vy θ}
         lift = self._lift.copy()
-        lift.flat[_PHI_INDEX] = (
-            d + 0.5 * (d * fk), d + 0.5 * (d * fk),  # p_x, p_y from v
-            0.5 * (d * fa), 0.5 * (d * fb),  # p from θ
-            (1.0 + fk) + 0.5 * (fk * fk), (1.0 + fk) + 0.5 * (fk * fk),  # v from v
-            fa + 0.5 * (fk * fa), fb + 0.5 * (fk * fb),  # v from θ
-            0.5 * (fa * d), 0.5 * (fb * d),  # v from ω
-            d,  # θ from ω
-        )
+        phi = lift[1:, 1:]  # a view: Φ's entries that differ from I's
+        phi[0, 2] = phi[1, 3] = d + 0.5 * (d * fk)  # p from v
+        phi[0, 4], phi[1, 4] = 0.5 * (d * fa), 0.5 * (d * fb)  # p from θ
+        phi[2, 2] = phi[3, 3] = (1.0 + fk) + 0.5 * (fk * fk)  # v from v
+        phi[2, 4], phi[3, 4] = fa + 0.5 * (fk * fa), fb + 0.5 * (fk * fb)  # v from θ
+        phi[2, 5], phi[3, 5] = 0.5 * (fa * d), 0.5 * (fb * d)  # v from ω
+        phi[4, 5] = d  # θ from ω
         return lift
 
     def _process_noise(self, steps: int) -> np.ndarray:
@@ -279,11 +278,6 @@ class Ekf:
                     state = _fold(state, col, col[1 + axis] + self._r_vel, m.z[axis] - col[0])
             return state
         raise ValueError(f"unknown sensor {kind!r}")
-
-
-# flat indices into diag(1, Φ) ((N + 1) × (N + 1)) of Φ's entries that differ from I's, in Ekf._transition's order
-_PHI_INDEX = np.array([(1 + i) * (N + 1) + 1 + j for i, j in (
-    (0, 2), (1, 3), (0, 4), (1, 4), (2, 2), (3, 3), (2, 4), (3, 4), (2, 5), (3, 5), (4, 5))])
 
 
 def _fold(state: np.ndarray, col: np.ndarray, s: float, innovation: float) -> np.ndarray:

@@ -84,6 +84,26 @@ class _Schedule:
         return True
 
 
+class _Normals:
+    """Standard normal draws of one generator, drawn BLOCK at a time: the same values in the same order as one
+    draw at a time (numpy's Generator fills a block draw by draw; tests/sensing check it)."""
+
+    BLOCK = 64
+
+    def __init__(self, generator: np.random.Generator):
+        self._generator = generator
+        self._drawn: list[float] = []
+        self._used = 0
+
+    def take(self, n: int) -> list[float]:
+        if self._used + n > len(self._drawn):
+            self._drawn = self._drawn[self._used:] + self._generator.standard_normal(self.BLOCK).tolist()
+            self._used = 0
+        out = self._drawn[self._used:self._used + n]
+        self._used += n
+        return out
+
+
 class SensorSuite:
     """Samples the true state at the plant steps where a sensor is due and returns what was measured there.
 
@@ -94,6 +114,7 @@ class SensorSuite:
         self.dt = dt
         gens = [np.random.Generator(np.random.PCG64(s)) for s in np.random.SeedSequence(seed).spawn(len(SENSOR_NAMES))]
         self._rng = dict(zip(SENSOR_NAMES, gens))
+        self._noise = {name: _Normals(self._rng[name]) for name in ("gnss", "heading", "gyro", "wheel")}
         bias = self._rng["bias"]
         self.yaw_rate_bias = float(bias.normal(0.0, 1.0)) * spec.yaw_rate_bias_sigma  # [rad/s]
         self.speed_bias = float(bias.normal(0.0, 1.0)) * spec.speed_bias_sigma  # [m/s]
@@ -114,31 +135,28 @@ class SensorSuite:
             return []
         s = self.spec
         out: list[Measurement] = []
-        sched = self._schedules
+        sched, noise = self._schedules, self._noise
+        px, py, vx, vy, theta, omega = x.tolist()
         if sched["gnss"].due(t):
             if s.gnss_bias_walk:  # the walk advanced over the time since the last fix
                 step = self._rng["bias"].normal(0.0, s.gnss_bias_walk * math.sqrt(max(t - self._walk_t, 0.0)), 2)
                 self.gnss_bias[0] += float(step[0])
                 self.gnss_bias[1] += float(step[1])
                 self._walk_t = t
-            n = self._rng["gnss"].standard_normal(4)
-            z = (float(x[0]) + self.gnss_bias[0] + s.gnss_sigma * float(n[0]),
-                 float(x[1]) + self.gnss_bias[1] + s.gnss_sigma * float(n[1]))
+            n = noise["gnss"].take(4)
+            z = (px + self.gnss_bias[0] + s.gnss_sigma * n[0], py + self.gnss_bias[1] + s.gnss_sigma * n[1])
             if s.gnss_velocity:
-                z += (
-                    float(x[2]) + s.gnss_velocity_sigma * float(n[2]),
-                    float(x[3]) + s.gnss_velocity_sigma * float(n[3]),
-                )
+                z += (vx + s.gnss_velocity_sigma * n[2], vy + s.gnss_velocity_sigma * n[3])
             out.append(Measurement("gnss", t, t + s.gnss_latency, z))
         if sched["heading"].due(t):
-            n = float(self._rng["heading"].standard_normal())
-            out.append(Measurement("heading", t, t, (float(x[4]) + s.heading_sigma * n,)))
+            n = noise["heading"].take(1)[0]
+            out.append(Measurement("heading", t, t, (theta + s.heading_sigma * n,)))
         if sched["gyro"].due(t):
-            n = float(self._rng["gyro"].standard_normal())
-            out.append(Measurement("gyro", t, t, (float(x[5]) + self.yaw_rate_bias + s.yaw_rate_sigma * n,)))
+            n = noise["gyro"].take(1)[0]
+            out.append(Measurement("gyro", t, t, (omega + self.yaw_rate_bias + s.yaw_rate_sigma * n,)))
         if sched["wheel"].due(t):
-            n = float(self._rng["wheel"].standard_normal())
-            along = float(x[2]) * math.cos(x[4]) + float(x[3]) * math.sin(x[4])
+            n = noise["wheel"].take(1)[0]
+            along = vx * math.cos(theta) + vy * math.sin(theta)
             out.append(Measurement("wheel", t, t, (along + self.speed_bias + s.speed_sigma * n,)))
-        self._next = min(schedule.next for schedule in sched.values())
+        self._next = min(sched["gnss"].next, sched["heading"].next, sched["gyro"].next, sched["wheel"].next)
         return out
