@@ -1,13 +1,18 @@
-"""Benchmark: what the sensor layer and the EKF add to a run's wall time.
+"""Benchmark: what the sensor layer and the EKF add to a run's wall time, and what they cost per simulated second.
 
 Real scenarios end to end (taxitest.experiment.run_scenario), plots and progress off: MPC-CBF on the
 unicycle (scenarios/klaf_mpc_none.toml, plant 100 Hz) and on the JSBSim c172p
 (scenarios/jsbsim/klaf_c172p_mpc_none.toml, plant 120 Hz), each with duration = 60 s, run alternately
-with [sensors] type = "perfect" and with realistic noisy sensors (GNSS 0.5 m, 5 Hz, 100 ms; heading 10 Hz;
-gyro 20 Hz; wheel speed 10 Hz) and the EKF. Medians of wall time are compared. Because the machine may
-be shared, the time spent inside the sensing code itself (Perception.observe per plant step and
-Perception.measure per control step, wrapped with a timer) is also reported as a share of the run's wall
-time; other processes disturb it far less than whole-run differences. Target: sensing + EKF < 10 %.
+with [sensors] type = "perfect" and with realistic noisy sensors (GNSS 0.5 m, 5 Hz, 100 ms; heading, gyro
+and wheel speed 10 Hz) and the EKF. Medians of wall time are compared. Because the machine may be shared,
+the time spent inside the sensing code itself (Perception.observe per plant step and Perception.measure per
+control step, wrapped with a timer) is also reported as a share of the run's wall time; other processes
+disturb it far less than whole-run differences. Target: sensing + EKF < 10 %.
+
+The absolute cost, which does not depend on how fast the rest of the loop is: the calls one noisy run made
+to its Perception (every plant state and command, every control step) are recorded and replayed into a
+fresh Perception alone, and its process CPU time is given per simulated second (median of the repeats).
+The perfect run's own CPU per simulated second is printed beside it.
 
     .venv/bin/python benchmarks/bench_sensing.py [--duration 60] [--repeats 5]
 """
@@ -15,7 +20,7 @@ time; other processes disturb it far less than whole-run differences. Target: se
 from __future__ import annotations
 
 import argparse
-import platform
+import os
 import statistics
 import sys
 import tempfile
@@ -24,9 +29,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from bench_closed_loop import machine  # noqa: E402
 
 from taxitest import perception as perception_module  # noqa: E402
 from taxitest.experiment import run_scenario  # noqa: E402
+from taxitest.interfaces import PlantState  # noqa: E402
 from taxitest.scenario import load_scenario  # noqa: E402
 
 NOISY = ['sensors.type="noisy"', 'sensors.estimator="ekf"', "sensors.gnss_sigma_m=0.5", "sensors.gnss_rate_hz=5.0",
@@ -67,10 +76,64 @@ class Timed:
         perception_module.Perception.observe, perception_module.Perception.measure = self._orig
 
 
-def one_run(path: str, overrides: list[str], out: Path) -> float:
+class Recorded:
+    """Records a run's Perception: its construction and every reset / observe / measure call (states copied)."""
+
+    def __init__(self):
+        P = perception_module.Perception
+        self._orig = (P.__init__, P.reset, P.observe, P.measure)
+        self.args: tuple = ()
+        self.calls: list[tuple] = []
+
+    def __enter__(self):
+        init, reset, observe, measure = self._orig
+        rec = self
+
+        def copied(state):
+            return PlantState(state.t, state.x.copy())
+
+        def recorded_init(self, *args, **kwargs):
+            rec.args = (args, kwargs)
+            init(self, *args, **kwargs)
+
+        def recorded_reset(self, state):
+            rec.calls.append(("reset", (copied(state),)))
+            reset(self, state)
+
+        def recorded_observe(self, u, state):
+            rec.calls.append(("observe", (tuple(map(float, u)), copied(state))))
+            observe(self, u, state)
+
+        def recorded_measure(self, t, state):
+            rec.calls.append(("measure", (t, copied(state))))
+            return measure(self, t, state)
+
+        P = perception_module.Perception
+        P.__init__, P.reset, P.observe, P.measure = recorded_init, recorded_reset, recorded_observe, recorded_measure
+        return self
+
+    def __exit__(self, *exc):
+        P = perception_module.Perception
+        P.__init__, P.reset, P.observe, P.measure = self._orig
+
+    def replay_cpu(self) -> float:
+        """Process CPU [s] of the recorded calls made on a fresh Perception."""
+        args, kwargs = self.args
+        perception = perception_module.Perception(*args, **kwargs)
+        methods = {"reset": perception.reset, "observe": perception.observe, "measure": perception.measure}
+        calls = [(methods[name], call_args) for name, call_args in self.calls]
+        t0 = time.process_time()
+        for method, call_args in calls:
+            method(*call_args)
+        return time.process_time() - t0
+
+
+def one_run(path: str, overrides: list[str], out: Path) -> tuple[float, float]:
+    """(wall [s], process CPU [s]) of one run."""
     scenario = load_scenario(ROOT / path, overrides)
+    cpu = time.process_time()
     result = run_scenario(scenario, out, progress=False, plots=False)
-    return result.outcome.wall_s
+    return result.outcome.wall_s, time.process_time() - cpu
 
 
 def main() -> int:
@@ -78,25 +141,34 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
-    print(f"bench_sensing: {platform.processor() or platform.machine()}, Python {platform.python_version()}")
+    print(f"bench_sensing: {machine()}")
     worst = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         for label, path in SCENARIOS:
             base = [f"duration={args.duration}"]
             one_run(path, base, Path(tmp) / "warm")  # imports, JSBSim load
-            perfect, noisy, inside = [], [], []
+            perfect, perfect_cpu, noisy, inside = [], [], [], []
             for i in range(args.repeats):
-                perfect.append(one_run(path, base, Path(tmp) / f"p{i}"))
+                wall, cpu = one_run(path, base, Path(tmp) / f"p{i}")
+                perfect.append(wall)
+                perfect_cpu.append(cpu)
                 with Timed() as timer:
-                    wall = one_run(path, base + NOISY, Path(tmp) / f"n{i}")
+                    wall, _ = one_run(path, base + NOISY, Path(tmp) / f"n{i}")
                 noisy.append(wall)
                 inside.append(timer.total / wall)
+            with Recorded() as recorded:
+                one_run(path, base + NOISY, Path(tmp) / "recorded")
+            replay = statistics.median(recorded.replay_cpu() for _ in range(args.repeats))
             p, n = statistics.median(perfect), statistics.median(noisy)
             share = statistics.median(inside)
             added = n / p - 1.0
             worst = max(worst, share)
+            per_s = 1000.0 / args.duration
             print(f"  {label}: perfect {p:.2f} s, noisy + EKF {n:.2f} s (median of {args.repeats}, {args.duration:g} s "
                   f"simulated): +{100 * added:.1f} % wall; time inside sensing + EKF {100 * share:.1f} % of the run")
+            print(f"    sensing + EKF alone (the run's calls replayed): {replay * per_s:.2f} ms CPU per simulated s; "
+                  f"the perfect run: {statistics.median(perfect_cpu) * per_s:.1f} ms CPU per simulated s")
+    print(f"load average at the end: {os.getloadavg()[0]:.2f}")
     ok = worst < 0.10
     print(
         f"target: sensing + EKF < 10 % of a run's wall time: {'met' if ok else 'NOT met'} (worst {100 * worst:.1f} %)"

@@ -5,11 +5,12 @@ taxitest.dynamics, the gyro and wheel-speed turn-on biases (random constants) an
 (a random walk). Measurement models are the sensors' (taxitest.sensors); the heading innovation is
 wrapped to (−π, π].
 
-Prediction. The mean follows taxitest.dynamics.rk4_step in the plant's own step dt with the commands the
+Prediction. The mean follows taxitest.dynamics.rk4_steps in the plant's own step dt with the commands the
 controller sent (clipped to the model's bounds like the unicycle plant, shifted by the known transport
 delay), so with exact sensors on the unicycle plant the estimate is the true state to the last bit.
 The covariance uses one Jacobian per interval between measurement times: Φ = I + FΔ + (FΔ)²/2 with
-F = dynamics.derivative_jacobians at the interval's start, and the white-noise process model
+F = ∂f/∂x (dynamics.derivative_jacobians) at the interval's start, which differs from I only in the 6 × 6
+motion block (the biases are constants or a random walk), and the white-noise process model
 
     Q_pv = q_a [[Δ³/3, Δ²/2], [Δ²/2, Δ]] per axis (p, v),  Q_θω = q_α [[Δ³/3, Δ²/2], [Δ²/2, Δ]],
     Q_bg = σ_walk² Δ I,
@@ -22,11 +23,15 @@ on the JSBSim c172p the adapter realises the model's acceleration to within ~0.2
 and its yaw rate lags the command by 0.1·u s; both are covered by these intensities. Measurement noise
 covariances are the sensors' own sigmas; the initial covariance is theirs at the first fix.
 
+Updates. Every measurement is folded in as scalar updates, one row of H at a time (GNSS: x, y, then the
+velocity's two axes): the noises are independent, so this is the joint update without a matrix inverse.
+
 Latency (buffer and replay). Measurements are kept sorted by their stamp (the time they are valid
 for), with a checkpoint (mean, covariance) after each stamp. A measurement arriving late (GNSS,
 latency seconds) rolls the filter back to the last checkpoint before its stamp and re-processes
 everything after it in stamp order, so the result is that of a filter that had every measurement on
-time. Checkpoints older than the largest latency plus one second are dropped.
+time. A checkpoint holds the filter's array itself (every step makes a new one), so keeping it costs no
+copy. Checkpoints older than the largest latency plus one second are dropped.
 """
 
 from __future__ import annotations

@@ -4,8 +4,9 @@
                                                               commands ─┘
 
 ObservedPlant wraps the plant: after every step it hands the true state (and the command that produced
-it) to the Perception, which records the command and samples the sensors that are due. The runner calls Perception.measure(t, state) at
-control steps for the state the controller sees; the safety monitor keeps judging state.x, the truth.
+it) to the Perception, which records the command and samples the sensors that are due. The runner calls
+Perception.measure(t, state) at control steps for the state the controller sees; the safety monitor keeps
+judging state.x, the truth.
 With [sensors] type = "perfect" none of this is built and the runner passes the true state on.
 """
 

@@ -8,6 +8,7 @@ import pytest
 from nees_harness import NOISY, PARAMS, anees, run
 from scipy import stats
 
+from taxitest.dynamics import derivative_jacobians
 from taxitest.estimation import CommandLog, Ekf, RawHold
 from taxitest.sensors import Measurement, SensorSpec
 
@@ -87,6 +88,40 @@ def test_a_late_measurement_is_replayed_into_the_same_result_as_one_on_time():
     for m in meas[:3] + meas[4:]:
         fresh.add(m)
     assert not np.allclose(fresh.estimate(0.5)[0], z_late)  # the late fix did change the estimate
+
+
+def test_the_transition_is_i_plus_f_delta_plus_half_its_square_of_the_dynamics_jacobian():
+    """Φ's entries are written out in estimation.py; they are those of dynamics.derivative_jacobians' F."""
+    ekf = _filter()
+    rng = np.random.default_rng(4)
+    for theta, u_f, delta in zip(rng.uniform(-4, 4, 20), rng.uniform(-3, 3, 20), rng.uniform(0.0, 0.3, 20)):
+        fx, _ = derivative_jacobians(np.array([1.0, 2.0, 3.0, -1.0, theta, 0.2]), np.array([u_f, 0.5]), PARAMS)
+        fd = fx * delta
+        expected = np.eye(10)
+        expected[:6, :6] += fd + 0.5 * (fd @ fd)
+        lift = ekf._transition(theta, u_f, delta)
+        assert lift[0, 0] == 1.0 and not lift[0, 1:].any() and not lift[1:, 0].any()
+        np.testing.assert_allclose(lift[1:, 1:], expected, rtol=0.0, atol=1e-15)
+
+
+def test_a_gnss_fix_folded_in_axis_by_axis_is_the_joint_kalman_update():
+    spec = dataclasses.replace(NOISY_NO_WALK, gnss_bias_walk=0.1)
+    rng = np.random.default_rng(2)
+    a = rng.standard_normal((10, 10))
+    P0 = a @ a.T / 10 + 0.01 * np.eye(10)  # every state correlated, the GNSS bias too
+    x0 = np.array([1.0, 2.0, 0.5, -0.3, 0.2, 0.01])
+    ekf = Ekf(spec, PARAMS, 0.01, x0, P0, CommandLog(PARAMS))
+    y = np.array([1.4, 1.7, 0.6, -0.2])
+    ekf.add(Measurement("gnss", 0.0, 0.0, tuple(y)))
+    z, P = ekf.estimate(0.0)
+    H = np.zeros((4, 10))
+    H[[0, 1, 2, 3], [0, 1, 2, 3]] = 1.0
+    H[0, 8] = H[1, 9] = 1.0
+    R = np.diag([spec.gnss_sigma ** 2] * 2 + [spec.gnss_velocity_sigma ** 2] * 2)
+    K = P0 @ H.T @ np.linalg.inv(H @ P0 @ H.T + R)
+    z0 = np.concatenate([x0, np.zeros(4)])
+    np.testing.assert_allclose(z, z0 + K @ (y - H @ z0), rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(P, (np.eye(10) - K @ H) @ P0, rtol=0.0, atol=1e-12)
 
 
 def test_the_command_log_applies_the_known_transport_delay():

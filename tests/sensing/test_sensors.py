@@ -84,6 +84,20 @@ def test_the_seed_decides_every_draw_and_the_global_random_state_plays_no_part()
     assert [m.z for m in a] != [m.z for m in c]
 
 
+def test_the_noise_is_each_sensors_generator_drawn_one_value_at_a_time():
+    """The suite draws its noise in blocks; the values are those of single draws, in order (past block ends)."""
+    spec = SensorSpec(kind="noisy", gnss_sigma=1.0, gnss_velocity_sigma=1.0, heading_sigma=1.0, gnss_rate_hz=10.0)
+    _, out = _collect(spec, seconds=30.0, seed=11, x=np.zeros(6))
+    streams = np.random.SeedSequence(11).spawn(5)
+    gnss, heading = (np.random.Generator(np.random.PCG64(streams[i])) for i in (0, 1))
+    for m in out:
+        if m.sensor == "gnss":
+            assert m.z == tuple(float(gnss.standard_normal()) for _ in range(4))
+        elif m.sensor == "heading":
+            assert m.z == (float(heading.standard_normal()),)
+    assert sum(m.sensor == "heading" for m in out) > 2 * 64  # more than two blocks
+
+
 def test_zero_noise_measures_the_truth_exactly():
     spec = SensorSpec(kind="noisy", gnss_sigma=0.0, gnss_velocity_sigma=0.0, heading_sigma=0.0, yaw_rate_sigma=0.0,
                       yaw_rate_bias_sigma=0.0, speed_sigma=0.0, speed_bias_sigma=0.0)
