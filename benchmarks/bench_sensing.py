@@ -165,7 +165,7 @@ def main() -> int:
             worst = max(worst, share)
             per_s = 1000.0 / args.duration
             print(f"  {label}: perfect {p:.2f} s, noisy + EKF {n:.2f} s (median of {args.repeats}, {args.duration:g} s "
-                  f"simulated): +{100 * added:.1f} % wall; time inside sensing + EKF {100 * share:.1f} % of the run")
+                  f"simulated): {100 * added:+.1f} % wall; time inside sensing + EKF {100 * share:.1f} % of the run")
             print(f"    sensing + EKF alone (the run's calls replayed): {replay * per_s:.2f} ms CPU per simulated s; "
                   f"the perfect run: {statistics.median(perfect_cpu) * per_s:.1f} ms CPU per simulated s")
     print(f"load average at the end: {os.getloadavg()[0]:.2f}")
