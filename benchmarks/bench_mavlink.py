@@ -3,12 +3,13 @@
 The run is a real scenario end to end (taxitest.experiment.run_scenario): scenarios/klaf_mpc_none.toml
 (MPC-CBF on the unicycle, plant 100 Hz, controller 10 Hz) with duration = 60 s, plots and progress
 off. A UDP socket in another process stands in for the ground station and drains what arrives.
-Runs alternate with and without streaming; the medians of wall time and of CPU time are compared, the
-CPU time of a streamed run being the run's own plus its telemetry child's (the forked BackgroundSink
-process, counted when the run joins it: RUSAGE_CHILDREN). The time spent inside the sink's own calls is
-also measured directly (a timing wrapper around it, wall and thread CPU time). Target: streaming adds
-< 5 % to the total CPU time (run plus telemetry child); wall time is printed too but swings with the
-machine's load.
+The sinks are built from the command line `taxitest run --mavlink udpout:... --tlog FILE` gives
+(cli_options.sinks_from_args). Runs alternate with and without streaming; the medians of wall time and of
+CPU time are compared, the CPU time of a run being its process's own plus that of any child process it
+reaped (RUSAGE_CHILDREN; the telemetry works in the run's process, so that is 0 unless a sink forks). The
+time spent inside the sink's own calls is also measured directly (a timing wrapper around it, wall and
+thread CPU time). Target: streaming adds < 5 % to the total CPU time (run plus any child); wall time is
+printed too but swings with the machine's load.
 
     .venv/bin/python benchmarks/bench_mavlink.py [--scenario FILE] [--duration 60] [--repeats 5]
 """
@@ -29,8 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from taxitest.experiment import run_scenario  # noqa: E402
-from taxitest.mavlink import make_sinks  # noqa: E402
-from taxitest.mavlink.background import BackgroundSink  # noqa: E402
+from taxitest.mavlink.cli_options import add_stream_arguments, sinks_from_args  # noqa: E402
 from taxitest.scenario import load_scenario  # noqa: E402
 
 DRAIN = """
@@ -97,6 +97,13 @@ def count_messages(tlog: Path) -> int:
     return n
 
 
+def stream_sinks(argv: list[str]) -> list:
+    """The sinks `taxitest run` builds for these streaming options."""
+    parser = argparse.ArgumentParser()
+    add_stream_arguments(parser)
+    return sinks_from_args(parser.parse_args(argv))
+
+
 def _children_cpu() -> float:
     usage = resource.getrusage(resource.RUSAGE_CHILDREN)
     return usage.ru_utime + usage.ru_stime
@@ -123,9 +130,8 @@ def main() -> int:
         one_run(args.scenario, 3.0, tmp / "warm", [])  # imports, solver set-up, caches
         for i in range(args.repeats):
             plain.append(one_run(args.scenario, args.duration, tmp / f"plain{i}", []))
-            # as `taxitest run --mavlink ... --tlog ...` builds it: the sink works in a child process
-            sink = make_sinks([f"udpout:127.0.0.1:{drain.port}"], tmp / f"run{i}.tlog")[0]
-            timed = TimedSink(BackgroundSink(sink))
+            (sink,) = stream_sinks(["--mavlink", f"udpout:127.0.0.1:{drain.port}", "--tlog", str(tmp / f"run{i}.tlog")])
+            timed = TimedSink(sink)
             streamed.append(one_run(args.scenario, args.duration, tmp / f"streamed{i}", [timed]))
             in_sink.append(timed.seconds)
             in_sink_cpu.append(timed.cpu_seconds)
@@ -146,9 +152,9 @@ def main() -> int:
     print(f"  wall [s] without streaming: {' '.join(f'{r[0]:.3f}' for r in plain)}")
     print(f"  wall [s] with UDP + tlog:   {' '.join(f'{r[0]:.3f}' for r in streamed)}")
     print(f"  CPU [s] without streaming:  {' '.join(f'{r[1] + r[2]:.3f}' for r in plain)}")
-    print(f"  CPU [s] with (run + child): {' '.join(f'{r[1]:.3f}+{r[2]:.3f}' for r in streamed)}")
+    print(f"  CPU [s] with (run + children): {' '.join(f'{r[1]:.3f}+{r[2]:.3f}' for r in streamed)}")
     print(f"  median wall without {a:.3f} s, with {b:.3f} s: {wall_overhead:+.2f} % (load-dependent)")
-    print(f"  median CPU  without {ac:.3f} s, with {bc:.3f} s (of which the telemetry child {child:.3f} s): "
+    print(f"  median CPU  without {ac:.3f} s, with {bc:.3f} s (of which child processes {child:.3f} s): "
           f"overhead {cpu_overhead:+.2f} %")
     print(f"  in the loop's calls to the sink: median {s * 1e3:.1f} ms wall = {s / a * 100.0:.2f} % "
           "of the plain run's wall time, "
@@ -157,7 +163,7 @@ def main() -> int:
     print(f"  messages per run {sent} over {updates} control steps; the ground station received {received} datagrams "
           f"over all runs")
     verdict = cpu_overhead
-    print(f"  target < 5 % added to the total CPU time (run plus telemetry child, medians of the alternating runs): "
+    print(f"  target < 5 % added to the total CPU time (run plus any child, medians of the alternating runs): "
           f"{'PASS' if verdict < 5.0 else 'FAIL'} ({verdict:+.2f} %)")
     return 0 if verdict < 5.0 else 1
 

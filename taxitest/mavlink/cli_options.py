@@ -57,12 +57,10 @@ def sinks_from_args(args: argparse.Namespace) -> list:
     """The sinks the options ask for (empty list when neither --mavlink nor --tlog is given)."""
     if not args.mavlink and args.tlog is None:
         return []
-    from taxitest.mavlink.background import BackgroundSink
     from taxitest.mavlink.telemetry import make_sinks
 
-    sinks = make_sinks(args.mavlink, args.tlog, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
-                       rates=dict(args.mavlink_rate), allow_remote=args.allow_remote)
-    return [BackgroundSink(sink) for sink in sinks]
+    return make_sinks(args.mavlink, args.tlog, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
+                      rates=dict(args.mavlink_rate), allow_remote=args.allow_remote)
 
 
 def streams_from_args(args: argparse.Namespace) -> tuple[list, Pacer | None]:

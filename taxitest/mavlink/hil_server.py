@@ -41,6 +41,7 @@ from taxitest.frames import LocalFrame
 from taxitest.interfaces import ActuatorPlant, Actuators, Plant, PlantState, Pose
 from taxitest.mavlink import link, messages
 from taxitest.mavlink.channels import MODE_FLAG_ARMED, ChannelMap, Command
+from taxitest.mavlink.layouts import to_message
 from taxitest.mavlink.peers import Peer, PeerLink
 
 IDLE_RESEND_S = 0.1  # how often the start state is repeated while waiting for a first command [s]
@@ -170,8 +171,8 @@ class HilServer:
         return self.plant.step(command.u)
 
     def _finish(self) -> ServerResult:
-        self.link.send(messages.statustext(self.ml, f"taxitest serve: {self.result.status}"))
-        self.link.send(messages.heartbeat(self.ml, self.ml.MAV_STATE_POWEROFF))
+        self.link.send(to_message(self.ml, messages.statustext(f"taxitest serve: {self.result.status}")))
+        self.link.send(to_message(self.ml, messages.heartbeat(self.ml.MAV_STATE_POWEROFF)))
         self.result.counters.peers_dropped = self.link.dropped
         return self.result
 
@@ -225,7 +226,8 @@ class HilServer:
             self.result.counters.failsafe_events += 1
             print(f"taxitest serve: {reason}; idle thrust and full brakes (t = {self._state.t:.2f} s)",
                   file=self.say, flush=True)
-            self.link.send(messages.statustext(self.ml, f"failsafe: {reason}", self.ml.MAV_SEVERITY_CRITICAL))
+            failsafe = messages.statustext(f"failsafe: {reason}", self.ml.MAV_SEVERITY_CRITICAL)
+            self.link.send(to_message(self.ml, failsafe))
         return self.channels.failsafe(self._state.x)
 
     def _poll(self, timeout: float) -> None:
@@ -283,7 +285,8 @@ class HilServer:
         self.result.counters.takeovers += 1
         print(f"taxitest serve: controller {peer.name} took over from {previous.name} (t = {t:.2f} s)",
               file=self.say, flush=True)
-        self.link.send(messages.statustext(self.ml, "a newer controller took over", self.ml.MAV_SEVERITY_WARNING))
+        took_over = messages.statustext("a newer controller took over", self.ml.MAV_SEVERITY_WARNING)
+        self.link.send(to_message(self.ml, took_over))
 
     # -- state out ----------------------------------------------------------------------------------
     def _send_state(self, state: PlantState) -> None:
@@ -291,7 +294,7 @@ class HilServer:
         vs = messages.vehicle_state(t, state.x, self.frame, self.elevation, accel_enu=tuple(self._accel))
         if self._due(t, 1.0):
             status = ml.MAV_STATE_CRITICAL if self._failsafe else ml.MAV_STATE_ACTIVE
-            self.link.send(messages.heartbeat(ml, status))
+            self.link.send(to_message(ml, messages.heartbeat(status)))
         if self._due(t, self.gps_rate):
             self.link.send(messages.hil_gps(ml, vs))
         self.link.send(messages.local_position_ned(ml, t, state.x))

@@ -2,27 +2,46 @@
 
 Inputs are SI in the local ENU frame (x = [p_x, p_y, v_x, v_y, θ, ω]); MAVLink wants degE7, mm,
 cm/s in NED, centidegrees and a clockwise heading ψ = 90° − θ (taxitest.frames), so the conversions live here.
-Each builder takes the dialect module `ml` (link.dialect()) and returns a message object.
+The messages a run streams are built as layouts.Fields (values in wire order, packed without pymavlink;
+layouts.to_message gives pymavlink's object); the HIL messages take the dialect module `ml` (link.dialect())
+and return pymavlink message objects.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from taxitest.frames import LocalFrame, theta_to_yaw
+from taxitest.mavlink import layouts
+from taxitest.mavlink.layouts import Fields
 from taxitest.units import G0
 
 UINT16_MAX = 65535
+# MAVLink enum values (common.xml) of the streamed messages
+MAV_TYPE_FIXED_WING = 1
+MAV_AUTOPILOT_GENERIC = 0
+HEARTBEAT_BASE_MODE = 128 | 4 | 1  # MAV_MODE_FLAG_SAFETY_ARMED | _AUTO_ENABLED | _CUSTOM_MODE_ENABLED
+MAV_STATE_ACTIVE = 4
+GPS_FIX_TYPE_3D_FIX = 3
+MAV_SYS_STATUS_SENSOR_GPS = 32
+MAV_SYS_STATUS_GEOFENCE = 1 << 20
+MAV_VTOL_STATE_UNDEFINED = 0
+MAV_LANDED_STATE_ON_GROUND = 1
+MAV_SEVERITY_INFO = 6
 
 
 def clamp_int(value: float, low: int, high: int) -> int:
-    """Round to the nearest integer inside [low, high]; NaN becomes low."""
-    if not math.isfinite(value):
-        return low if math.isnan(value) else (high if value > 0 else low)
-    return int(min(max(round(value), low), high))
+    """Round to the nearest integer inside [low, high] (half to even); NaN becomes low, ±inf an end."""
+    if value != value:  # NaN
+        return low
+    if value >= high:
+        return high
+    if value <= low:
+        return low
+    return int(round(value))  # strictly inside: so is its rounding
 
 
 def int16(value: float) -> int:
@@ -57,8 +76,7 @@ def mm(length_m: float) -> int:
     return clamp_int(length_m * 1000.0, -(2**31), 2**31 - 1)
 
 
-@dataclass(frozen=True)
-class VehicleState:
+class VehicleState(NamedTuple):
     """The aircraft as MAVLink sees it, still in SI: geodetic position, NED velocity, heading, rates."""
 
     t: float  # simulated time [s]
@@ -98,37 +116,36 @@ def vehicle_state(
     accel_enu: tuple[float, float] = (0.0, 0.0),
     throttle: float = 0.0,
 ) -> VehicleState:
-    """Build a VehicleState from the unicycle state x and the ENU acceleration [m/s²] (for HIL_SENSOR)."""
-    px, py, vx, vy, theta, omega = (float(v) for v in x[:6])
+    """Build a VehicleState from the unicycle state x (an array or a sequence of floats) and the ENU
+    acceleration [m/s²] (for HIL_SENSOR)."""
+    px, py, vx, vy, theta, omega = map(float, x[:6])
     lat, lon = frame.to_geodetic(px, py)
-    psi = theta_to_yaw(theta)
     ax, ay = accel_enu
-    forward = ax * math.cos(theta) + ay * math.sin(theta)
-    right = ax * math.sin(theta) - ay * math.cos(theta)
+    cos, sin = math.cos(theta), math.sin(theta)
     return VehicleState(
-        t=float(t),
-        lat=float(lat),
-        lon=float(lon),
-        alt=float(elevation_m),
-        v_north=vy,
-        v_east=vx,
-        yaw=psi,
-        yaw_rate=-omega,
-        accel_forward=forward,
-        accel_right=right,
-        accel_down=-G0,
-        throttle=min(max(float(throttle), 0.0), 1.0) if math.isfinite(throttle) else 0.0,
+        float(t),
+        float(lat),
+        float(lon),
+        float(elevation_m),
+        vy,  # north
+        vx,  # east
+        theta_to_yaw(theta),
+        -omega,
+        ax * cos + ay * sin,  # forward
+        ax * sin - ay * cos,  # right
+        -G0,
+        min(max(float(throttle), 0.0), 1.0) if math.isfinite(throttle) else 0.0,
     )
 
 
-def heartbeat(ml, system_status: int | None = None):
-    status = ml.MAV_STATE_ACTIVE if system_status is None else system_status
-    base_mode = ml.MAV_MODE_FLAG_SAFETY_ARMED | ml.MAV_MODE_FLAG_AUTO_ENABLED | ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-    return ml.MAVLink_heartbeat_message(ml.MAV_TYPE_FIXED_WING, ml.MAV_AUTOPILOT_GENERIC, base_mode, 0, status, 3)
+def heartbeat(system_status: int = MAV_STATE_ACTIVE) -> Fields:
+    """An armed fixed-wing vehicle in auto mode (generic autopilot), MAVLink version 3."""
+    return Fields(layouts.HEARTBEAT, (0, MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_GENERIC, HEARTBEAT_BASE_MODE,
+                                      system_status, 3))
 
 
-def global_position_int(ml, s: VehicleState):
-    return ml.MAVLink_global_position_int_message(
+def global_position_int(s: VehicleState) -> Fields:
+    return Fields(layouts.GLOBAL_POSITION_INT, (
         time_boot_ms(s.t),
         deg_e7(s.lat),
         deg_e7(s.lon),
@@ -138,24 +155,22 @@ def global_position_int(ml, s: VehicleState):
         int16(s.v_east * 100.0),
         0,
         centidegrees(s.heading_deg),
-    )
+    ))
 
 
-def attitude(ml, s: VehicleState):
-    return ml.MAVLink_attitude_message(time_boot_ms(s.t), 0.0, 0.0, s.yaw, 0.0, 0.0, s.yaw_rate)
+def attitude(s: VehicleState) -> Fields:
+    return Fields(layouts.ATTITUDE, (time_boot_ms(s.t), 0.0, 0.0, s.yaw, 0.0, 0.0, s.yaw_rate))
 
 
-def vfr_hud(ml, s: VehicleState):
+def vfr_hud(s: VehicleState) -> Fields:
     heading = clamp_int(s.heading_deg, 0, 359) if round(s.heading_deg) < 360 else 0
-    return ml.MAVLink_vfr_hud_message(
-        s.ground_speed, s.ground_speed, heading, uint16(s.throttle * 100.0), s.alt, 0.0
-    )
+    speed = s.ground_speed
+    return Fields(layouts.VFR_HUD, (speed, speed, s.alt, 0.0, heading, uint16(s.throttle * 100.0)))
 
 
-def gps_raw_int(ml, s: VehicleState):
-    return ml.MAVLink_gps_raw_int_message(
+def gps_raw_int(s: VehicleState) -> Fields:
+    return Fields(layouts.GPS_RAW_INT, (
         time_usec(s.t),
-        ml.GPS_FIX_TYPE_3D_FIX,
         deg_e7(s.lat),
         deg_e7(s.lon),
         mm(s.alt),
@@ -163,34 +178,34 @@ def gps_raw_int(ml, s: VehicleState):
         150,  # VDOP × 100
         uint16(s.ground_speed * 100.0),
         centidegrees(s.course_deg),
-        12,
-    )
+        GPS_FIX_TYPE_3D_FIX,
+        12,  # satellites
+        0, 0, 0, 0, 0, 0,  # extensions: not known
+    ))
 
 
-def sys_status(ml):
-    """All sensors healthy, including the geofence bit (else MAVProxy reports a fence breach)."""
-    sensors = ml.MAV_SYS_STATUS_SENSOR_GPS | ml.MAV_SYS_STATUS_GEOFENCE
-    return ml.MAVLink_sys_status_message(sensors, sensors, sensors, 0, 0, -1, -1, 0, 0, 0, 0, 0, 0)
+def sys_status() -> Fields:
+    """All sensors healthy, including the geofence bit (else MAVProxy reports a fence breach); no battery."""
+    sensors = MAV_SYS_STATUS_SENSOR_GPS | MAV_SYS_STATUS_GEOFENCE
+    return Fields(layouts.SYS_STATUS, (sensors, sensors, sensors, 0, 0, -1, 0, 0, 0, 0, 0, 0, -1, 0, 0, 0))
 
 
-def extended_sys_state(ml):
-    return ml.MAVLink_extended_sys_state_message(ml.MAV_VTOL_STATE_UNDEFINED, ml.MAV_LANDED_STATE_ON_GROUND)
+def extended_sys_state() -> Fields:
+    return Fields(layouts.EXTENDED_SYS_STATE, (MAV_VTOL_STATE_UNDEFINED, MAV_LANDED_STATE_ON_GROUND))
 
 
-def home_position(ml, lat: float, lon: float, alt: float, t: float):
-    return ml.MAVLink_home_position_message(
-        deg_e7(lat), deg_e7(lon), mm(alt), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, time_usec(t)
-    )
+def home_position(lat: float, lon: float, alt: float, t: float) -> Fields:
+    return Fields(layouts.HOME_POSITION, (
+        deg_e7(lat), deg_e7(lon), mm(alt), 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, time_usec(t)))
 
 
-def named_value_float(ml, t: float, name: str, value: float):
+def named_value_float(t: float, name: str, value: float) -> Fields:
     """NAMED_VALUE_FLOAT; name is at most 10 characters on the wire."""
-    return ml.MAVLink_named_value_float_message(time_boot_ms(t), name[:10].encode("ascii"), float(value))
+    return Fields(layouts.NAMED_VALUE_FLOAT, (time_boot_ms(t), float(value), name[:10].encode("ascii")))
 
 
-def statustext(ml, text: str, severity: int | None = None):
-    level = ml.MAV_SEVERITY_INFO if severity is None else severity
-    return ml.MAVLink_statustext_message(level, text[:50].encode("ascii", "replace"))
+def statustext(text: str, severity: int = MAV_SEVERITY_INFO) -> Fields:
+    return Fields(layouts.STATUSTEXT, (severity, text[:50].encode("ascii", "replace"), 0, 0))
 
 
 def yaw_quaternion(yaw: float) -> list[float]:

@@ -2,23 +2,37 @@
 
 Every message is scheduled by SIMULATED time, so the same run always emits the same stream
 (a message with rate f [Hz] goes out on the first control step of each slot [k/f, (k+1)/f)).
-Requests from ground stations (parameters, mission download, home position) are read without
-blocking in update() and answered at once. Sending never feeds back into the run.
+The sink works in the run's own process, and the messages it streams are packed without pymavlink
+objects (layouts.py).
 
-The packets of one call (start, update, update_many, close) go out together: one write per link of up
-to DATAGRAM_BYTES, i.e. one UDP datagram holding several MAVLink packets (as PX4 does; pymavlink, MAVProxy
-and QGroundControl parse datagrams as byte streams). The packets are the ones conn.mav.send would make, with the
-same sequence numbers and signatures; only the number of system calls differs.
+Steps are batched: update() copies what the stream needs of a step (Step), and the steps taken since the
+last batch are streamed together, the ground stations' requests read before them (without blocking) and
+answered in the batch. Streaming a batch in one go keeps the interpreter's caches warm; streaming each step
+between two control steps would cost several times as much. A batch goes out after a control step that
+comes PACED_GAP_S or more after the one before (a paced run, --realtime, or a slow one, so a ground station
+watching in real time sees no delay), after BATCH_S of wall time since the last batch, and on close: only a
+run far faster than real time is batched. A link's packets go out as one write of up to DATAGRAM_BYTES (one
+UDP datagram holding several MAVLink packets, as PX4 does; pymavlink, MAVProxy and QGroundControl parse
+datagrams as byte streams), and the tlog's buffer is flushed with them. Sending never feeds back into the
+run: a failure (a full disk under the tlog) stops the telemetry with one line on stderr and the run goes
+on. The packets are the ones conn.mav.send would make, with the same sequence numbers and signatures; only
+the number of system calls differs.
 """
 
 from __future__ import annotations
 
 import math
+import sys
+import time
 from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
 
 from taxitest.errors import InputError
 from taxitest.interfaces import RunInfo, StepRecord
-from taxitest.mavlink import framing, link, messages
+from taxitest.mavlink import framing, layouts, link, messages
+from taxitest.mavlink.layouts import Fields
 from taxitest.mavlink.mission import mission_item, route_points
 from taxitest.mavlink.tlog import TlogWriter
 from taxitest.mavlink.urls import check_link
@@ -37,6 +51,14 @@ DEFAULT_RATES: dict[str, float] = {  # [Hz] of simulated time; the low ends of w
 }
 
 DATAGRAM_BYTES = 1200  # flush a link's batch before it grows past this (below a 1500-byte MTU) [bytes]
+BATCH_S = 0.1  # [s] of wall time a packet waits for its batch at most (while the run goes on)
+PACED_GAP_S = 0.005  # [s] a control step that comes this long after the one before is sent at once
+STATE_BUILDERS = {  # the streams built from the vehicle state
+    "GLOBAL_POSITION_INT": messages.global_position_int,
+    "ATTITUDE": messages.attitude,
+    "VFR_HUD": messages.vfr_hud,
+    "GPS_RAW_INT": messages.gps_raw_int,
+}
 MAV_CMD_REQUEST_MESSAGE = 512
 MAV_CMD_GET_HOME_POSITION = 410
 HOME_POSITION_ID = 242
@@ -84,6 +106,25 @@ def close_links(links, tlog) -> None:
     if tlog is not None:
         tlog.close()
 
+class Step(NamedTuple):
+    """What the stream needs of a control step, copied when the step is taken (it is streamed later)."""
+
+    t: float  # [s] simulated time
+    x: list[float]  # [p_x, p_y, v_x, v_y, θ, ω]
+    throttle: float
+    h_ref: float
+    h_obs_min: float
+    cross_track: float  # [m]
+    solve_ms: float | None
+
+    @classmethod
+    def of(cls, record: StepRecord) -> Step:
+        throttle = float(record.raw.get("throttle", 0.0)) if record.raw else 0.0
+        x = record.x[:6]
+        return cls(float(record.t), x.tolist() if isinstance(x, np.ndarray) else list(x), throttle, record.h_ref,
+                   record.h_obs_min, record.cross_track, record.info.solve_ms)
+
+
 class TelemetrySink:
     """A Sink streaming to open pymavlink links and/or a TlogWriter (both optional).
 
@@ -93,21 +134,24 @@ class TelemetrySink:
 
     def __init__(self, links: list, tlog: TlogWriter | None, *, system_id: int = 1, component_id: int = 1,
                  rates: dict[str, float] | None = None, shared: bool = False):
-        self.ml = link.dialect()
         self.links = list(links)
         self.tlog = tlog
         self.shared = shared
-        self._link_encoders = [_own_encoder(conn, system_id, component_id) for conn in self.links] if shared else []
         self.system_id = system_id
         self.component_id = component_id
         self.schedule = RateSchedule(resolve_rates(rates))
-        self._encoder = link.encoder(system_id, component_id)
+        # per link: the packer (sequence numbers, ids, signing) that conn.mav.send would use
+        self._packers = [_own_encoder(conn, system_id, component_id) if shared else conn.mav for conn in self.links]
+        self._numbering = layouts.Numbering(system_id, component_id)  # the tlog's packer when there is no link
         self._info: RunInfo | None = None
         self._home: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._points: list[tuple[float, float]] = []
         self._t = 0.0
-        self._batches: dict[int, list[bytes]] = {}  # per link (by index): packets not yet written
-        self._batch_bytes: dict[int, int] = {}  # per link: their total length [bytes]
+        self._batches: list[list[bytes]] = [[] for _ in self.links]  # per link: packets not yet written
+        self._batch_bytes = [0 for _ in self.links]  # per link: their total length [bytes]
+        self._pending: list[Step] = []  # steps taken since the last batch
+        self._flushed_at = self._updated_at = 0.0  # [s] perf_counter of the last batch and of the last update
+        self._working = True
         self.params = {
             "TT_SYSID": float(system_id),
             "TT_COMPID": float(component_id),
@@ -119,132 +163,159 @@ class TelemetrySink:
         self.sent = 0  # messages sent (counting each link once)
         self.bad_packets = 0  # malformed packets received from ground stations
 
+    @property
+    def ml(self):
+        """pymavlink's dialect module: only requests, their answers and messages built elsewhere need it."""
+        return link.dialect()
+
     # -- Sink ---------------------------------------------------------------------------------
     def start(self, info: RunInfo) -> None:
         self._info = info
         lat, lon = info.frame.to_geodetic(info.start.x, info.start.y)
         self._home = (float(lat), float(lon), float(info.elevation_m))
         self._points = route_points(info.frame, info.route_xy)
-        self._emit(messages.statustext(self.ml, f"taxitest run {info.name}"), 0.0)
-        self._flush()
+        try:
+            self._emit(messages.statustext(f"taxitest run {info.name}"), 0.0)
+            self._flush(time.perf_counter())
+        except Exception as exc:  # noqa: BLE001 - a broken link or a full disk must not stop the run
+            self._stop(exc)
 
     def update(self, record: StepRecord) -> None:
-        self.update_many((record,))
-
-    def update_many(self, records) -> None:
-        """Stream several control steps, in order: the ground stations' requests are read once, before the
-        first, and each link gets its datagrams once, after the last (BackgroundSink hands over batches)."""
+        """Take one control step; its batch is streamed now if the step is paced or the batch is due."""
         if self._info is None:
             raise RuntimeError("TelemetrySink.update before start")
-        if not records:
+        if not self._working:
             return
-        self._t = float(records[0].t)
-        if not self.shared:
-            self._answer_requests()
-        for record in records:
-            self._stream(record)
-        self._flush()
+        try:
+            if self.shared:  # the owner interleaves other systems' packets: stream each step at once
+                self._stream(Step.of(record))
+                self._flush(time.perf_counter())
+                return
+            self._pending.append(Step.of(record))
+            now = time.perf_counter()
+            paced, self._updated_at = now - self._updated_at >= PACED_GAP_S, now
+            if paced or now - self._flushed_at >= BATCH_S:
+                self._send_pending(now)
+        except Exception as exc:  # noqa: BLE001 - a broken link or a full disk must not stop the run
+            self._stop(exc)
 
-    def _stream(self, record: StepRecord) -> None:
-        """Queue the messages that are due at the record's simulated time."""
-        self._t = t = float(record.t)
-        ml, due = self.ml, self.schedule.due
+    def _send_pending(self, now: float) -> None:
+        """Read the ground stations' requests, stream the steps taken since the last batch, write it all."""
+        self._answer_requests()
+        pending, self._pending = self._pending, []
+        for step in pending:
+            self._stream(step)
+        self._flush(now)
+
+    def _stream(self, step: Step) -> None:
+        """Queue the messages that are due at the step's simulated time."""
+        self._t = t = step.t
+        due = self.schedule.due
         if due("HEARTBEAT", t):
-            self._emit(messages.heartbeat(ml), t)
+            self._emit(messages.heartbeat(), t)
         if due("SYS_STATUS", t):
-            self._emit(messages.sys_status(ml), t)
+            self._emit(messages.sys_status(), t)
         if due("EXTENDED_SYS_STATE", t):
-            self._emit(messages.extended_sys_state(ml), t)
+            self._emit(messages.extended_sys_state(), t)
         if due("HOME_POSITION", t):
             self._emit(self._home_message(), t)
-        wanted = [n for n in ("GLOBAL_POSITION_INT", "ATTITUDE", "VFR_HUD", "GPS_RAW_INT") if due(n, t)]
+        wanted = [name for name in STATE_BUILDERS if due(name, t)]
         if wanted:
-            throttle = float(record.raw.get("throttle", 0.0)) if record.raw else 0.0
-            state = messages.vehicle_state(t, record.x, self._info.frame, self._info.elevation_m, throttle=throttle)
-            builders = {
-                "GLOBAL_POSITION_INT": messages.global_position_int,
-                "ATTITUDE": messages.attitude,
-                "VFR_HUD": messages.vfr_hud,
-                "GPS_RAW_INT": messages.gps_raw_int,
-            }
+            state = messages.vehicle_state(t, step.x, self._info.frame, self._info.elevation_m, throttle=step.throttle)
             for name in wanted:
-                self._emit(builders[name](ml, state), t)
+                self._emit(STATE_BUILDERS[name](state), t)
         if due("NAMED_VALUE_FLOAT", t):
-            values = {"h_ref": record.h_ref, "h_obs_min": record.h_obs_min, "xtrack": record.cross_track,
-                      "solve_ms": record.info.solve_ms}
-            for name, value in values.items():
+            for name, value in (("h_ref", step.h_ref), ("h_obs_min", step.h_obs_min), ("xtrack", step.cross_track),
+                                ("solve_ms", step.solve_ms)):
                 if value is not None and math.isfinite(value):
-                    self._emit(messages.named_value_float(ml, t, name, value), t)
+                    self._emit(messages.named_value_float(t, name, value), t)
 
     def close(self) -> None:
-        if self._info is not None:
-            self._emit(messages.statustext(self.ml, f"taxitest run {self._info.name} finished"), self._t)
-        self._flush()
+        try:
+            if self._info is not None and self._working:
+                if self._pending:
+                    self._send_pending(time.perf_counter())
+                self._emit(messages.statustext(f"taxitest run {self._info.name} finished"), self._t)
+                self._flush(time.perf_counter())
+        except Exception as exc:  # noqa: BLE001
+            self._stop(exc)
         if self.shared:  # the owner closes what it shares
             return
-        close_links(self.links, self.tlog)
+        try:
+            close_links(self.links, self.tlog)
+        except OSError as exc:  # the tlog's last write
+            self._stop(exc)
         self.links = []
 
     def emit(self, msg, t: float) -> None:
         """Send a message built elsewhere (e.g. ADSB_VEHICLE traffic) from this system, at once."""
         self._emit(msg, t)
-        self._flush()
+        self._flush(time.perf_counter())
 
     def answer(self, conn, msg, t: float) -> None:
         """Answer a request that the owner of shared links read (requests for other systems are ignored)."""
         self._t = max(self._t, float(t))
         self._answer(conn, msg)
-        self._flush()
+        self._flush(time.perf_counter())
+
+    def _stop(self, exc: Exception) -> None:
+        if self._working:
+            print(f"taxitest: telemetry stopped: {type(exc).__name__}: {exc}", file=sys.stderr)
+        self._working = False
 
     # -- sending -------------------------------------------------------------------------------
     def _emit(self, msg, t: float, to=None) -> None:
-        """Queue msg for every link (or only for `to`) and record it in the tlog."""
+        """Queue msg (layouts.Fields or a pymavlink message) for every link (or only for `to`) and record it
+        in the tlog."""
         packet = None
         for index, conn in enumerate(self.links):
             if to is None or conn is to:
                 packet = self._queue(index, conn, msg)
         if self.tlog is not None:
             # the bytes just packed for a link (packing costs more than anything else here)
-            if packet is None:  # no link: pack with the tlog's own encoder, which numbers its packets
-                packet = framing.pack(self.ml, msg, self._encoder)
-                self._encoder.seq = (self._encoder.seq + 1) % 256
+            if packet is None:  # no link: pack with the tlog's own numbering
+                packet = self._pack(msg, self._numbering)
+                self._numbering.seq = (self._numbering.seq + 1) % 256
             self.tlog.write(t, packet)
         self.sent += 1
 
+    def _pack(self, msg, mav) -> bytes:
+        return layouts.pack(msg, mav) if type(msg) is Fields else framing.pack(self.ml, msg, mav)
+
     def _queue(self, index: int, conn, msg) -> bytes:
         """Pack msg as conn.mav.send would (its sequence number and signing) and add it to the link's batch."""
-        mav = self._link_encoders[index] if self.shared else conn.mav
-        packet = framing.pack(self.ml, msg, mav)
+        mav = self._packers[index]
+        packet = self._pack(msg, mav)
         mav.seq = (mav.seq + 1) % 256
         mav.total_packets_sent += 1
         mav.total_bytes_sent += len(packet)
-        batch = self._batches.get(index)
-        if batch and self._batch_bytes[index] + len(packet) > DATAGRAM_BYTES:
+        if self._batch_bytes[index] + len(packet) > DATAGRAM_BYTES:
             self._write(index, conn)
-            batch = None
-        if batch is None:
-            batch = self._batches[index] = []
-            self._batch_bytes[index] = 0
-        batch.append(packet)
+        self._batches[index].append(packet)
         self._batch_bytes[index] += len(packet)
         return packet
 
-    def _flush(self) -> None:
+    def _flush(self, now: float) -> None:
+        """Write every link's batch and the tlog's buffer; now [s]: perf_counter."""
         for index, conn in enumerate(self.links):
             self._write(index, conn)
+        if self.tlog is not None:
+            self.tlog.flush()
+        self._flushed_at = now
 
     def _write(self, index: int, conn) -> None:
         """One write of the link's batch; a vanished peer or a full socket is not an error for a stream."""
-        batch = self._batches.pop(index, None)
+        batch = self._batches[index]
         if batch:
+            self._batches[index], self._batch_bytes[index] = [], 0
             try:
                 conn.write(b"".join(batch))
             except OSError:
                 pass
 
-    def _home_message(self):
+    def _home_message(self) -> Fields:
         lat, lon, alt = self._home
-        return messages.home_position(self.ml, lat, lon, alt, self._t)
+        return messages.home_position(lat, lon, alt, self._t)
 
     # -- answering ground stations --------------------------------------------------------------
     def _answer_requests(self) -> None:

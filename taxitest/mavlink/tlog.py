@@ -35,6 +35,10 @@ class TlogWriter:
         self._file.write(_STAMP.pack(usec) + bytes(packet))
         self.packets += 1
 
+    def flush(self) -> None:
+        """Hand what was written to the OS (a reader following the file sees it, a killed run keeps it)."""
+        self._file.flush()
+
     def close(self) -> None:
         if not self._file.closed:
             self._file.close()

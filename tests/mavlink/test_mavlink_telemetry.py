@@ -85,13 +85,13 @@ def test_schedule_decimates_by_slot():
 
 
 def test_fields_are_clamped_and_wrapped():
-    ml = link.dialect()
-    from taxitest.mavlink import messages
+    from taxitest.mavlink import layouts, messages
 
+    ml = link.dialect()
     info = klaf_run()
     x = [0.0, 0.0, 500.0, -500.0, math.pi / 2 + 1e-12, 0.0]  # absurd speed, heading exactly north
     s = vehicle_state(1e7, x, info.frame, 185.0)
-    gpi = messages.global_position_int(ml, s)
+    gpi = layouts.to_message(ml, messages.global_position_int(s))
     gpi.pack(link.encoder(1, 1))  # would raise struct.error on any out-of-range field
     assert gpi.vx == -32768 and gpi.vy == 32767
     assert 0 <= gpi.hdg <= 35999

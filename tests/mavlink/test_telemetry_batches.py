@@ -1,9 +1,18 @@
-"""BackgroundSink: the telemetry work moves to a child process and sends exactly the same stream."""
+"""TelemetrySink batches: steps taken at full speed are streamed in batches, paced ones at once, and either way
+the stream is the same; a failure stops the telemetry, not the run; Ctrl-C and SIGTERM keep the stream."""
 
+import os
+import signal
+import socket
+import subprocess
+import sys
 import time
 
+import pytest
+
 from taxitest.mavlink import make_sinks
-from taxitest.mavlink.background import BackgroundSink
+from taxitest.mavlink.telemetry import PACED_GAP_S, TelemetrySink
+from taxitest.mavlink.tlog import TlogWriter
 
 from mavlink_helpers import klaf_run, straight_records
 
@@ -18,45 +27,41 @@ def _read(path):
     return out
 
 
-def _feed(sink, records):
+def _feed(sink, records, gap=0.0):
     sink.start(klaf_run())
     for record in records:
+        if gap:
+            time.sleep(gap)
         sink.update(record)
     sink.close()
 
 
-def test_same_packets_as_the_sink_in_process(tmp_path):
+def test_batched_and_paced_steps_stream_the_same_packets(tmp_path):
     records = straight_records(40)
-    _feed(make_sinks([], tmp_path / "direct.tlog")[0], records)
-    _feed(BackgroundSink(make_sinks([], tmp_path / "child.tlog")[0]), records)
-    direct, child = _read(tmp_path / "direct.tlog"), _read(tmp_path / "child.tlog")
-    assert len(direct) > 100 and child == direct
+    _feed(make_sinks([], tmp_path / "fast.tlog")[0], records)
+    _feed(make_sinks([], tmp_path / "paced.tlog")[0], records, gap=2 * PACED_GAP_S)
+    fast, paced = _read(tmp_path / "fast.tlog"), _read(tmp_path / "paced.tlog")
+    assert len(fast) > 100 and fast == paced
 
 
-class Exploding:
-    """A sink that fails on its third update."""
-
-    def __init__(self):
-        self.n = 0
-
-    def start(self, info):
-        pass
-
-    def update(self, record):
-        self.n += 1
-        if self.n == 3:
-            raise OSError("network is down")
-
-    def close(self):
-        pass
+def test_a_step_is_copied_when_taken(tmp_path):
+    """A batch is streamed after the loop went on: what a later step changes in place must not reach it."""
+    _feed(make_sinks([], tmp_path / "kept.tlog")[0], straight_records(40))
+    sink = make_sinks([], tmp_path / "changed.tlog")[0]
+    sink.start(klaf_run())
+    for record in straight_records(40):
+        sink.update(record)
+        record.x[:] = 1e3
+        record.raw["throttle"] = 0.9
+    sink.close()
+    assert _read(tmp_path / "changed.tlog") == _read(tmp_path / "kept.tlog")
 
 
-def test_a_failing_sink_never_blocks_or_breaks_the_run(capfd):
-    sink = BackgroundSink(Exploding())
-    started = time.monotonic()
-    _feed(sink, straight_records(5000))  # far more than a pipe buffer holds
-    assert time.monotonic() - started < 20.0
-    assert "telemetry stopped: OSError: network is down" in capfd.readouterr().err
+def test_a_full_disk_under_the_tlog_stops_the_telemetry_not_the_run(capfd):
+    sink = TelemetrySink([], TlogWriter("/dev/full"))
+    _feed(sink, straight_records(5000))  # far more than the file's buffer holds
+    err = capfd.readouterr().err
+    assert err.count("taxitest: telemetry stopped: OSError") == 1 and "No space left" in err, err
 
 
 def test_a_tlog_without_links_numbers_its_packets(tmp_path):
@@ -86,15 +91,11 @@ plots = false
 """
 
 
-def test_ctrl_c_with_mavlink_ends_the_telemetry_child_quietly(tmp_path):
-    """Ctrl-C in a terminal reaches the whole process group, the telemetry child too. The run must stop with
-    its own exit code (1: stopped early), keep its log, print no traceback, and the child must still close
-    its tlog properly (its last packet is the run's closing STATUSTEXT)."""
-    import os
-    import signal
-    import socket
-    import subprocess
-    import sys
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl_c", "sigterm"])
+def test_an_interrupted_run_keeps_its_stream_and_prints_no_traceback(tmp_path, signum):
+    """Ctrl-C in a terminal (or SIGTERM) reaches the whole process group. The run must stop with its own exit
+    code (1: stopped early), keep its log, print no traceback, and close its tlog properly after the steps
+    it streamed (the last packet is the run's closing STATUSTEXT)."""
 
     scenario = tmp_path / "ctrl_c.toml"
     scenario.write_text(CTRL_C_SCENARIO)
@@ -114,7 +115,7 @@ def test_ctrl_c_with_mavlink_ends_the_telemetry_child_quietly(tmp_path):
                     break
                 time.sleep(0.1)
             assert proc.poll() is None, proc.communicate()
-            os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
+            os.killpg(proc.pid, signum)  # what a terminal's Ctrl-C does
             stdout, stderr = proc.communicate(timeout=60)
         finally:
             if proc.poll() is None:
@@ -125,50 +126,16 @@ def test_ctrl_c_with_mavlink_ends_the_telemetry_child_quietly(tmp_path):
     assert proc.returncode == 1 and "ctrl_c: interrupted" in stdout, stdout + stderr
     assert len((out / "log.csv").read_text().splitlines()) > 20
     packets = _read(tlog)
-    assert len(packets) > 20 and b"finished" in packets[-1]  # the child closed the sink, after the last record
-
-
-def test_records_cross_the_pipe_unchanged():
-    """pack_record/unpack_records keep every field a sink is given, in order, status texts of any length."""
-    from dataclasses import replace
-
-    from taxitest.interfaces import ControlInfo
-    from taxitest.mavlink.background import pack_record, unpack_records
-
-    statuses = ["ok", "", "slack: 0.3 m über", "x" * 300, "solver_error"]
-    records = [replace(r, info=ControlInfo(status=s, solve_ms=2.5)) for r, s in zip(straight_records(5), statuses)]
-    back = unpack_records(b"".join(pack_record(r) for r in records))
-    assert len(back) == len(records)
-    for a, b in zip(records, back):
-        assert (b.t, b.theta_ref, b.h_ref, b.h_obs_min, b.cross_track) == (a.t, a.theta_ref, a.h_ref, a.h_obs_min,
-                                                                          a.cross_track)
-        assert list(b.x) == list(a.x) and list(b.u) == list(a.u) and list(b.p_ref) == list(a.p_ref)
-        assert (b.info.status, b.info.solve_ms, b.raw["throttle"]) == (a.info.status, 2.5, a.raw["throttle"])
-
-
-def test_update_many_sends_the_packets_of_updates_one_by_one(tmp_path):
-    """A batch streams exactly what its records streamed one at a time (TelemetrySink, in process)."""
-    records = straight_records(60)
-    _feed(make_sinks([], tmp_path / "one.tlog")[0], records)
-    sink = make_sinks([], tmp_path / "many.tlog")[0]
-    sink.start(klaf_run())
-    for i in range(0, len(records), 17):
-        sink.update_many(records[i:i + 17])
-    sink.close()
-    assert _read(tmp_path / "one.tlog") == _read(tmp_path / "many.tlog")
+    assert len(packets) > 20 and b"finished" in packets[-1]  # the sink was closed, after the last step
 
 
 def test_a_paced_run_streams_each_step_at_once(tmp_path):
     """Control steps further apart than PACED_GAP_S (a --realtime run) reach the link before the next one is
     made, not at the end of a batch; close() sends what a batch still held."""
-    import socket
-
-    from taxitest.mavlink.background import PACED_GAP_S
-
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs:
         gcs.bind(("127.0.0.1", 0))
         gcs.settimeout(5.0)
-        sink = BackgroundSink(make_sinks([f"udpout:127.0.0.1:{gcs.getsockname()[1]}"], None)[0])
+        (sink,) = make_sinks([f"udpout:127.0.0.1:{gcs.getsockname()[1]}"], None)
         sink.start(klaf_run())
         gcs.recv(4096)  # the run's opening STATUSTEXT
         for record in straight_records(4):
