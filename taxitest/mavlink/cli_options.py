@@ -60,7 +60,7 @@ def sinks_from_args(args: argparse.Namespace) -> list:
     from taxitest.mavlink.telemetry import make_sinks
 
     return make_sinks(args.mavlink, args.tlog, system_id=args.mavlink_sysid, component_id=args.mavlink_compid,
-                      rates=dict(args.mavlink_rate), allow_remote=args.allow_remote)
+                      rates=dict(args.mavlink_rate), allow_remote=args.allow_remote, paced=args.realtime is not None)
 
 
 def streams_from_args(args: argparse.Namespace) -> tuple[list, Pacer | None]:

@@ -115,11 +115,13 @@ def vehicle_state(
     elevation_m: float,
     accel_enu: tuple[float, float] = (0.0, 0.0),
     throttle: float = 0.0,
+    geodetic: tuple[float, float] | None = None,
 ) -> VehicleState:
     """Build a VehicleState from the unicycle state x (an array or a sequence of floats) and the ENU
-    acceleration [m/s²] (for HIL_SENSOR)."""
+    acceleration [m/s²] (for HIL_SENSOR). geodetic: x's (lat, lon) [deg] if already known (frame.to_geodetic
+    of many states at once costs far less per state)."""
     px, py, vx, vy, theta, omega = map(float, x[:6])
-    lat, lon = frame.to_geodetic(px, py)
+    lat, lon = frame.to_geodetic(px, py) if geodetic is None else geodetic
     ax, ay = accel_enu
     cos, sin = math.cos(theta), math.sin(theta)
     return VehicleState(

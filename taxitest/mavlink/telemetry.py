@@ -8,15 +8,15 @@ objects (layouts.py).
 Steps are batched: update() copies what the stream needs of a step (Step), and the steps taken since the
 last batch are streamed together, the ground stations' requests read before them (without blocking) and
 answered in the batch. Streaming a batch in one go keeps the interpreter's caches warm; streaming each step
-between two control steps would cost several times as much. A batch goes out after a control step that
-comes PACED_GAP_S or more after the one before (a paced run, --realtime, or a slow one, so a ground station
-watching in real time sees no delay), after BATCH_S of wall time since the last batch, and on close: only a
-run far faster than real time is batched. A link's packets go out as one write of up to DATAGRAM_BYTES (one
-UDP datagram holding several MAVLink packets, as PX4 does; pymavlink, MAVProxy and QGroundControl parse
-datagrams as byte streams), and the tlog's buffer is flushed with them. Sending never feeds back into the
-run: a failure (a full disk under the tlog) stops the telemetry with one line on stderr and the run goes
-on. The packets are the ones conn.mav.send would make, with the same sequence numbers and signatures; only
-the number of system calls differs.
+between two control steps would cost several times as much. A batch goes out after BATCH_S of wall time
+since the last one and on close; a paced run (--realtime: paced=True) streams every step at once, so a
+ground station watching in real time sees no delay. (The wall time between two steps cannot tell a paced
+run from a fast one on a loaded machine, where a fast run's steps come several ms apart.) A link's packets
+go out as one write of up to DATAGRAM_BYTES (one UDP datagram holding several MAVLink packets, as PX4 does;
+pymavlink, MAVProxy and QGroundControl parse datagrams as byte streams), and the tlog's buffer is flushed
+with them. Sending never feeds back into the run: a failure (a full disk under the tlog) stops the
+telemetry with one line on stderr and the run goes on. The packets are the ones conn.mav.send would make,
+with the same sequence numbers and signatures; only the number of system calls differs.
 """
 
 from __future__ import annotations
@@ -52,7 +52,6 @@ DEFAULT_RATES: dict[str, float] = {  # [Hz] of simulated time; the low ends of w
 
 DATAGRAM_BYTES = 1200  # flush a link's batch before it grows past this (below a 1500-byte MTU) [bytes]
 BATCH_S = 0.1  # [s] of wall time a packet waits for its batch at most (while the run goes on)
-PACED_GAP_S = 0.005  # [s] a control step that comes this long after the one before is sent at once
 STATE_BUILDERS = {  # the streams built from the vehicle state
     "GLOBAL_POSITION_INT": messages.global_position_int,
     "ATTITUDE": messages.attitude,
@@ -81,8 +80,9 @@ class RateSchedule:
     """Decides, from simulated time alone, whether a stream is due (deterministic decimation)."""
 
     def __init__(self, rates: dict[str, float]):
-        self.rates = rates
+        self.rates = dict(rates)
         self._last_slot: dict[str, int] = {}
+        self._streams = tuple((name, hz) for name, hz in self.rates.items() if hz > 0.0)
 
     def due(self, name: str, t: float) -> bool:
         hz = self.rates.get(name, 0.0)
@@ -93,6 +93,16 @@ class RateSchedule:
             return False
         self._last_slot[name] = slot
         return True
+
+    def due_now(self, t: float) -> list[str]:
+        """The names due at t: what due(name, t) for every name would say, in one call (once per control step)."""
+        names, last = [], self._last_slot
+        for name, hz in self._streams:
+            slot = math.floor(t * hz + 1e-9)
+            if last.get(name) != slot:
+                last[name] = slot
+                names.append(name)
+        return names
 
 
 
@@ -128,14 +138,17 @@ class Step(NamedTuple):
 class TelemetrySink:
     """A Sink streaming to open pymavlink links and/or a TlogWriter (both optional).
 
+    paced: the run keeps to the wall clock (--realtime): every step is streamed at once, not in batches.
     shared: the links and tlog belong to an owner that several sinks (several systems on the same links,
     e.g. traffic) share: this sink packs with its own system id and sequence numbers on every link, leaves
-    reading the links to the owner (which hands it requests through answer()) and closing them too."""
+    reading the links to the owner (which hands it requests through answer()) and closing them too; it
+    streams every step at once, as the owner interleaves the systems' packets."""
 
     def __init__(self, links: list, tlog: TlogWriter | None, *, system_id: int = 1, component_id: int = 1,
-                 rates: dict[str, float] | None = None, shared: bool = False):
+                 rates: dict[str, float] | None = None, paced: bool = False, shared: bool = False):
         self.links = list(links)
         self.tlog = tlog
+        self.paced = paced
         self.shared = shared
         self.system_id = system_id
         self.component_id = component_id
@@ -150,7 +163,7 @@ class TelemetrySink:
         self._batches: list[list[bytes]] = [[] for _ in self.links]  # per link: packets not yet written
         self._batch_bytes = [0 for _ in self.links]  # per link: their total length [bytes]
         self._pending: list[Step] = []  # steps taken since the last batch
-        self._flushed_at = self._updated_at = 0.0  # [s] perf_counter of the last batch and of the last update
+        self._flushed_at = 0.0  # [s] perf_counter of the last batch
         self._working = True
         self.params = {
             "TT_SYSID": float(system_id),
@@ -181,20 +194,19 @@ class TelemetrySink:
             self._stop(exc)
 
     def update(self, record: StepRecord) -> None:
-        """Take one control step; its batch is streamed now if the step is paced or the batch is due."""
+        """Take one control step; it is streamed now in a paced run, else with its batch."""
         if self._info is None:
             raise RuntimeError("TelemetrySink.update before start")
         if not self._working:
             return
         try:
             if self.shared:  # the owner interleaves other systems' packets: stream each step at once
-                self._stream(Step.of(record))
+                self._stream(Step.of(record), None)
                 self._flush(time.perf_counter())
                 return
             self._pending.append(Step.of(record))
             now = time.perf_counter()
-            paced, self._updated_at = now - self._updated_at >= PACED_GAP_S, now
-            if paced or now - self._flushed_at >= BATCH_S:
+            if self.paced or now - self._flushed_at >= BATCH_S:
                 self._send_pending(now)
         except Exception as exc:  # noqa: BLE001 - a broken link or a full disk must not stop the run
             self._stop(exc)
@@ -203,32 +215,39 @@ class TelemetrySink:
         """Read the ground stations' requests, stream the steps taken since the last batch, write it all."""
         self._answer_requests()
         pending, self._pending = self._pending, []
-        for step in pending:
-            self._stream(step)
+        lat, lon = self._info.frame.to_geodetic(np.array([step.x[0] for step in pending]),
+                                                np.array([step.x[1] for step in pending]))
+        for step, geodetic in zip(pending, zip(lat.tolist(), lon.tolist())):
+            self._stream(step, geodetic)
         self._flush(now)
 
-    def _stream(self, step: Step) -> None:
-        """Queue the messages that are due at the step's simulated time."""
+    def _stream(self, step: Step, geodetic: tuple[float, float] | None) -> None:
+        """Queue the messages that are due at the step's simulated time; geodetic: its (lat, lon) [deg], if known."""
         self._t = t = step.t
-        due = self.schedule.due
-        if due("HEARTBEAT", t):
-            self._emit(messages.heartbeat(), t)
-        if due("SYS_STATUS", t):
-            self._emit(messages.sys_status(), t)
-        if due("EXTENDED_SYS_STATE", t):
-            self._emit(messages.extended_sys_state(), t)
-        if due("HOME_POSITION", t):
-            self._emit(self._home_message(), t)
-        wanted = [name for name in STATE_BUILDERS if due(name, t)]
-        if wanted:
-            state = messages.vehicle_state(t, step.x, self._info.frame, self._info.elevation_m, throttle=step.throttle)
-            for name in wanted:
-                self._emit(STATE_BUILDERS[name](state), t)
-        if due("NAMED_VALUE_FLOAT", t):
+        due = self.schedule.due_now(t)
+        if not due:
+            return
+        emit = self._emit
+        if "HEARTBEAT" in due:
+            emit(messages.heartbeat(), t)
+        if "SYS_STATUS" in due:
+            emit(messages.sys_status(), t)
+        if "EXTENDED_SYS_STATE" in due:
+            emit(messages.extended_sys_state(), t)
+        if "HOME_POSITION" in due:
+            emit(self._home_message(), t)
+        state = None
+        for name, build in STATE_BUILDERS.items():
+            if name in due:
+                if state is None:
+                    state = messages.vehicle_state(t, step.x, self._info.frame, self._info.elevation_m,
+                                                   throttle=step.throttle, geodetic=geodetic)
+                emit(build(state), t)
+        if "NAMED_VALUE_FLOAT" in due:
             for name, value in (("h_ref", step.h_ref), ("h_obs_min", step.h_obs_min), ("xtrack", step.cross_track),
                                 ("solve_ms", step.solve_ms)):
                 if value is not None and math.isfinite(value):
-                    self._emit(messages.named_value_float(t, name, value), t)
+                    emit(messages.named_value_float(t, name, value), t)
 
     def close(self) -> None:
         try:
@@ -270,7 +289,12 @@ class TelemetrySink:
         packet = None
         for index, conn in enumerate(self.links):
             if to is None or conn is to:
-                packet = self._queue(index, conn, msg)
+                mav = self._packers[index]  # packed as conn.mav.send would: its sequence number and signing
+                packet = self._pack(msg, mav)
+                mav.seq = (mav.seq + 1) % 256
+                mav.total_packets_sent += 1
+                mav.total_bytes_sent += len(packet)
+                self._queue(index, conn, packet)
         if self.tlog is not None:
             # the bytes just packed for a link (packing costs more than anything else here)
             if packet is None:  # no link: pack with the tlog's own numbering
@@ -282,18 +306,12 @@ class TelemetrySink:
     def _pack(self, msg, mav) -> bytes:
         return layouts.pack(msg, mav) if type(msg) is Fields else framing.pack(self.ml, msg, mav)
 
-    def _queue(self, index: int, conn, msg) -> bytes:
-        """Pack msg as conn.mav.send would (its sequence number and signing) and add it to the link's batch."""
-        mav = self._packers[index]
-        packet = self._pack(msg, mav)
-        mav.seq = (mav.seq + 1) % 256
-        mav.total_packets_sent += 1
-        mav.total_bytes_sent += len(packet)
+    def _queue(self, index: int, conn, packet: bytes) -> None:
+        """Add a packet to the link's batch, writing the batch first if the packet would not fit in it."""
         if self._batch_bytes[index] + len(packet) > DATAGRAM_BYTES:
             self._write(index, conn)
         self._batches[index].append(packet)
         self._batch_bytes[index] += len(packet)
-        return packet
 
     def _flush(self, now: float) -> None:
         """Write every link's batch and the tlog's buffer; now [s]: perf_counter."""
@@ -405,13 +423,13 @@ def _own_encoder(conn, system_id: int, component_id: int):
 
 
 def make_sinks(mavlink_urls: list[str], tlog_path: Path | None, *, system_id: int = 1, component_id: int = 1,
-               rates: dict[str, float] | None = None, allow_remote: bool = False) -> list:
+               rates: dict[str, float] | None = None, allow_remote: bool = False, paced: bool = False) -> list:
     """The sinks for `taxitest run --mavlink URL... --tlog FILE`: one TelemetrySink, or none when both are absent.
-    Every URL must pass the loopback guard (urls.check_link) unless allow_remote."""
+    Every URL must pass the loopback guard (urls.check_link) unless allow_remote; paced: --realtime."""
     if not mavlink_urls and tlog_path is None:
         return []
     check_sink_options(mavlink_urls, system_id=system_id, component_id=component_id, rates=rates,
                        allow_remote=allow_remote)
     links = [link.open_link(url, system_id, component_id, allow_remote=allow_remote) for url in mavlink_urls]
     tlog = TlogWriter(Path(tlog_path)) if tlog_path is not None else None
-    return [TelemetrySink(links, tlog, system_id=system_id, component_id=component_id, rates=rates)]
+    return [TelemetrySink(links, tlog, system_id=system_id, component_id=component_id, rates=rates, paced=paced)]

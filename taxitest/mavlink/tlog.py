@@ -28,11 +28,13 @@ class TlogWriter:
         except OSError as exc:
             raise InputError(f"--tlog {self.path}: cannot write the file ({exc.strerror})") from None
         self.packets = 0
+        self._stamped: tuple[float, bytes] | None = None  # the last simulated time [s] and its stamp
 
     def write(self, t_sim: float, packet: bytes) -> None:
         """Record one packed MAVLink packet sent at simulated time t_sim [s]."""
-        usec = int(round((self.epoch + t_sim) * 1e6))
-        self._file.write(_STAMP.pack(usec) + bytes(packet))
+        if self._stamped is None or self._stamped[0] != t_sim:  # a step's packets share one time
+            self._stamped = (t_sim, _STAMP.pack(int(round((self.epoch + t_sim) * 1e6))))
+        self._file.write(self._stamped[1] + packet)
         self.packets += 1
 
     def flush(self) -> None:

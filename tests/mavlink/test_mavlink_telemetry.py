@@ -10,7 +10,7 @@ import pytest
 from taxitest.errors import InputError
 from taxitest.mavlink import link, make_sinks
 from taxitest.mavlink.messages import centidegrees, vehicle_state
-from taxitest.mavlink.telemetry import RateSchedule
+from taxitest.mavlink.telemetry import BATCH_S, RateSchedule
 from taxitest.mavlink.tlog import TlogWriter
 
 from mavlink_helpers import KLAF_ELEVATION, free_port, klaf_run, straight_records
@@ -84,6 +84,14 @@ def test_schedule_decimates_by_slot():
     assert [t for t in times if sched.due("X", t)] == pytest.approx([0.0, 0.3, 0.5, 0.8, 1.0, 1.3, 1.5, 1.8])
 
 
+def test_due_now_says_what_due_says_for_every_stream():
+    rates = {"A": 1.0, "B": 4.0, "C": 10.0, "D": 0.0, "E": 3.3}
+    one, each = RateSchedule(rates), RateSchedule(rates)
+    for k in range(400):
+        t = k * 0.1 + (0.05 if k % 7 == 0 else 0.0)
+        assert one.due_now(t) == [name for name in rates if each.due(name, t)]
+
+
 def test_fields_are_clamped_and_wrapped():
     from taxitest.mavlink import layouts, messages
 
@@ -111,16 +119,21 @@ def test_bad_options_are_one_line_errors(tmp_path):
         make_sinks(["nonsense:://"], None)
 
 
-def test_answers_parameters_and_mission_over_udp():
-    """A fake ground station binds UDP, the sink sends to it and answers its requests."""
+@pytest.mark.parametrize("paced", [True, False], ids=["paced", "batched"])
+def test_answers_parameters_and_mission_over_udp(paced):
+    """A fake ground station binds UDP, the sink sends to it and answers its requests (a paced run's at the next
+    step, a faster run's with its next batch)."""
     mu = link.mavutil()
     port = free_port()
     gcs = mu.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190)
-    (sink,) = make_sinks([f"udpout:127.0.0.1:{port}"], None)
+    (sink,) = make_sinks([f"udpout:127.0.0.1:{port}"], None, paced=paced)
     info = klaf_run()
     records = straight_records(40)
     sink.start(info)
     sink.update(records[0])
+    if not paced:
+        time.sleep(BATCH_S)
+        sink.update(records[1])  # the first batch
     assert gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=2) is not None
     gcs.mav.param_request_list_send(1, 1)
     gcs.mav.mission_request_list_send(1, 1, 0)

@@ -1,5 +1,6 @@
-"""TelemetrySink batches: steps taken at full speed are streamed in batches, paced ones at once, and either way
-the stream is the same; a failure stops the telemetry, not the run; Ctrl-C and SIGTERM keep the stream."""
+"""TelemetrySink batches: the steps of a run at full speed are streamed in batches, a paced run's at once, and
+either way the stream is the same; a failure stops the telemetry, not the run; Ctrl-C and SIGTERM keep the
+stream."""
 
 import os
 import signal
@@ -11,7 +12,7 @@ import time
 import pytest
 
 from taxitest.mavlink import make_sinks
-from taxitest.mavlink.telemetry import PACED_GAP_S, TelemetrySink
+from taxitest.mavlink.telemetry import BATCH_S, TelemetrySink
 from taxitest.mavlink.tlog import TlogWriter
 
 from mavlink_helpers import klaf_run, straight_records
@@ -39,9 +40,10 @@ def _feed(sink, records, gap=0.0):
 def test_batched_and_paced_steps_stream_the_same_packets(tmp_path):
     records = straight_records(40)
     _feed(make_sinks([], tmp_path / "fast.tlog")[0], records)
-    _feed(make_sinks([], tmp_path / "paced.tlog")[0], records, gap=2 * PACED_GAP_S)
-    fast, paced = _read(tmp_path / "fast.tlog"), _read(tmp_path / "paced.tlog")
-    assert len(fast) > 100 and fast == paced
+    _feed(make_sinks([], tmp_path / "slow.tlog")[0], records, gap=BATCH_S / 4)  # several batches
+    _feed(make_sinks([], tmp_path / "paced.tlog", paced=True)[0], records)
+    fast, slow, paced = (_read(tmp_path / f"{name}.tlog") for name in ("fast", "slow", "paced"))
+    assert len(fast) > 100 and fast == slow == paced
 
 
 def test_a_step_is_copied_when_taken(tmp_path):
@@ -62,6 +64,21 @@ def test_a_full_disk_under_the_tlog_stops_the_telemetry_not_the_run(capfd):
     _feed(sink, straight_records(5000))  # far more than the file's buffer holds
     err = capfd.readouterr().err
     assert err.count("taxitest: telemetry stopped: OSError") == 1 and "No space left" in err, err
+
+
+def test_a_tlog_without_links_needs_no_pymavlink(tmp_path):
+    """Recording alone packs every message itself: pymavlink (0.2 s to import) is never imported."""
+    code = (f"import sys; sys.path.insert(0, {str(__file__.rsplit('/', 1)[0])!r})\n"
+            "from mavlink_helpers import klaf_run, straight_records\n"
+            "from taxitest.mavlink import make_sinks\n"
+            f"(sink,) = make_sinks([], {str(tmp_path / 'run.tlog')!r})\n"
+            "sink.start(klaf_run())\n"
+            "[sink.update(r) for r in straight_records(30)]\n"
+            "sink.close()\n"
+            "print(sorted(m for m in sys.modules if m.startswith('pymavlink')))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    assert len(_read(tmp_path / "run.tlog")) > 30
 
 
 def test_a_tlog_without_links_numbers_its_packets(tmp_path):
@@ -129,28 +146,37 @@ def test_an_interrupted_run_keeps_its_stream_and_prints_no_traceback(tmp_path, s
     assert len(packets) > 20 and b"finished" in packets[-1]  # the sink was closed, after the last step
 
 
-def test_a_paced_run_streams_each_step_at_once(tmp_path):
-    """Control steps further apart than PACED_GAP_S (a --realtime run) reach the link before the next one is
-    made, not at the end of a batch; close() sends what a batch still held."""
+def _datagrams(gcs, timeout):
+    out = []
+    gcs.settimeout(timeout)
+    while True:
+        try:
+            out.append(gcs.recv(65536))
+        except socket.timeout:
+            return out
+
+
+def test_a_paced_run_streams_each_step_at_once():
+    """In a paced run (--realtime) each step reaches the link before the next one is made."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs:
         gcs.bind(("127.0.0.1", 0))
-        gcs.settimeout(5.0)
-        (sink,) = make_sinks([f"udpout:127.0.0.1:{gcs.getsockname()[1]}"], None)
+        (sink,) = make_sinks([f"udpout:127.0.0.1:{gcs.getsockname()[1]}"], None, paced=True)
         sink.start(klaf_run())
-        gcs.recv(4096)  # the run's opening STATUSTEXT
+        assert _datagrams(gcs, 5.0)[:1]  # the run's opening STATUSTEXT
         for record in straight_records(4):
-            time.sleep(2 * PACED_GAP_S)
             sink.update(record)
-            assert gcs.recv(4096)  # this step's messages, while the run is still going
-        for record in straight_records(40)[4:]:
-            sink.update(record)  # full speed: batched (unless the machine stalls this loop)
+            gcs.settimeout(5.0)
+            assert gcs.recv(65536)  # this step's messages, while the run is still going
         sink.close()
-        gcs.settimeout(5.0)
-        rest = []
-        while True:
-            try:
-                rest.append(gcs.recv(4096))
-            except socket.timeout:
-                break
-            gcs.settimeout(0.3)
-    assert rest and b"finished" in rest[-1]
+        assert b"finished" in _datagrams(gcs, 0.5)[-1]
+
+
+def test_a_run_at_full_speed_sends_few_datagrams_and_all_at_close():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs:
+        gcs.bind(("127.0.0.1", 0))
+        (sink,) = make_sinks([f"udpout:127.0.0.1:{gcs.getsockname()[1]}"], None)
+        records = straight_records(100)
+        _feed(sink, records)
+        datagrams = _datagrams(gcs, 0.5)
+    assert b"finished" in datagrams[-1]
+    assert 1 < len(datagrams) < len(records) / 4 and sum(map(len, datagrams)) > 100 * 30
