@@ -6,32 +6,21 @@ a pymavlink message: its payload still comes from pymavlink's generated pack(), 
 bytearray and CRC objects pymavlink's _pack builds on the way. A signing packer, or a dialect not speaking
 MAVLink 2, goes through pymavlink unchanged. Like msg.pack(mav), neither touches the packer's sequence number.
 
-x25crc() is CRC-16/MCRF4XX (polynomial 0x1021 reflected, i.e. 0x8408, initial value 0xFFFF, no final XOR)
-computed by the C code of binascii.crc_hqx, which is the same polynomial unreflected. Mirroring every bit
-maps one onto the other: a reflected register fed byte b steps exactly as the bit-reversed register of the
-unreflected CRC fed the bit-reversed byte rev8(b) (the shift directions swap and rev16(0x8408) = 0x1021).
-So MCRF4XX(data, init) = rev16(crc_hqx(rev8 of each byte of data, rev16(init))). Both one-byte steps are linear
-over GF(2) in (register, byte), so the test's check of the step on the 24 unit vectors covers all 2^24 pairs,
-and induction over the bytes covers any data.
+x25crc() is CRC-16/MCRF4XX (MAVLink's X.25 checksum) from fastcrc's native code, the function pymavlink itself
+uses when fastcrc is installed (a dependency of ours); the tests check it against MAVLink's bitwise definition.
 """
 
 from __future__ import annotations
 
-import binascii
 import struct
+
+from fastcrc import crc16
 
 MAGIC_V2 = 0xFD
 HEADER = struct.Struct("<BBBBBBBHB")  # magic, length, incompat, compat, seq, sysid, compid, msgid (24 bit)
 CRC = struct.Struct("<H")
-BIT_REVERSED = bytes(int(f"{b:08b}"[::-1], 2) for b in range(256))  # rev8 as a bytes.translate table
-
-
-def x25crc(data: bytes, crc: int = 0xFFFF) -> int:
-    """CRC-16/MCRF4XX of data, continuing from crc (MAVLink's X.25 checksum)."""
-    rev = BIT_REVERSED
-    start = rev[crc & 0xFF] << 8 | rev[crc >> 8]
-    out = binascii.crc_hqx(data.translate(rev), start)
-    return rev[out & 0xFF] << 8 | rev[out >> 8]
+BYTES = tuple(bytes((value,)) for value in range(256))  # each byte value as a 1-byte string (CRC_EXTRA)
+x25crc = crc16.mcrf4xx  # (data, crc=0xFFFF) -> CRC-16/MCRF4XX of data, continuing from crc
 
 
 def frame(msg_id: int, crc_extra: int, payload: bytes, seq: int, system_id: int, component_id: int) -> bytes:
@@ -39,7 +28,7 @@ def frame(msg_id: int, crc_extra: int, payload: bytes, seq: int, system_id: int,
     payload = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 drops trailing zeros, keeping one byte
     body = HEADER.pack(MAGIC_V2, len(payload), 0, 0, seq, system_id, component_id, msg_id & 0xFFFF,
                        msg_id >> 16) + payload
-    return body + CRC.pack(x25crc(body[1:] + bytes((crc_extra,))))
+    return body + CRC.pack(x25crc(body[1:] + BYTES[crc_extra], 0xFFFF))
 
 
 def _payload_of(mav, crc_extra, payload, force_mavlink1=False):

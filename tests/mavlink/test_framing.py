@@ -20,9 +20,9 @@ def _reference(data: bytes, crc: int) -> int:
 
 
 def test_the_crc_steps_as_mavlink_s_for_every_register_and_byte():
-    """Both one-byte steps (register r, byte b) -> r' are linear over GF(2) (shifts and XORs, no constant), so
-    equal on the 24 unit vectors and at 0 they are equal for all 2^24 pairs; a longer buffer is the steps one
-    after another in both (framing.x25crc's bit reversals between crc_hqx's steps cancel)."""
+    """A CRC's one-byte step (register r, byte b) -> r' is linear over GF(2) (shifts and XORs, no constant):
+    equal to the bitwise definition on the 24 unit vectors and at 0, it is equal for all 2^24 pairs, and a
+    longer buffer is the steps one after another (the next test checks buffers too)."""
     units = [(1 << k, 0) for k in range(16)] + [(0, 1 << k) for k in range(8)] + [(0, 0)]
     for register, byte in units:
         assert framing.x25crc(bytes((byte,)), register) == _reference(bytes((byte,)), register), (register, byte)
