@@ -31,6 +31,7 @@ import numpy as np
 
 from taxitest.errors import InputError
 from taxitest.interfaces import RunInfo, StepRecord
+from taxitest.interrupts import deferred
 from taxitest.mavlink import framing, layouts, link, messages
 from taxitest.mavlink.layouts import Fields
 from taxitest.mavlink.mission import mission_item, route_points
@@ -51,7 +52,7 @@ DEFAULT_RATES: dict[str, float] = {  # [Hz] of simulated time; the low ends of w
 }
 
 DATAGRAM_BYTES = 1200  # flush a link's batch before it grows past this (below a 1500-byte MTU) [bytes]
-BATCH_S = 0.1  # [s] of wall time a packet waits for its batch at most (while the run goes on)
+BATCH_S = 0.1  # [s] of wall time a step waits for its batch at most (while the run goes on)
 STATE_BUILDERS = {  # the streams built from the vehicle state
     "GLOBAL_POSITION_INT": messages.global_position_int,
     "ATTITUDE": messages.attitude,
@@ -115,6 +116,7 @@ def close_links(links, tlog) -> None:
             pass
     if tlog is not None:
         tlog.close()
+
 
 class Step(NamedTuple):
     """What the stream needs of a control step, copied when the step is taken (it is streamed later)."""
@@ -207,7 +209,8 @@ class TelemetrySink:
             self._pending.append(Step.of(record))
             now = time.perf_counter()
             if self.paced or now - self._flushed_at >= BATCH_S:
-                self._send_pending(now)
+                with deferred():  # Ctrl-C and SIGTERM wait for the batch: none of its steps is lost or cut short
+                    self._send_pending(now)
         except Exception as exc:  # noqa: BLE001 - a broken link or a full disk must not stop the run
             self._stop(exc)
 
@@ -250,6 +253,12 @@ class TelemetrySink:
                     emit(messages.named_value_float(t, name, value), t)
 
     def close(self) -> None:
+        """Stream the steps still pending and the closing STATUSTEXT, then close the links and the tlog; Ctrl-C
+        and SIGTERM wait for it (interrupts.deferred)."""
+        with deferred():
+            self._close()
+
+    def _close(self) -> None:
         try:
             if self._info is not None and self._working:
                 if self._pending:

@@ -66,6 +66,40 @@ def test_a_full_disk_under_the_tlog_stops_the_telemetry_not_the_run(capfd):
     assert err.count("taxitest: telemetry stopped: OSError") == 1 and "No space left" in err, err
 
 
+class _InterruptingTlog(TlogWriter):
+    """A tlog that sends this process SIGINT (a Ctrl-C) while its `at`-th packet is written."""
+
+    def __init__(self, path, at):
+        super().__init__(path)
+        self.at = at
+
+    def write(self, t_sim, packet):
+        super().write(t_sim, packet)
+        if self.packets == self.at:
+            os.kill(os.getpid(), signal.SIGINT)
+
+
+@pytest.mark.parametrize("where", ["update", "close"])
+def test_ctrl_c_waits_for_the_batch_and_for_close(tmp_path, where):
+    """A Ctrl-C in the middle of a batch is raised after it: the interrupted step is streamed whole, as are the
+    steps before it, and close() still ends the stream properly."""
+    records = straight_records(40)
+    sink = TelemetrySink([], _InterruptingTlog(tmp_path / "cut.tlog", at=25), paced=where == "update")
+    sink.start(klaf_run())
+    taken = 0
+    with pytest.raises(KeyboardInterrupt):
+        for record in records:
+            taken += 1
+            sink.update(record)
+        sink.close()
+    if where == "update":
+        assert taken < len(records)
+        sink.close()
+    _feed(make_sinks([], tmp_path / "whole.tlog", paced=True)[0], records[:taken])
+    cut, whole = _read(tmp_path / "cut.tlog"), _read(tmp_path / "whole.tlog")
+    assert len(cut) > 25 and cut == whole
+
+
 def test_a_tlog_without_links_needs_no_pymavlink(tmp_path):
     """Recording alone packs every message itself: pymavlink (0.2 s to import) is never imported."""
     code = (f"import sys; sys.path.insert(0, {str(__file__.rsplit('/', 1)[0])!r})\n"
