@@ -72,11 +72,12 @@ def test_extreme_values_pack_as_pymavlink_packs_them(layout, seq, ids):
         assert ml.MAVLink(None).decode(bytearray(packet)).get_msgId() == layout.msg_id  # CRC checked
 
 
-@pytest.mark.parametrize("layout", layouts.LAYOUTS, ids=lambda layout: layout.name)
+WITH_FLOATS = [layout for layout in layouts.LAYOUTS if any(code == "f" for code, _ in _codes(layout))]
+
+
+@pytest.mark.parametrize("layout", WITH_FLOATS, ids=lambda layout: layout.name)
 def test_values_beyond_a_float32_fail_as_in_pymavlink(layout):
     codes = _codes(layout)
-    if all(code != "f" for code, _ in codes):
-        pytest.skip("no float field")
     values = tuple(1e39 if code == "f" else (b"" if code == "s" else 0) for code, _ in codes)
     fields = layouts.Fields(layout, values)
     with pytest.raises(OverflowError):
