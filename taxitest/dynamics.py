@@ -146,22 +146,32 @@ def rk4_step(x, u, dt: float, params: ModelParams, d=(0.0, 0.0)):
 
 
 def _rk4_step_single(x: np.ndarray, u, dt: float, params: ModelParams, d) -> np.ndarray:
-    """rk4_step of one state in plain floats: the same stages, ~10x fewer numpy calls."""
-    force, torque = float(u[0]), float(u[1]) / params.yaw_inertia
-    dx, dy = float(d[0]), float(d[1])
+    """rk4_step of one state (6,): rk4_step_floats, ~10x fewer numpy calls than the array form."""
+    return np.array(rk4_step_floats(x.tolist(), float(u[0]), float(u[1]), dt, params, float(d[0]), float(d[1])))
 
-    def f(s):
-        return (s[2], s[3], acceleration(s[2], math.cos(s[4]), force, params, dx),
-                acceleration(s[3], math.sin(s[4]), force, params, dy), s[5], torque)
 
-    x0 = x.tolist()
+def rk4_step_floats(x, force: float, torque: float, dt: float, params: ModelParams, dx: float = 0.0,
+                    dy: float = 0.0) -> tuple[float, float, float, float, float, float]:
+    """One classical RK4 step of length dt [s] of one state in plain floats: x the six state values,
+    u = (force [N], torque [N m]) and d = (dx, dy) [N] held. The stages of rk4 (ẋ from acceleration())
+    written out per component: the same operations in the same order as the array form, so the same
+    floats, without numpy's per-call cost (the unicycle plant steps at 100 Hz)."""
+    cos, sin, acc = math.cos, math.sin, acceleration
+    px, py, vx, vy, th, om = x
+    beta = torque / params.yaw_inertia  # ω̇, constant over the step
     half = 0.5 * dt
-    k1 = f(x0)
-    k2 = f([a + half * b for a, b in zip(x0, k1)])
-    k3 = f([a + half * b for a, b in zip(x0, k2)])
-    k4 = f([a + dt * b for a, b in zip(x0, k3)])
     w = dt / 6.0
-    return np.array([a + w * (p + 2.0 * q + 2.0 * r + s) for a, p, q, r, s in zip(x0, k1, k2, k3, k4)])
+    # stage derivatives (ṗ, v̇, θ̇, ω̇) = (v, acceleration, ω, τ/I)
+    a1x, a1y = acc(vx, cos(th), force, params, dx), acc(vy, sin(th), force, params, dy)
+    v2x, v2y, th2, om2 = vx + half * a1x, vy + half * a1y, th + half * om, om + half * beta
+    a2x, a2y = acc(v2x, cos(th2), force, params, dx), acc(v2y, sin(th2), force, params, dy)
+    v3x, v3y, th3, om3 = vx + half * a2x, vy + half * a2y, th + half * om2, om + half * beta
+    a3x, a3y = acc(v3x, cos(th3), force, params, dx), acc(v3y, sin(th3), force, params, dy)
+    v4x, v4y, th4, om4 = vx + dt * a3x, vy + dt * a3y, th + dt * om3, om + dt * beta
+    a4x, a4y = acc(v4x, cos(th4), force, params, dx), acc(v4y, sin(th4), force, params, dy)
+    return (px + w * (vx + 2.0 * v2x + 2.0 * v3x + v4x), py + w * (vy + 2.0 * v2y + 2.0 * v3y + v4y),
+            vx + w * (a1x + 2.0 * a2x + 2.0 * a3x + a4x), vy + w * (a1y + 2.0 * a2y + 2.0 * a3y + a4y),
+            th + w * (om + 2.0 * om2 + 2.0 * om3 + om4), om + w * (beta + 2.0 * beta + 2.0 * beta + beta))
 
 
 _STAGE_C = (0.0, 0.5, 0.5, 1.0)  # RK4 stage offsets c_i
@@ -281,27 +291,11 @@ def state_from_pose(x: float, y: float, theta: float, speed: float = 0.0) -> np.
 
 def rk4_steps(x, u, dt: float, n: int, params: ModelParams, d=(0.0, 0.0)) -> np.ndarray:
     """n classical RK4 steps of length dt [s] of one state (6,) holding u and d: the same floats as n calls
-    of rk4_step (the same operations in the same order), written out per component without a numpy round
-    trip per step (the EKF predicts in the plant's own step)."""
-    force, torque = float(u[0]), float(u[1]) / params.yaw_inertia
+    of rk4_step (rk4_step_floats n times, without a numpy round trip per step: the EKF predicts in the
+    plant's own step)."""
+    force, torque = float(u[0]), float(u[1])
     dx, dy = float(d[0]), float(d[1])
-    cos, sin, acc = math.cos, math.sin, acceleration
-    px, py, vx, vy, th, om = (float(v) for v in x)
-    half = 0.5 * dt
-    w = dt / 6.0
+    state = tuple(float(v) for v in x)
     for _ in range(n):
-        # stage derivatives (ṗ, v̇, θ̇, ω̇) = (v, acceleration, ω, τ/I); ω̇ is constant
-        a1x, a1y = acc(vx, cos(th), force, params, dx), acc(vy, sin(th), force, params, dy)
-        v2x, v2y, th2, om2 = vx + half * a1x, vy + half * a1y, th + half * om, om + half * torque
-        a2x, a2y = acc(v2x, cos(th2), force, params, dx), acc(v2y, sin(th2), force, params, dy)
-        v3x, v3y, th3, om3 = vx + half * a2x, vy + half * a2y, th + half * om2, om + half * torque
-        a3x, a3y = acc(v3x, cos(th3), force, params, dx), acc(v3y, sin(th3), force, params, dy)
-        v4x, v4y, th4, om4 = vx + dt * a3x, vy + dt * a3y, th + dt * om3, om + dt * torque
-        a4x, a4y = acc(v4x, cos(th4), force, params, dx), acc(v4y, sin(th4), force, params, dy)
-        px = px + w * (vx + 2.0 * v2x + 2.0 * v3x + v4x)
-        py = py + w * (vy + 2.0 * v2y + 2.0 * v3y + v4y)
-        vx = vx + w * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
-        vy = vy + w * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
-        th = th + w * (om + 2.0 * om2 + 2.0 * om3 + om4)
-        om = om + w * (torque + 2.0 * torque + 2.0 * torque + torque)
-    return np.array((px, py, vx, vy, th, om))
+        state = rk4_step_floats(state, force, torque, dt, params, dx, dy)
+    return np.array(state)

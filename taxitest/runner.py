@@ -79,8 +79,10 @@ class Stack:
     _hold: int = field(default=1, init=False)
     _pending: tuple | None = field(default=None, init=False)
     _held_t: list = field(default_factory=list, init=False)  # the plant states of the current hold, judged together
-    _held_p: list = field(default_factory=list, init=False)
+    _held_p: list = field(default_factory=list, init=False)  # their positions (x, y) [m] as plain floats
     _u: np.ndarray = field(default_factory=lambda: np.zeros(2), init=False)
+    _goal_xy: tuple = field(default=(0.0, 0.0), init=False)  # [m] the goal as plain floats (read every plant step)
+    _xy: tuple = field(default=(0.0, 0.0), init=False)  # [m] the current state's position as plain floats
 
     @property
     def t(self) -> float:
@@ -90,11 +92,13 @@ class Stack:
     def begin(self) -> Outcome | None:
         """Reset the plant at the start pose; an Outcome when that fails."""
         self._hold = max(1, round(self.controller.dt / self.plant.dt))
+        self._goal_xy = (float(self.goal[0]), float(self.goal[1]))
         self.state = state = self.plant.reset(self.start)
         if state.status:
             return Outcome("plant_stopped", state.t, state.status)
-        if not np.all(np.isfinite(state.x)):
+        if not _all_finite(state.x):
             return Outcome("non_finite", state.t, "the plant's initial state is not finite (NaN or inf)")
+        self._xy = (float(state.x[0]), float(state.x[1]))
         return None
 
     def control_due(self) -> bool:
@@ -102,10 +106,11 @@ class Stack:
 
     def advance(self) -> Outcome | None:
         """One plant step (after the control step when one is due); an Outcome when this vehicle's run ends."""
-        k, state, t = self.k, self.state, self.t
-        p = state.x[:2]
+        k, state = self.k, self.state
+        t = self.start_time + k * self.plant.dt
+        p = self._xy
         control = k % self._hold == 0
-        goal_x, goal_y = float(self.goal[0]), float(self.goal[1])
+        goal_x, goal_y = self._goal_xy
         reached = t >= self.earliest_goal_time and math.hypot(p[0] - goal_x, p[1] - goal_y) <= self.goal_tolerance
         final = reached or k == self.n_steps
         if self._pending is not None and (not control or final):
@@ -122,25 +127,26 @@ class Stack:
             if self._pending is not None and not self._emit(after=(t, p)):
                 return _non_finite(t)
             seen = state.x if self.measure is None else self.measure(t, state)
-            if not np.all(np.isfinite(seen)):
+            if not _all_finite(seen):
                 return Outcome("non_finite", t, "the state the controller sees (the estimate) is not finite")
             u, cinfo = self.controller.make_step(t, seen.copy())
             self._u, self.t_control = u, t
             self.plant.begin_hold()
             self._pending = (t, state, u, cinfo, seen)
             self._held_t, self._held_p = [t], [p]
-            if not np.all(np.isfinite(u)):
+            if not _all_finite(u):
                 self._emit()
                 return Outcome("non_finite", t, f"the controller's command {list(map(float, u))} is not finite")
             if self.pacer is not None:
                 self.pacer.wait_until(t)
         self.state = state = self.plant.step(self._u)
         self.k += 1
-        x = state.x
-        finite = math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4] + x[5])
+        x = state.x.tolist()
+        self._xy = p = (x[0], x[1])
+        finite = math.isfinite(sum(x))  # NaN or inf anywhere makes the sum non-finite
         if state.status or not finite:
             self._held_t.append(state.t + self.start_time)  # the last state is judged too (a non-finite one is a
-            self._held_p.append(state.x[:2])  # violation)
+            self._held_p.append(p)  # violation)
             self._emit()
             if not finite:
                 return Outcome("non_finite", state.t + self.start_time, "the plant's state is not finite (NaN or inf)")
@@ -152,7 +158,7 @@ class Stack:
         if self._pending is not None and self.state is not None:
             if self._held_t[-1] < self.t:
                 self._held_t.append(self.t)
-                self._held_p.append(self.state.x[:2])
+                self._held_p.append(self._xy)
             self._emit()
 
     def _emit(self, after=None) -> bool:
@@ -179,6 +185,12 @@ class Stack:
         if self.progress is not None:
             self.progress(t, s)
         return judged.finite
+
+
+def _all_finite(values) -> bool:
+    """Every value of an array (a state, a command) is finite; a sum that overflows is checked value by value."""
+    v = np.asarray(values, dtype=float).ravel().tolist()
+    return math.isfinite(sum(v)) or all(map(math.isfinite, v))
 
 
 def _non_finite(t: float) -> Outcome:

@@ -11,6 +11,7 @@ from taxitest.dynamics import (
     derivative_jacobians,
     model_bounds,
     rk4_step,
+    rk4_step_floats,
     rk4_step_jacobians,
     rk4_steps,
     state_from_pose,
@@ -110,6 +111,19 @@ def test_rk4_steps_is_bitwise_n_calls_of_rk4_step():
     assert np.array_equal(rk4_steps(x, u, 0.01, 0, p, d), x)
 
 
+def test_the_scalar_rk4_step_is_the_vector_form():
+    """rk4_step_floats (the plant's per-step code) against rk4 over derivative() on a batch of states: the same
+    model, stage for stage (bitwise where numpy's cos and sin are libm's; 1e-12 leaves room where they are not)."""
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=(200, 6)) * [100.0, 100.0, 3.0, 3.0, 3.0, 1.0]
+    u, d = rng.normal(size=(200, 2)), rng.normal(size=(200, 2))
+    batch = rk4_step(x, u, 0.01, PARAMS, d)  # (200, 6): the array form
+    single = [rk4_step_floats(xi.tolist(), *ui.tolist(), 0.01, PARAMS, *di.tolist()) for xi, ui, di in zip(x, u, d)]
+    assert all(type(v) is float for v in single[0])
+    np.testing.assert_allclose(np.array(single), batch, rtol=1e-13, atol=1e-12)
+    assert np.array_equal(rk4_step(x[0], u[0], 0.01, PARAMS, d[0]), np.array(single[0]))  # the one-state path
+
+
 def test_acceleration_known_answer_on_arrays_and_per_component():
     v, theta, u_f, d = np.array([3.0, -1.0]), np.pi / 6, 4.0, np.array([0.5, -1.5])
     e = np.array([np.cos(theta), np.sin(theta)])
@@ -121,18 +135,18 @@ def test_acceleration_known_answer_on_arrays_and_per_component():
 
 
 def test_every_integrator_uses_the_one_acceleration(monkeypatch):
-    """derivative, the single-state RK4, rk4_steps and the Jacobians' x⁺ all follow acceleration(): a
+    """derivative, the single-state RK4 (rk4_step_floats), rk4_steps and the Jacobians' x⁺ all follow acceleration(): a
     changed acceleration changes all of them (no private copy of v̇ is left)."""
     import taxitest.dynamics as dynamics
 
     x = np.array([1.0, 2.0, 3.0, -1.0, 0.4, 0.2])
     u, d = np.array([1.0, 0.5]), np.array([0.2, -0.1])
     before = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d), rk4_steps(x, u, 0.1, 3, PARAMS, d),
-              rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0])
+              rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0], np.array(rk4_step_floats(x, *u, 0.1, PARAMS, *d)))
     original = dynamics.acceleration
     monkeypatch.setattr(dynamics, "acceleration", lambda *a: original(*a) + 1.0)
     after = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d), rk4_steps(x, u, 0.1, 3, PARAMS, d),
-             rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0])
+             rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0], np.array(rk4_step_floats(x, *u, 0.1, PARAMS, *d)))
     for b, a in zip(before, after):
         assert np.all(np.abs(a[2:4] - b[2:4]) > 1e-3)
 

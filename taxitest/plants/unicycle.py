@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from taxitest.actuation import Actuation
-from taxitest.dynamics import ModelParams, rk4_step, state_from_pose
+from taxitest.dynamics import ModelParams, rk4_step, rk4_step_floats, state_from_pose
 from taxitest.interfaces import PlantState, Pose
 from taxitest.options import option
 from taxitest.registry import PlantType
@@ -20,7 +21,8 @@ class UnicyclePlant:
     """Integrates taxitest.dynamics with RK4 every dt [s], holding the command and a constant force d [N].
 
     The command is clipped to the model's actuator limits (force_min..force_max [N],
-    torque_min..torque_max [N m]); the applied values are reported in PlantState.raw.
+    torque_min..torque_max [N m]); the applied values are reported in PlantState.raw. The state is kept as
+    six plain floats and stepped by dynamics.rk4_step_floats (this runs at 100 Hz).
     """
 
     def __init__(self, params: ModelParams, *, dt: float = 0.01, disturbance=(0.0, 0.0), actuation=None):
@@ -29,8 +31,9 @@ class UnicyclePlant:
         self.params = params
         self.dt = float(dt)
         self.disturbance = np.asarray(disturbance, dtype=float).reshape(2)
+        self._d = (float(self.disturbance[0]), float(self.disturbance[1]))  # [N]
         self._steps = 0
-        self._x = np.zeros(6)
+        self._x: tuple[float, ...] = (0.0,) * 6
         # transport delay and rate limits on (u_F, u_τ) after the bound clip (taxitest/actuation.py)
         self._actuation = None if actuation is None else Actuation.for_plant(
             actuation, self.dt, (actuation.force_rate, actuation.torque_rate))
@@ -39,21 +42,20 @@ class UnicyclePlant:
     def reset(self, pose: Pose) -> PlantState:
         self._towed = False
         self._steps = 0
-        self._x = state_from_pose(pose.x, pose.y, pose.theta, pose.speed)
+        self._x = tuple(state_from_pose(pose.x, pose.y, pose.theta, pose.speed).tolist())
         if self._actuation is not None:
             self._actuation.reset((0.0, 0.0))
-        return self._state(np.zeros(2))
+        return self._state((0.0, 0.0))
 
     def step(self, u) -> PlantState:
         p = self.params
-        applied = np.array([min(max(float(u[0]), p.force_min), p.force_max),
-                            min(max(float(u[1]), p.torque_min), p.torque_max)])
+        force = min(max(float(u[0]), p.force_min), p.force_max)
+        torque = min(max(float(u[1]), p.torque_min), p.torque_max)
         if self._actuation is not None:
-            applied = np.array(self._actuation.apply((applied[0], applied[1])))
-        self._x = rk4_step(self._x, applied, self.dt, p, self.disturbance)
+            force, torque = self._actuation.apply((force, torque))
+        self._x = rk4_step_floats(self._x, force, torque, self.dt, p, *self._d)
         self._steps += 1
-        status = None if np.isfinite(self._x).all() else "unicycle state is not finite"
-        return self._state(applied, status)
+        return self._state((force, torque), None if _finite(self._x) else "unicycle state is not finite")
 
     def begin_hold(self) -> None:
         """Nothing to restart: the command acts on the model as it is."""
@@ -63,7 +65,7 @@ class UnicyclePlant:
         """Reset for a towed start (the unicycle has no engines to keep at idle)."""
         self.reset(pose)
         self._towed = True
-        return self._state(np.zeros(2))
+        return self._state((0.0, 0.0))
 
     def tow(self, cmd) -> PlantState:
         """One step pushed by the tug, through the same dynamics (the tug is not the aircraft's actuator,
@@ -72,16 +74,16 @@ class UnicyclePlant:
         rolling resistance); across it, a force that damps sideways velocity at TUG_SIDE_GRIP (the
         towbar holds the nose where the path goes; the model's tyres have no side grip but f0); a
         torque that brings ω to the law's yaw rate in TUG_YAW_TIME_S. The disturbance keeps acting."""
-        p, x = self.params, self._x
+        p, x = self.params, np.array(self._x)
         c, s = float(np.cos(x[4])), float(np.sin(x[4]))
         along, side = c * x[2] + s * x[3], -s * x[2] + c * x[3]
         force = p.mass * cmd.accel + p.friction * along
         lateral = -p.mass * TUG_SIDE_GRIP * side
         torque = p.yaw_inertia * (cmd.yaw_rate - float(x[5])) / TUG_YAW_TIME_S
         push = self.disturbance + lateral * np.array([-s, c])
-        self._x = rk4_step(self._x, np.array([force, torque]), self.dt, p, push)
+        self._x = tuple(rk4_step(x, np.array([force, torque]), self.dt, p, push).tolist())
         self._steps += 1
-        state = self._state(np.zeros(2), None if np.isfinite(self._x).all() else "unicycle state is not finite")
+        state = self._state((0.0, 0.0), None if _finite(self._x) else "unicycle state is not finite")
         state.raw.update(tug_force=float(np.hypot(force, lateral)), tug_torque=torque)
         return state
 
@@ -92,16 +94,16 @@ class UnicyclePlant:
     def close(self) -> None:
         """Nothing to let go of: the state is plain numbers."""
 
-    def _state(self, applied, status=None) -> PlantState:
-        raw = {
-            "u_F_applied": float(applied[0]),
-            "u_tau_applied": float(applied[1]),
-            "d_x": float(self.disturbance[0]),
-            "d_y": float(self.disturbance[1]),
-        }
+    def _state(self, applied: tuple[float, float], status=None) -> PlantState:
+        raw = {"u_F_applied": applied[0], "u_tau_applied": applied[1], "d_x": self._d[0], "d_y": self._d[1]}
         if self._towed:
             raw.update(tug_force=0.0, tug_torque=0.0)
-        return PlantState(t=self._steps * self.dt, x=self._x.copy(), raw=raw, status=status)
+        return PlantState(t=self._steps * self.dt, x=np.array(self._x), raw=raw, status=status)
+
+
+def _finite(x: tuple[float, ...]) -> bool:
+    """Every value finite (a sum that overflows is checked value by value)."""
+    return math.isfinite(sum(x)) or all(map(math.isfinite, x))
 
 
 @dataclass(frozen=True)
