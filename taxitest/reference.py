@@ -70,12 +70,14 @@ class Reference:
         self.duration = float(profile.t0[-1] + profile.dt[-1])
         is_arc = segments.kappa != 0.0
         base = np.where(is_arc[:, None], segments.center, segments.start)
-        self._geometry = {
-            "ax": base[:, 0].copy(), "ay": base[:, 1].copy(),
-            "b": np.divide(1.0, segments.kappa, out=np.zeros_like(segments.kappa), where=is_arc),
-            "c": np.where(is_arc, 0.0, 1.0),
-            "cos0": np.cos(segments.theta0), "sin0": np.sin(segments.theta0),
-        }
+        b = np.divide(1.0, segments.kappa, out=np.zeros_like(segments.kappa), where=is_arc)
+        c = np.where(is_arc, 0.0, 1.0)
+        # one row per quantity, one column per segment (at_length's a, b, c): a segment's numbers in one gather
+        self._seg_table = np.array([segments.s0, segments.kappa, segments.theta0, base[:, 0], base[:, 1], b, c,
+                                    np.cos(segments.theta0), np.sin(segments.theta0)])
+        self._prof_table = np.array([profile.t0, profile.dt, profile.s0, profile.v0, profile.alpha])
+        # a constant-speed reference (the paper's) is one piece: its numbers as plain floats, no gather
+        self._one_piece = tuple(float(v) for v in self._prof_table[:, 0]) if len(profile.t0) == 1 else None
         ends, _, _ = self.at_length(segments.s0 + segments.length)
         r0 = segments.start - segments.center
         phi0 = np.arctan2(r0[:, 1], r0[:, 0])
@@ -102,25 +104,33 @@ class Reference:
         a (start or centre), b (1/κ on arcs, 0 on lines), c (1 on lines, 0 on arcs) made once; this runs
         several times per control step on short arrays, where numpy's call overhead is the cost."""
         s = np.minimum(np.maximum(np.asarray(s, dtype=float), 0.0), self.length)
-        seg, g = self._seg, self._geometry
-        k = np.minimum(np.maximum(np.searchsorted(seg.s0, s, side="right") - 1, 0), len(seg.s0) - 1)
-        sigma = s - seg.s0[k]
-        kappa = seg.kappa[k]
-        theta = seg.theta0[k] + kappa * sigma
-        b, c_sigma = g["b"][k], g["c"][k] * sigma
-        p = np.empty(s.shape + (2,))
-        p[..., 0] = g["ax"][k] + b * np.sin(theta) + c_sigma * g["cos0"][k]
-        p[..., 1] = g["ay"][k] - b * np.cos(theta) + c_sigma * g["sin0"][k]
+        p, theta, kappa, _, _ = self._geometry_at(s)
         return p, theta, kappa
 
+    def _geometry_at(self, s):
+        """(p, θ, κ, cos θ, sin θ) at path lengths s [m] already in [0, length] (or NaN)."""
+        # s0[0] = 0 and s ≥ 0 (NaN sorts last), so the segment index is in range without a clip
+        k = np.searchsorted(self._seg.s0, s, side="right") - 1
+        s0, kappa, theta0, ax, ay, b, c, cos0, sin0 = self._seg_table.take(k, axis=1)
+        sigma = s - s0
+        theta = theta0 + kappa * sigma
+        c_sigma = c * sigma
+        cos, sin = np.cos(theta), np.sin(theta)
+        p = np.empty(np.shape(s) + (2,))
+        p[..., 0] = ax + b * sin + c_sigma * cos0
+        p[..., 1] = ay - b * cos + c_sigma * sin0
+        return p, theta, kappa, cos, sin
+
     def _s_of_t(self, t):
-        prof = self._prof
         tc = np.minimum(np.maximum(t, 0.0), self.duration)
-        k = np.minimum(np.maximum(np.searchsorted(prof.t0, tc, side="right") - 1, 0), len(prof.t0) - 1)
-        tau = np.minimum(tc - prof.t0[k], prof.dt[k])
-        v0, alpha = prof.v0[k], prof.alpha[k]
+        if self._one_piece is not None:
+            t0, dt, s0, v0, alpha = self._one_piece
+        else:  # t0[0] = 0 and tc ≥ 0 (NaN sorts last), so the piece index is in range without a clip
+            k = np.searchsorted(self._prof.t0, tc, side="right") - 1
+            t0, dt, s0, v0, alpha = self._prof_table.take(k, axis=1)
+        tau = np.minimum(tc - t0, dt)
         v = v0 + alpha * tau
-        s = prof.s0[k] + v0 * tau + 0.5 * alpha * tau**2
+        s = s0 + v0 * tau + 0.5 * alpha * tau**2
         outside = (t < 0.0) | (t > self.duration)
         v = np.where(outside, 0.0, np.maximum(v, 0.0))
         alpha = np.where(outside, 0.0, alpha)
@@ -131,8 +141,7 @@ class Reference:
         both held still (zero velocity and acceleration)."""
         t = np.asarray(t, dtype=float)
         s, v, alpha = self._s_of_t(t)
-        p, theta, kappa = self.at_length(s)
-        c, sn = np.cos(theta), np.sin(theta)
+        p, theta, kappa, c, sn = self._geometry_at(s)  # s is in [0, length] already
         lateral = kappa * v**2
         velocity = np.empty(t.shape + (2,))
         velocity[..., 0] = v * c

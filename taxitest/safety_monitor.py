@@ -15,6 +15,7 @@ largest value is at a state.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -40,12 +41,12 @@ class Judgement:
     @property
     def h_ref_min(self) -> float:
         """The smallest h_ref [m²]; NaN when any value is NaN."""
-        return float(np.min(self.h_ref))
+        return float(self.h_ref.min())
 
     @property
     def h_obs_min(self) -> float | None:
         """The smallest h_obs [m²]; NaN when any value is NaN; None without obstacles."""
-        return None if self.h_obs is None else float(np.min(self.h_obs))
+        return None if self.h_obs is None else float(self.h_obs.min())
 
 
 @dataclass(frozen=True)
@@ -58,24 +59,34 @@ class SafetyMonitor:
         """Safety at times t [s] (k,) and positions p [m] (k, 2). trajectory: they are consecutive plant states
         of one run, and each is judged with the plant step that follows it: to the next state, and from the
         last one to `after` = (t [s], p [m]) when given (the first state of the next batch, judged there).
-        margin: also give robustness() at these states (Judgement.margin) from the same closest approaches."""
+        margin: also give robustness() at these states (Judgement.margin) from the same closest approaches.
+
+        This runs at every control step on a hold's ~10 states: past the reference's sample, the values are
+        worked out in plain floats (numpy's per-call cost is far above the arithmetic on arrays this short),
+        operation for operation as numpy would (x·x for a square, np.minimum's rule for NaN)."""
         t = np.asarray(t, dtype=float)
         p = np.asarray(p, dtype=float)
         ref = self.reference.sample(t)
-        h_ref = 0.5 * (self.w**2 - np.sum((p - ref.p) ** 2, axis=-1))
+        points = p.tolist()
+        errors = _distances_sq(points, ref.p.tolist())
+        w2 = self.w**2
+        h_ref = [0.5 * (w2 - e) for e in errors]
+        closests = self._closest(t, points, trajectory, after)
         h_obs = None
-        closests = [self._closest(ob, t, p, trajectory, after) for ob in self.obstacles]
         for ob, closest in zip(self.obstacles, closests):
-            h = 0.5 * (closest - ob.safe_distance**2)
-            h_obs = h if h_obs is None else np.minimum(h_obs, h)  # NaN propagates: a NaN is never hidden
-        finite_rows = np.isfinite(h_ref) & np.all(np.isfinite(p), axis=-1)
-        if h_obs is not None:
-            finite_rows &= np.isfinite(h_obs)
-        safe = finite_rows & (h_ref >= 0)
-        if h_obs is not None:
-            safe &= h_obs >= 0
-        margins = self._margin(p, ref.p, closests) if margin else None
-        return Judgement(h_ref, h_obs, ref, ~safe, bool(np.all(finite_rows)), margins)
+            safe_sq = ob.safe_distance**2
+            h = [0.5 * (c - safe_sq) for c in closest]
+            h_obs = h if h_obs is None else list(map(_least, h_obs, h))  # NaN propagates: a NaN is never hidden
+        # a position that is not finite makes its h_ref NaN or -inf, so the rows' test covers the positions too
+        if h_obs is None:
+            finite = [math.isfinite(h) for h in h_ref]
+            unsafe = [not (f and h >= 0.0) for f, h in zip(finite, h_ref)]
+        else:
+            finite = [math.isfinite(h) and math.isfinite(o) for h, o in zip(h_ref, h_obs)]
+            unsafe = [not (f and h >= 0.0 and o >= 0.0) for f, h, o in zip(finite, h_ref, h_obs)]
+        margins = np.array(self._margin(errors, closests)) if margin else None
+        return Judgement(np.array(h_ref), None if h_obs is None else np.array(h_obs), ref, np.array(unsafe),
+                         all(finite), margins)
 
     def evaluate(self, t, p):
         """At times t [s] (k,) and positions p [m] (k, 2): h_ref [m²], the smallest h_obs [m²] (+inf
@@ -90,42 +101,57 @@ class SafetyMonitor:
         obstacle's distance is the closest over the plant step that follows (as in judge()); negative is a
         violation, and a value that is not a number counts as one (−inf)."""
         t = np.asarray(t, dtype=float)
-        p = np.asarray(p, dtype=float)
-        return self._margin(p, p_ref, [self._closest(ob, t, p, trajectory, after) for ob in self.obstacles])
+        points = np.asarray(p, dtype=float).tolist()
+        errors = _distances_sq(points, np.asarray(p_ref, dtype=float).tolist())
+        return np.array(self._margin(errors, self._closest(t, points, trajectory, after)))
 
-    @staticmethod
-    def _closest(ob: Obstacle, t: np.ndarray, p: np.ndarray, trajectory: bool, after) -> np.ndarray:
-        """‖p − p_o‖² [m²] (k,): at each state, or with trajectory the smallest over the step that follows."""
-        return _closest_over_steps(ob, t, p, after) if trajectory else np.sum((p - ob.position(t)) ** 2, -1)
+    def _closest(self, t: np.ndarray, points: list, trajectory: bool, after) -> list[list[float]]:
+        """‖p − p_o‖² [m²] per obstacle, k each: at each state, or with trajectory the smallest over the step that
+        follows it (to `after` = (t, p) for the last one when given)."""
+        if not self.obstacles:
+            return []
+        k = len(points)
+        if trajectory and after is not None:  # the states and the next batch's first one: each obstacle in one call
+            t = np.append(t, float(after[0]))
+            points = points + [np.asarray(after[1], dtype=float)[:2].tolist()]
+        out = []
+        for ob in self.obstacles:
+            r = [(x - ox, y - oy) for (x, y), (ox, oy) in zip(points, ob.position(t).tolist())]
+            steps = [_closest_approach_sq(r0, r1) for r0, r1 in zip(r, r[1:])] if trajectory else []
+            out.append(steps[:k] + [x * x + y * y for x, y in r[len(steps): k]])
+        return out
 
-    def _margin(self, p: np.ndarray, p_ref, closests: list[np.ndarray]) -> np.ndarray:
-        margin = self.w - np.linalg.norm(p - np.asarray(p_ref, dtype=float), axis=-1)
+    def _margin(self, errors: list[float], closests: list[list[float]]) -> list[float]:
+        """robustness() from ‖p − p_ref‖² and the obstacles' closest ‖p − p_o‖² [m²]."""
+        w = self.w
+        margin = [w - math.sqrt(e) for e in errors]
         for ob, closest in zip(self.obstacles, closests):
-            margin = np.minimum(margin, np.sqrt(closest) - ob.safe_distance)
-        return np.where(np.isnan(margin), -np.inf, margin)
+            d = ob.safe_distance
+            margin = [_least(m, math.sqrt(c) - d) for m, c in zip(margin, closest)]
+        return [-math.inf if m != m else m for m in margin]
 
 
-def _closest_over_steps(ob: Obstacle, t: np.ndarray, p: np.ndarray, after) -> np.ndarray:
-    """‖p − p_o‖² [m²] (k,) at each state, or the smallest on the step to the next state (to `after` = (t, p)
-    for the last one when given): the relative position runs straight between two states."""
-    k = len(t)
-    if after is not None:  # the states and the next batch's first one: the obstacle's positions in one call
-        t = np.append(t, after[0])
-        p = np.vstack([p, np.asarray(after[1], dtype=float)[None, :2]])
-    r = p - ob.position(t)
-    closest = np.sum(r[:k] ** 2, axis=-1)
-    n = len(t) - 1
-    if n:
-        closest[:n] = _closest_approach_sq(r[:n], r[1:])
-    return closest
+def _distances_sq(a: list, b: list) -> list[float]:
+    """‖a_j − b_j‖² [m²] of two lists of points (x, y) [m]."""
+    return [(x - u) * (x - u) + (y - v) * (y - v) for (x, y), (u, v) in zip(a, b)]
 
 
-def _closest_approach_sq(r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
-    """The smallest ‖r‖² [m²] on each straight segment from r0 to r1 (n, 2); NaN when an end is not finite."""
-    d = r1 - r0
-    dd = np.sum(d**2, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s = np.clip(np.where(dd > 0, -np.sum(r0 * d, axis=-1) / dd, 0.0), 0.0, 1.0)
-    closest = np.sum((r0 + s[:, None] * d) ** 2, axis=-1)
-    bad = ~(np.all(np.isfinite(r0), axis=-1) & np.all(np.isfinite(r1), axis=-1))
-    return np.where(bad, np.nan, closest)
+def _least(a: float, b: float) -> float:
+    """np.minimum's rule for two floats: the smaller, NaN when either is."""
+    return a if a <= b or a != a else b
+
+
+def _closest_approach_sq(r0, r1) -> float:
+    """The smallest ‖r‖² [m²] on the straight segment from r0 to r1 [m]; NaN when an end is not finite."""
+    (x0, y0), (x1, y1) = r0, r1
+    if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(x1) and math.isfinite(y1)):
+        return math.nan
+    dx, dy = x1 - x0, y1 - y0
+    dd = dx * dx + dy * dy
+    s = -(x0 * dx + y0 * dy) / dd if dd > 0.0 else 0.0
+    if s < 0.0:
+        s = 0.0
+    elif s > 1.0:
+        s = 1.0
+    x, y = x0 + s * dx, y0 + s * dy
+    return x * x + y * y
