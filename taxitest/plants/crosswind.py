@@ -68,20 +68,22 @@ class WindSpec:
         return self.speed * np.array([math.sin(to), math.cos(to)])
 
 
-def side_force_body(air_body: np.ndarray, side_area: float, front_area: float, rho: float = RHO_SEA_LEVEL):
+def side_force_body(air_body, side_area: float, front_area: float, rho: float = RHO_SEA_LEVEL) -> tuple[float, float]:
     """Wind load [N] in body axes (x forward, y right) for the relative air velocity air_body [m/s] (body axes)."""
     ax, ay = float(air_body[0]), float(air_body[1])
     fx = 0.5 * rho * C_FRONT * front_area * abs(ax) * ax
     fy = 0.5 * rho * C_SIDE * side_area * abs(ay) * ay
-    return np.array([fx, fy])
+    return fx, fy
 
 
-def local_to_body(vec_local: np.ndarray, theta: float) -> np.ndarray:
-    """A horizontal vector in the local frame -> body axes (x forward, y right) for math heading θ [rad]."""
+def local_to_body(vec_local, theta: float) -> tuple[float, float]:
+    """A horizontal vector in the local frame -> body axes (x forward, y right) for math heading θ [rad]; plain
+    floats (the plant converts its wind load every step)."""
     c, s = math.cos(theta), math.sin(theta)
-    forward = c * vec_local[0] + s * vec_local[1]
-    left = -s * vec_local[0] + c * vec_local[1]
-    return np.array([forward, -left])
+    x, y = float(vec_local[0]), float(vec_local[1])
+    forward = c * x + s * y
+    left = -s * x + c * y
+    return forward, -left
 
 
 class WindApplier:
@@ -89,36 +91,40 @@ class WindApplier:
 
     def __init__(self, spec: WindSpec, side_area: float, front_area: float, mass_kg: float = 0.0):
         self.spec = spec
-        self._constant = np.asarray(spec.force_xy, float) + mass_kg * np.asarray(spec.accel_xy, float)
+        constant = np.asarray(spec.force_xy, float) + mass_kg * np.asarray(spec.accel_xy, float)
+        self._constant = (float(constant[0]), float(constant[1]))  # [N] local frame
         self.side_area = side_area
         self.front_area = front_area
-        self._w_local = spec.velocity_local()
-        self.force_body = np.zeros(2)  # last applied load [N], body axes, for the log
+        w_local = spec.velocity_local()
+        self._w_local = (float(w_local[0]), float(w_local[1]))  # [m/s]
+        self.force_body = (0.0, 0.0)  # last applied load [N], body axes, for the log
         self._nodes_of = None  # the FGFDMExec whose setters are cached
         self._setters_cached: tuple = ()
 
     def start(self, fdm) -> None:
-        w = self._w_local if self.spec.mode == "jsbsim" else np.zeros(2)
+        w = self._w_local if self.spec.mode == "jsbsim" else (0.0, 0.0)
         fdm["atmosphere/wind-north-fps"] = w[1] / FT
         fdm["atmosphere/wind-east-fps"] = w[0] / FT
         fdm["external_reactions/wind/magnitude"] = 0.0
 
-    def update(self, fdm, theta: float, v_local: np.ndarray) -> None:
-        """Set this step's external force from the heading θ [rad] and CG velocity v_local [m/s]."""
-        if self.spec.mode == "side_force":
-            air = local_to_body(self._w_local - v_local, theta)
-            force = side_force_body(air, self.side_area, self.front_area)
-        elif self.spec.mode == "constant_force":
-            force = local_to_body(self._constant, theta)
+    def update(self, fdm, theta: float, v_local) -> None:
+        """Set this step's external force from the heading θ [rad] and CG velocity v_local [m/s] (x, y)."""
+        mode = self.spec.mode
+        if mode == "side_force":
+            w = self._w_local
+            air = local_to_body((w[0] - v_local[0], w[1] - v_local[1]), theta)
+            fx, fy = side_force_body(air, self.side_area, self.front_area)
+        elif mode == "constant_force":
+            fx, fy = local_to_body(self._constant, theta)
         else:
             return
-        self.force_body = force
-        magnitude = float(np.hypot(force[0], force[1]))
+        self.force_body = (fx, fy)
+        magnitude = float(np.hypot(fx, fy))  # numpy's hypot: math.hypot rounds differently in the last bit
         set_magnitude, set_x, set_y, set_z = self._setters(fdm)
         set_magnitude(magnitude / LBF)
         if magnitude > 0.0:
-            set_x(float(force[0] / magnitude))
-            set_y(float(force[1] / magnitude))
+            set_x(fx / magnitude)
+            set_y(fy / magnitude)
             set_z(0.0)
 
     def _setters(self, fdm):

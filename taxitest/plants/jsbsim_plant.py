@@ -427,7 +427,7 @@ class JsbsimPlant:
         # tracked point p = p_cg − d e(θ); its velocity v_cg − d ω e⊥(θ), e⊥ = (−sin θ, cos θ)
         values = (cx - d * c, cy - d * s, ve + d * omega * s, vn - d * omega * c, theta, omega)
         x = np.array(values)
-        fx, fy = self._winds.force_body.tolist() if self._winds is not None else (0.0, 0.0)
+        fx, fy = self._winds.force_body if self._winds is not None else (0.0, 0.0)
         thrust = 0.0
         for get in n.thrust:
             thrust += get()
