@@ -54,6 +54,7 @@ class CsvRecorder:
         self._line = io.StringIO()
         self._writer = csv.writer(self._line, lineterminator="\n")
         self._values: dict[str, array | list] = {}
+        self._columns: list[array | list] = []  # the same columns in the header's order
         self.rows = 0  # rows logged
         self.rows_written = 0  # rows in the file, whole
 
@@ -74,14 +75,15 @@ class CsvRecorder:
             stats.robustness_min,
             info.iterations,
         ]
-        row += [record.raw.get(k, "") for k in self._raw_keys]
-        cells = [_fmt(v) for v in row]
+        raw = record.raw
+        row += [raw.get(k, "") for k in self._raw_keys]
+        finite = math.isfinite
+        cells = [(f"{v:.9g}" if finite(v) else "") if isinstance(v, float) else _fmt(v) for v in row]  # _fmt inlined
         self._line.seek(0)
         self._line.truncate()
         self._writer.writerow(cells)
         line = self._line.getvalue().encode("utf-8", "replace")
-        for name, cell in zip(self._header, cells):
-            self._keep(name, cell)
+        self._keep(cells)
         self._pending.append(line)
         self._pending_bytes += len(line)
         self.rows += 1
@@ -95,6 +97,7 @@ class CsvRecorder:
         for name in self._header:
             numeric = name not in TEXT_COLUMNS and not isinstance(record.raw.get(name[4:]), str)
             self._values[name] = array("d") if numeric else []
+        self._columns = list(self._values.values())
         try:
             self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0), 0o644)
         except OSError as exc:
@@ -104,15 +107,18 @@ class CsvRecorder:
         self._writer.writerow(self._header)
         self._write_all([self._line.getvalue().encode("utf-8")], count_rows=False)
 
-    def _keep(self, name: str, cell: str):
-        column = self._values[name]
-        if isinstance(column, array):
+    def _keep(self, cells: list[str]):
+        """Keep a row's values as written: numbers parsed back from their cells, text as it is."""
+        nan = math.nan
+        for i, (column, cell) in enumerate(zip(self._columns, cells)):
+            if type(column) is list:
+                column.append(cell)
+                continue
             try:
-                column.append(float(cell) if cell != "" else math.nan)
+                column.append(float(cell) if cell != "" else nan)
             except ValueError:  # a raw value that turned out to be text: keep the column as text from here
-                self._values[name] = [_fmt(v) for v in column] + [cell]
-        else:
-            column.append(cell)
+                name = self._header[i]
+                self._values[name] = self._columns[i] = [_fmt(v) for v in column] + [cell]
 
     def flush(self):
         """Write the waiting rows; on an OS error the file keeps every whole row written before it."""
