@@ -64,3 +64,24 @@ def test_the_margin_judged_with_the_states_is_robustness_from_the_same_closest_a
     stepped = monitor.judge(t, p, trajectory=True, margin=True).margin
     at_states = monitor.robustness(t, p, monitor.reference.sample(t).p)
     assert stepped[0] < at_states[0] - 1.0  # the fast obstacle's pass between the first two states counts
+
+
+def test_each_steps_obstacle_value_is_its_least_over_the_step():
+    """judge(trajectory=True) against a brute force: each step's relative motion sampled finely, per obstacle."""
+    rng = np.random.default_rng(5)
+    obs = [Obstacle("a", (20.0, 5.0), velocity=(-30.0, 4.0), safe_distance=3.0),
+           Obstacle("b", (5.0, -4.0), velocity=(8.0, 9.0), safe_distance=2.0)]
+    monitor = SafetyMonitor(Reference.straight((0.0, 0.0), (100.0, 0.0), 2.0), obs, 8.0)
+    t = np.arange(8) * 0.1
+    p = np.column_stack([20.0 * t, np.sin(t)]) + rng.normal(scale=0.5, size=(8, 2))
+    after = (0.8, p[-1] + 0.1)
+    h_obs = monitor.judge(t, p, trajectory=True, after=after).h_obs
+    times, points, f = np.append(t, after[0]), np.vstack([p, after[1]]), np.linspace(0.0, 1.0, 4001)[:, None]
+    want = []
+    for i in range(len(t)):
+        least = np.inf
+        for ob in obs:
+            r0, r1 = points[i] - ob.position(times[i]), points[i + 1] - ob.position(times[i + 1])
+            least = min(least, 0.5 * (np.min(np.sum((r0 + f * (r1 - r0)) ** 2, axis=-1)) - ob.safe_distance**2))
+        want.append(least)
+    assert np.all(h_obs <= np.array(want) + 1e-9) and np.allclose(h_obs, want, atol=1e-3)
