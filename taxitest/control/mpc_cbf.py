@@ -168,11 +168,8 @@ class MpcCbf:
         self._problem = None  # the cvxpy problem, made when needed (backend "cvxpy", a cache miss, .problem)
         self.solver_iterations = 0  # Clarabel's iterations in the last QP
         self._solution: dict = {}
+        # each row's factor (row_scale), written in place; spare obstacle rows keep 1 (and zero parameters)
         self._scale = np.ones((self._n_rows, n))
-        self._g0s = np.zeros((self._n_rows, n, 6))  # the CBF rows as the QP has them (scaled), contiguous
-        self._g1s = np.zeros((self._n_rows, n, 6))
-        self._fs = np.zeros((self._n_rows, n))
-        self._bs = np.zeros((self._n_rows, n))
         if self.backend == "direct":
             conic, self.map_source = conic_map.load_or_build(
                 self.shape.key_material(), MAP_SOURCES, self._compile, map_cache_dir)
@@ -296,66 +293,42 @@ class MpcCbf:
 
     def _linearise(self, x_bar: np.ndarray, u_bar: np.ndarray, times: np.ndarray, ref, d: np.ndarray) -> None:
         """Write the dynamics and CBF parameters about (x_bar, u_bar) in place; ref: the reference sampled at
-        times. One pass over the horizon: the RK4 Jacobians, then every barrier's rows at once."""
+        times. One pass over the horizon: the RK4 Jacobians, then every barrier's rows at once, scaled
+        (row_scale) straight into the parameter views; spare obstacle rows are never written (0 + s ≥ 0)."""
         n, p = self.horizon, self._p
         x_h = x_bar[:n]
         f_bar, a, b, heading = self._jacobians.linearise(x_h, u_bar, d)
         p["pa"][...] = a[:, self._varying_a_index[0], self._varying_a_index[1]]
         p["pb"][...] = b[:, self._varying_b_index[0], self._varying_b_index[1]]
         np.subtract(f_bar - (a @ x_h[:, :, None])[:, :, 0], (b @ u_bar[:, :, None])[:, :, 0], out=p["c"])
-        if not self._n_rows:
+        count = len(self._stack)
+        if not count:
             return
-        stack, count = self._stack, len(self._stack)
-        decay = 1.0 - self.gamma
+        stack, used = self._stack, slice(0, count)
+        scale = self._scale[used]
         if self.discrete_cbf:
             known = {} if self._reference_row is None else {0: (ref.p, ref.velocity, ref.acceleration)}
-            h, grad = stack.h_gradient(x_bar, stack.centers(times, known)) if count else (None, None)
-            g0, g1, f, bb = self._g0s, self._g1s, None, self._bs
-            if count:
-                lin = h - np.sum(grad * x_bar[None], axis=2)  # h(x) ≈ lin + grad·x
-                g1_raw, g0_raw = grad[:, 1:], -decay * grad[:, :n]
-                b_raw = lin[:, 1:] - decay * lin[:, :n]
+            h, grad = stack.h_gradient(x_bar, stack.centers(times, known))
+            decay = 1.0 - self.gamma
+            lin = h - np.sum(grad * x_bar[None], axis=2)  # h(x) ≈ lin + grad·x
+            g1, g0 = grad[:, 1:], -decay * grad[:, :n]
+            bb = lin[:, 1:] - decay * lin[:, :n]
+            value = np.sum(g0 * x_bar[None, :n], axis=2) + bb + 0.0 * u_bar[None, :, 0]
+            value += np.sum(g1 * x_bar[None, 1:], axis=2)
+            scale[...] = row_scale(value)
+            np.multiply(g1, scale[:, :, None], out=self._g1_p[used])
         else:
             known = {} if self._reference_row is None else {0: (ref.p[:n], ref.velocity[:n], ref.acceleration[:n])}
-            if count:
-                value, grad, grad_u = stack.condition_gradients(
-                    x_h, u_bar, stack.centers(times[:n], known), self.model, d, heading)
-                g0_raw, f_raw = grad, grad_u[..., 0]
-                b_raw = value - np.sum(grad * x_h[None], axis=2) - f_raw * u_bar[None, :, 0]
-        rows = self._n_rows
-        if count == rows:  # every row is a barrier's
-            g0 = g0_raw
-            g1 = g1_raw if self.discrete_cbf else None
-            f = None if self.discrete_cbf else f_raw
-            bb = b_raw
-        else:  # unused obstacle rows stay 0 + s ≥ 0
-            g0 = np.zeros((rows, n, 6))
-            bb = np.zeros((rows, n))
-            g1 = np.zeros((rows, n, 6)) if self.discrete_cbf else None
-            f = None if self.discrete_cbf else np.zeros((rows, n))
-            if count:
-                g0[:count], bb[:count] = g0_raw, b_raw
-                if self.discrete_cbf:
-                    g1[:count] = g1_raw
-                else:
-                    f[:count] = f_raw
-        if self.discrete_cbf:
-            value = np.sum(g0 * x_bar[None, :n], axis=2) + bb + self._fs * u_bar[None, :, 0]
-            value += np.sum(g1 * x_bar[None, 1:], axis=2)
-        else:
-            value = np.sum(g0 * x_h[None], axis=2) + bb + f * u_bar[None, :, 0]
-        self._scale = row_scale(value)
-        scale = self._scale[:, :, None]
-        self._g0s = g0 * scale
-        self._bs = bb * self._scale
-        self._g0_p[...] = self._g0s
-        self._b_p[...] = self._bs
-        if self.discrete_cbf:
-            self._g1s = g1 * scale
-            self._g1_p[...] = self._g1s
-        else:
-            self._fs = f * self._scale
-            self._f_p[...] = self._fs
+            value, g0, grad_u = stack.condition_gradients(
+                x_h, u_bar, stack.centers(times[:n], known), self.model, d, heading)
+            f = grad_u[..., 0]
+            g0_x = np.sum(g0 * x_h[None], axis=2)
+            f_u = f * u_bar[None, :, 0]
+            bb = value - g0_x - f_u
+            scale[...] = row_scale(g0_x + bb + f_u)  # the row's value at the linearisation point
+            np.multiply(f, scale, out=self._f_p[used])
+        np.multiply(g0, scale[:, :, None], out=self._g0_p[used])
+        np.multiply(bb, scale, out=self._b_p[used])
 
     def _solve(self) -> str:
         """Solve for the current parameter values; afterwards self._solution holds z, u and s."""
@@ -388,11 +361,11 @@ class MpcCbf:
     def _row_values(self, x_all: np.ndarray, u_plan: np.ndarray) -> np.ndarray:
         """The CBF rows (scaled, without slack) at the solution x_all (N+1, 6), u (N, 2): (rows, N)."""
         n = self.horizon
-        values = np.sum(self._g0s * x_all[None, :n], axis=2) + self._bs
+        values = np.sum(np.multiply(self._g0_p, x_all[None, :n], order="C"), axis=2) + self._b_p
         if self.discrete_cbf:
-            values += np.sum(self._g1s * x_all[None, 1:], axis=2)
+            values += np.sum(np.multiply(self._g1_p, x_all[None, 1:], order="C"), axis=2)
         else:
-            values += self._fs * u_plan[None, :, 0]
+            values += self._f_p * u_plan[None, :, 0]
         return values
 
 
