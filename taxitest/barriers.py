@@ -161,7 +161,9 @@ def _condition_gradients(gains, gains_2d, x, u, center, params: ModelParams, d, 
     m, k = params.mass, params.friction / params.mass
     force = u[..., 0] / m
     # rows: q, relative acceleration v̇ − c̈, r, e(θ), e⊥(θ); their dot products with r in one matmul
-    batch = r.shape[:-1] if r.shape[:-1] == u.shape[:-1] else np.broadcast_shapes(r.shape[:-1], u.shape[:-1])
+    batch = r.shape[:-1]  # r holds x and the centres broadcast; u (..., 2) broadcasts against it, or widens it
+    if batch[len(batch) - u.ndim + 1:] != u.shape[:-1]:
+        batch = np.broadcast_shapes(batch, u.shape[:-1])
     rows = np.empty(batch + (5, 2))
     rows[..., 0, :] = q
     if heading is None:

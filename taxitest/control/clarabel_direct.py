@@ -140,10 +140,10 @@ class ClarabelQP:
             self._updated = True
         else:
             # lists, not arrays: Clarabel reads a numpy array element by element (~5x slower than a list)
-            values = self._varying_values()
+            values = self._varying_values().tolist()
             i, j = self._cut
-            self._solver.update(A=(self._a_index, values[:i].tolist()), b=(self._b_index, values[i:j].tolist()),
-                                q=(self._q_index, values[j:].tolist()))
+            self._solver.update(A=(self._a_index, values[:i]), b=(self._b_index, values[i:j]),
+                                q=(self._q_index, values[j:]))
         solution = self._solver.solve()
         self.iterations = solution.iterations
         status = _STATUS.get(str(solution.status), "solver_error")

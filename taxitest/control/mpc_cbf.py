@@ -178,7 +178,10 @@ class MpcCbf:
             self._qp = ClarabelQP(conic, self.solver_options)
             self._p = {name: self._qp.view(name) for name in conic.params}
             names = ("z", "u", "s") if self._n_rows else ("z", "u")
-            self._checked = np.concatenate([np.arange(c, c + k) for c, k in (conic.variables[v] for v in names)])
+            self._slices = {v: slice(c, c + k) for v, (c, k) in ((v, conic.variables[v]) for v in names)}
+            checked = np.concatenate([np.arange(sl.start, sl.stop) for sl in self._slices.values()])
+            contiguous = np.array_equal(checked, np.arange(checked.min(), checked.max() + 1))
+            self._checked = slice(int(checked.min()), int(checked.max()) + 1) if contiguous else checked
         else:
             problem, params, _ = self._cvxpy_problem()
             self.map_source = "cvxpy"
@@ -337,9 +340,9 @@ class MpcCbf:
             self.solver_iterations = self._qp.iterations
             if status in _ACCEPTED:
                 solution = self._qp.solution
-                if not np.all(np.isfinite(solution[self._checked])):
+                if not np.isfinite(solution[self._checked]).all():
                     return "solver_error"
-                self._solution = {v: self._qp.value(v) for v in ("z", "u", "s") if v in self._qp.conic.variables}
+                self._solution = {v: solution[sl] for v, sl in self._slices.items()}
             return status
         import cvxpy as cp
 

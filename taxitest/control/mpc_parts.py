@@ -79,9 +79,14 @@ def rollout_guess(x: np.ndarray, ref, horizon: int, dt: float, model: ModelParam
 
 def shifted_plan(plan_x: np.ndarray, plan_u: np.ndarray, x: np.ndarray, dt: float, model: ModelParams, d):
     """The previous plan one step on: the measured state first, the last input held for the new tail step."""
-    u_bar = np.vstack([plan_u[1:], plan_u[-1:]])
-    tail = rk4_step(plan_x[-1], plan_u[-1], dt, model, d)
-    return np.vstack([x[None, :], plan_x[2:], tail[None, :]]), u_bar
+    u_bar = np.empty_like(plan_u)
+    u_bar[:-1] = plan_u[1:]
+    u_bar[-1] = plan_u[-1]
+    x_bar = np.empty_like(plan_x)
+    x_bar[0] = x
+    x_bar[1:-1] = plan_x[2:]
+    x_bar[-1] = rk4_step(plan_x[-1], plan_u[-1], dt, model, d)
+    return x_bar, u_bar
 
 
 def set_up_shared(ctrl, model: ModelParams, reference, obstacles, dt: float, w: float, options, changes: dict,
