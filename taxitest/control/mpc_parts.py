@@ -40,6 +40,8 @@ def physical_slack(slack: np.ndarray, factor: np.ndarray) -> tuple[float, float]
     factor (row_scale). A slack at or below SLACK_TOL counts as none, so a row far inside its safe set (factor
     ≪ 1) does not turn the solver's tolerance into a large number."""
     used = slack > SLACK_TOL
+    if not used.any():  # the common step: no slack used
+        return 0.0, 0.0
     physical = np.divide(slack, factor, out=np.zeros(slack.shape), where=used)
     return float(physical[:, :1].max(initial=0.0)), float(physical[:, 1:].max(initial=0.0))
 
@@ -57,8 +59,11 @@ def reference_targets(ref, model: ModelParams, input_reference: bool) -> tuple[n
     x_ref is [p_ref, v_ref, θ_ref, κ s_ref]; u_ref is zero (the paper penalises u itself) unless
     input_reference, then u_F,ref = m (a_ref + (f0/m) v_ref)·T, the force that holds the reference.
     """
-    omega = np.asarray(ref.curvature) * np.asarray(ref.speed)
-    x_ref = np.column_stack([ref.p[1:], ref.velocity[1:], ref.theta[1:], omega[1:]])
+    x_ref = np.empty((len(ref.theta) - 1, 6))
+    x_ref[:, 0:2] = ref.p[1:]
+    x_ref[:, 2:4] = ref.velocity[1:]
+    x_ref[:, 4] = ref.theta[1:]
+    np.multiply(np.asarray(ref.curvature)[1:], np.asarray(ref.speed)[1:], out=x_ref[:, 5])  # ω_ref = κ s_ref
     u_ref = np.zeros((len(x_ref), 2))
     if input_reference:
         tangent = np.column_stack([np.cos(ref.theta[:-1]), np.sin(ref.theta[:-1])])
