@@ -316,7 +316,7 @@ class MpcCbf:
             lin = h - np.sum(grad * x_bar[None], axis=2)  # h(x) ≈ lin + grad·x
             g1, g0 = grad[:, 1:], -decay * grad[:, :n]
             bb = lin[:, 1:] - decay * lin[:, :n]
-            value = np.sum(g0 * x_bar[None, :n], axis=2) + bb + 0.0 * u_bar[None, :, 0]
+            value = np.sum(g0 * x_bar[None, :n], axis=2) + bb
             value += np.sum(g1 * x_bar[None, 1:], axis=2)
             scale[...] = row_scale(value)
             np.multiply(g1, scale[:, :, None], out=self._g1_p[used])
