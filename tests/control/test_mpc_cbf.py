@@ -249,3 +249,25 @@ def test_bad_sqp_settings_are_rejected():
     for bad in ({"sqp_iterations": 0}, {"sqp_tolerance": -1.0}, {"sqp_tolerance": float("nan")}):
         with pytest.raises(ValueError):
             MpcCbf(MODEL, ref, **bad)
+
+
+@pytest.mark.parametrize("discrete", [False, True])
+def test_each_step_writes_the_parameters_in_place_and_leaves_spare_rows_zero(discrete):
+    """The per-step arrays are views into Clarabel's parameter vector θ (writes land there, no copy), and the
+    rows of unused obstacle slots stay zero (only s ≥ 0) with factor 1."""
+    ref = Reference.straight((0.0, 0.0), (100.0, 0.0), 3.0)
+    mpc = MpcCbf(MODEL, ref, [Obstacle("o", (20.0, 6.0))], horizon=8, max_obstacles=3, discrete_cbf=discrete)
+    theta = mpc._qp.theta
+    rows = ("_g0_p", "_b_p", "_g1_p" if discrete else "_f_p")
+    for name in ("_x0_p", "_qxref_p", "_rus_p") + rows:
+        assert np.shares_memory(getattr(mpc, name), theta), name
+    for name in ("pa", "pb", "c"):
+        assert np.shares_memory(mpc._p[name], theta), name
+    x = np.array([0.0, 1.0, 2.0, 0.1, 0.05, 0.0])
+    _, info = mpc.make_step(0.0, x)
+    assert info.feasible
+    np.testing.assert_allclose(mpc._x0_p, x, rtol=0, atol=1e-12)  # the measured state (θ unwrapped)
+    used = len(mpc.barriers)
+    for name in rows:
+        assert np.any(getattr(mpc, name)[:used]) and not np.any(getattr(mpc, name)[used:]), name
+    assert np.all(mpc._scale[used:] == 1.0)
