@@ -8,26 +8,28 @@ counter-clockwise from east [rad]. Aviation true heading ψ is clockwise from no
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cache, cached_property
 
 import numpy as np
-from pyproj import Geod, Proj
-
-_WGS84 = Geod(ellps="WGS84")
 
 
 @dataclass(frozen=True)
 class LocalFrame:
-    """Azimuthal equidistant projection about (lat0, lon0) [deg]; alt0 is the reference altitude [m MSL]."""
+    """Azimuthal equidistant projection about (lat0, lon0) [deg]; alt0 is the reference altitude [m MSL].
+
+    The pyproj projection is made at the first conversion: a run whose route and waypoints come from the
+    route cache converts nothing and never imports pyproj (taxitest.routing.route_cache)."""
 
     lat0: float
     lon0: float
     alt0: float = 0.0
-    _proj: Proj = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
-        proj = Proj(proj="aeqd", lat_0=self.lat0, lon_0=self.lon0, ellps="WGS84", units="m")
-        object.__setattr__(self, "_proj", proj)
+    @cached_property
+    def _proj(self):
+        from pyproj import Proj
+
+        return Proj(proj="aeqd", lat_0=self.lat0, lon_0=self.lon0, ellps="WGS84", units="m")
 
     def to_local(self, lat, lon):
         """Geodetic lat/lon [deg] -> local (x east, y north) [m]; scalars or arrays."""
@@ -47,8 +49,16 @@ class LocalFrame:
 
 def geodesic_distance(lat1, lon1, lat2, lon2) -> float:
     """Distance on the WGS84 ellipsoid [m] between two lat/lon points [deg]."""
-    _, _, dist = _WGS84.inv(lon1, lat1, lon2, lat2)
+    _, _, dist = _wgs84().inv(lon1, lat1, lon2, lat2)
     return float(dist)
+
+
+@cache
+def _wgs84():
+    """The WGS84 ellipsoid's pyproj Geod, made once when first asked for."""
+    from pyproj import Geod
+
+    return Geod(ellps="WGS84")
 
 
 def yaw_to_theta(psi):

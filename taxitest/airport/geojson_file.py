@@ -167,11 +167,18 @@ class _Checker:
         return lat, lon
 
 
+WHAT = "a taxitest airport file (.geojson)"
+
+
 def read_geojson(path: str | Path) -> Airport:
     """Read an airport file written by write_geojson. Malformed -> InputError naming the line or feature."""
     path = Path(path)
-    label = path.name
-    data = read_source_bytes(path, "a taxitest airport file (.geojson)")
+    return airport_from_bytes(read_source_bytes(path, WHAT), path.name)
+
+
+def airport_from_bytes(data: bytes, label: str, positions=None) -> Airport:
+    """The Airport in an airport file's bytes (see read_geojson); positions: (nodes' positions by id, runway
+    ends' positions) [m] known for these bytes (Airport.use_positions), None to project them."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -189,7 +196,7 @@ def read_geojson(path: str | Path) -> Airport:
         ) from None
     except RecursionError:  # cannot happen below MAX_NESTING, kept as the last guard
         raise InputError(f"{label}: JSON nested too deeply; expected a GeoJSON airport file") from None
-    return airport_from_geojson(doc, label)
+    return airport_from_geojson(doc, label, positions)
 
 
 MAX_NESTING = 32  # an airport file nests 6 levels deep (runway ends in a feature's properties)
@@ -212,8 +219,8 @@ def _short(value) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def airport_from_geojson(doc, label: str) -> Airport:
-    """The Airport in a GeoJSON object (see airport_to_geojson)."""
+def airport_from_geojson(doc, label: str, positions=None) -> Airport:
+    """The Airport in a GeoJSON object (see airport_to_geojson); positions: see airport_from_bytes."""
     check = _Checker(label)
     if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
         check.fail("top level", "expected a GeoJSON FeatureCollection")
@@ -255,6 +262,8 @@ def airport_from_geojson(doc, label: str) -> Airport:
             if end not in airport.nodes:
                 check.fail(where, f"edge end {end!r} is not the id of a node feature")
         airport.edges.append(edge)
+    if positions is not None:
+        airport.use_positions(*positions)
     check_airport(airport, label)
     for where, edge, line in pending_edges:  # after the checks: the reference point makes a frame now
         _check_edge_line(check, airport, edge, line, where)
@@ -277,6 +286,8 @@ def _read_edge_line(check: _Checker, geometry: dict, where: str) -> list[tuple[f
 
 def _check_edge_line(check: _Checker, airport: Airport, edge: Edge, line, where: str) -> None:
     for (lat, lon), node, which in zip(line, (edge.a, edge.b), ("starts", "ends")):
+        if (lat, lon) == (airport.nodes[node].lat, airport.nodes[node].lon):
+            continue  # at the node (as the writer puts it): a gap of 0, without projecting it
         x, y = airport.frame.to_local(lat, lon)
         gap = float(math.hypot(x - airport.xy(node)[0], y - airport.xy(node)[1]))
         if not gap <= EDGE_END_TOLERANCE_M:

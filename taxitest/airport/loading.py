@@ -12,11 +12,11 @@ from pathlib import Path
 from taxitest.airport.airportsdata import is_airportsdata_csv, read_airportsdata
 from taxitest.airport.apt_dat import read_apt_dat
 from taxitest.airport.combine import combine
-from taxitest.airport.geojson_file import read_geojson
 from taxitest.airport.groundnet import read_groundnet
 from taxitest.airport.model import Airport
 from taxitest.airport.ourairports import is_runways_csv, read_ourairports_runways
 from taxitest.airport.parts import AirportParts, check_source_file
+from taxitest.airport.positions import read_geojson_cached
 from taxitest.errors import InputError, nearest_choice
 from taxitest.resources import find_named, known_names, searched
 
@@ -105,13 +105,14 @@ def looks_like_path(spec: str) -> bool:
 
 def load_airport(spec: str) -> Airport:
     """An airport by path (.geojson, .apt.dat, groundnet .xml) or by name (see taxitest.resources):
-    NAME.geojson in the working folder, in TAXITEST_PATH, then the bundled airports ("KLAF")."""
+    NAME.geojson in the working folder, in TAXITEST_PATH, then the bundled airports ("KLAF"). A .geojson
+    file's positions come from the positions cache when it was read before (taxitest.airport.positions)."""
     path = Path(spec)
     if path.exists() or looks_like_path(spec):
-        airport = read_geojson(path) if source_format(path) == "geojson" else import_airport([path])
+        airport = read_geojson_cached(path)[0] if source_format(path) == "geojson" else import_airport([path])
     else:
         path = find_named(spec, "airports", ".geojson")
-        airport = None if path is None else read_geojson(path)
+        airport = None if path is None else read_geojson_cached(path)[0]
     if airport is not None:
         airport.file = str(path.resolve())
         return airport

@@ -121,7 +121,18 @@ class Airport:
 
     def runway_xy(self, runway: Runway) -> np.ndarray:
         """Local positions [m] of a runway's two ends, shape (2, 2): rows are ends[0], ends[1]."""
-        return runway_ends_xy(self.frame, runway)
+        known = self.__dict__.get("_runways_xy", {}).get(runway)
+        return runway_ends_xy(self.frame, runway) if known is None else known.copy()
+
+    def use_positions(self, nodes_xy: dict[str, np.ndarray], runways_xy: list[np.ndarray]) -> None:
+        """Take the local positions [m] of every node (by id) and of each runway's ends (in self.runways' order)
+        as the frame projected them before (taxitest.airport.positions reads them from its cache), instead of
+        projecting them again: xy and runway_xy then need no pyproj. ValueError when they are not the
+        positions of this airport's nodes and runways."""
+        if set(nodes_xy) != set(self.nodes) or len(runways_xy) != len(self.runways):
+            raise ValueError("positions of other nodes or runways than this airport's")
+        self.__dict__["_xy"] = {i: nodes_xy[i] for i in self.nodes}  # the cached_property's value
+        self.__dict__["_runways_xy"] = dict(zip(self.runways, runways_xy))
 
     def runway_named(self, name: str) -> Runway:
         """A runway by its name ("10/28"); either order of the ends and leading zeros are accepted."""

@@ -23,13 +23,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 
 from taxitest.airport.model import Airport
 from taxitest.frames import wrap_angle
 from taxitest.reference import LENGTH_EPS
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 ALONG_RUNWAY_DEG = 30.0  # a runway edge within this angle of the runway's axis runs along it (else crosses)
 
@@ -152,6 +155,8 @@ def build_turn_graph(
     Node attribute "edge": the (u, v) ids of the directed edge, and "via" (entering node id or None)
     on split nodes. net: directed_edges(airport) when the caller has it already.
     """
+    import networkx as nx  # here, not above: route_check and directed_edges need no graph library
+
     net = directed_edges(airport) if net is None else net
     moves = feasible_moves(net, turn_radius_m, max_turn_deg)
     tight = tight_edges(net, moves)

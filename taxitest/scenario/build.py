@@ -146,15 +146,17 @@ def _handover_hold_s(scenario: Scenario, aircraft: Aircraft) -> float:
 
 
 def _plan(scenario: Scenario, airport, q: float, max_turn: float, pushback_radius: float | None):
-    """The route: planned from/to with Dijkstra on the turn graph, or an explicit node list checked
-    against the same turn rules."""
-    from taxitest.routing import plan_route
+    """The route: planned from/to with Dijkstra on the turn graph (read back from the route cache when this
+    query was planned before, see taxitest.routing.route_cache), or an explicit node list checked against the
+    same turn rules."""
+    from taxitest.routing.route_cache import cached_route
 
     r = scenario.route
     if r.nodes:
         return _explicit_route(scenario, airport, q, max_turn)
     try:
-        return plan_route(airport, r.start, r.goal, (q, max_turn, pushback_radius), allow_runways=set(r.allow_runways))
+        route, _ = cached_route(airport, r.start, r.goal, (q, max_turn, pushback_radius), set(r.allow_runways))
+        return route
     except InputError as exc:
         raise _keyed(scenario, "route", exc) from None
 
