@@ -17,6 +17,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from taxitest.versions import package_version
+
 STALE_TEMPORARY_S = 600.0  # [s] a temporary file this old was left by a writer that was killed: removed
 
 
@@ -28,16 +30,6 @@ def cache_root() -> Path:
     xdg = os.environ.get("XDG_CACHE_HOME")
     base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
     return base / "taxitest"
-
-
-def package_version(name: str) -> str | None:
-    """The installed version of a distribution, None when it is not installed."""
-    from importlib import metadata
-
-    try:
-        return metadata.version(name)
-    except metadata.PackageNotFoundError:
-        return None
 
 
 def digest_of(text: str, files: tuple[Path, ...], packages: tuple[str, ...]) -> str | None:

@@ -20,10 +20,10 @@ import math
 import platform
 import subprocess
 from functools import cache
-from importlib import metadata
 from pathlib import Path
 
 import taxitest
+from taxitest.versions import package_version
 
 PACKAGES = ("numpy", "scipy", "jsbsim", "cvxpy", "clarabel", "casadi")  # those a run's numbers go through
 GIT_TIMEOUT_S = 5.0
@@ -85,13 +85,6 @@ def file_record(path) -> dict:
     except OSError:
         digest = None
     return {"file": str(path), "sha256": digest}
-
-
-def package_version(name: str) -> str | None:
-    try:
-        return metadata.version(name)
-    except metadata.PackageNotFoundError:
-        return None
 
 
 @cache

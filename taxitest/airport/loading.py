@@ -2,19 +2,15 @@
 
 Formats are told apart by suffix and, failing that, by the first bytes of the file:
 .geojson/.json (the project's file), .xml (FlightGear groundnet), .dat (X-Plane apt.dat),
-.csv (OurAirports runways.csv or an airportsdata table).
+.csv (OurAirports runways.csv or an airportsdata table). The importers are imported when a source file
+needs one: loading the project's own file (every run) reads none of them.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from taxitest.airport.airportsdata import is_airportsdata_csv, read_airportsdata
-from taxitest.airport.apt_dat import read_apt_dat
-from taxitest.airport.combine import combine
-from taxitest.airport.groundnet import read_groundnet
 from taxitest.airport.model import Airport
-from taxitest.airport.ourairports import is_runways_csv, read_ourairports_runways
 from taxitest.airport.parts import AirportParts, check_source_file
 from taxitest.airport.positions import read_geojson_cached
 from taxitest.errors import InputError, nearest_choice
@@ -40,6 +36,9 @@ def source_format(path: Path) -> str:
     if ".dat" in name or first[:1] in ("I", "A") and first[1:2] in ("\n", "\r"):
         return "apt.dat"
     if name.endswith(".csv"):
+        from taxitest.airport.airportsdata import is_airportsdata_csv
+        from taxitest.airport.ourairports import is_runways_csv
+
         header = first.splitlines()[0] if first else ""
         if is_runways_csv(header):
             return "runways"
@@ -56,6 +55,11 @@ def read_sources(
 ) -> list[AirportParts]:
     """Read every source file; the CSV tables are filtered to the airport the other files name.
     runways: a file whose runway data alone is taken, before every other file's (see runway_parts)."""
+    from taxitest.airport.airportsdata import read_airportsdata
+    from taxitest.airport.apt_dat import read_apt_dat
+    from taxitest.airport.groundnet import read_groundnet
+    from taxitest.airport.ourairports import read_ourairports_runways
+
     paths = [Path(p) for p in paths]
     formats = [source_format(p) for p in paths]
     for p, f in zip(paths, formats):
@@ -78,6 +82,9 @@ def read_sources(
 def runway_parts(path: Path, icao: str | None) -> AirportParts:
     """The runways of one file (an OurAirports runways.csv, or an apt.dat's rows 100), and nothing else
     of it: --runways adds runway data to a groundnet, which has none."""
+    from taxitest.airport.apt_dat import read_apt_dat
+    from taxitest.airport.ourairports import read_ourairports_runways
+
     kind = source_format(path)
     if kind == "runways":
         parts = read_ourairports_runways(path, icao)
@@ -95,6 +102,8 @@ def runway_parts(path: Path, icao: str | None) -> AirportParts:
 def import_airport(paths: list[str | Path], icao: str | None = None, name: str | None = None,
                    runways: str | Path | None = None) -> Airport:
     """Run the importers on source files and combine them into one Airport (runways: see read_sources)."""
+    from taxitest.airport.combine import combine
+
     return combine(read_sources(paths, icao, runways), icao=icao, name=name)
 
 

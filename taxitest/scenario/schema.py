@@ -288,6 +288,8 @@ def parse_scenario(data: dict, source: str | Origin, base_dir: Path | None = Non
 def _traffic(top: Table, data: dict, aircraft: str, base_dir: Path | None):
     """[[traffic]], [[vehicles]] and [coordination] (taxitest.traffic.schema), each entry read by this file's
     own table readers; None when the scenario has no traffic."""
+    if not any(k in data for k in ("traffic", "vehicles", "coordination")):
+        return None  # what parse_traffic says of it, without importing the traffic package
     from taxitest.traffic.schema import Parsers, parse_traffic
 
     return parse_traffic(top, data, aircraft, Parsers(_route, _controller, _plant, _model), base_dir)

@@ -127,10 +127,10 @@ def test_whatever_shapes_a_route_is_in_its_key(tmp_path, monkeypatch):
     monkeypatch.setattr(route_cache, "sources", lambda: (edited, *real()[1:]))
     others.add(route_cache.route_key(airport, start, goal, limits, runways))
     monkeypatch.setattr(route_cache, "sources", real)
-    import importlib.metadata
+    from taxitest import disk_cache
 
-    version = importlib.metadata.version
-    monkeypatch.setattr(importlib.metadata, "version", lambda p: "0.0-other" if p == "networkx" else version(p))
+    version = disk_cache.package_version
+    monkeypatch.setattr(disk_cache, "package_version", lambda p: "0.0-other" if p == "networkx" else version(p))
     others.add(route_cache.route_key(airport, start, goal, limits, runways))
     assert key is not None and key not in others and len(others) == 9
     # an airport made in memory (no file) is not cached: planned every time
