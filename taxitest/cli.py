@@ -20,6 +20,12 @@ import warnings
 from taxitest.errors import EXIT_BAD_INPUT, EXIT_RUN_FAILED, FAULT_ERRNOS, InputError, InputWarning, RunFault
 from taxitest.interrupts import terminate_like_interrupt
 
+# One OpenBLAS thread unless the user asks for more, set before numpy loads the library (every entry point
+# imports this module first): the matrices of a run are far below OpenBLAS's threading sizes (the positions
+# are the same bit for bit), and its worker thread otherwise spins ~0.1 s of CPU at numpy's import and after
+# the first products, a third of a run's start-up (issue 15) and a core taken from a parallel campaign's workers.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 # Sub-command modules under taxitest.commands, each with add_parser(subparsers) that sets func.
 COMMANDS = ("airport", "plan", "run", "batch", "compare", "mismatch", "calibrate", "serve", "hil_client", "sweep",
             "falsify")

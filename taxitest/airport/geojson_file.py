@@ -203,15 +203,18 @@ MAX_NESTING = 32  # an airport file nests 6 levels deep (runway ends in a featur
 
 
 def _nesting_depth(text: str) -> int:
-    """The deepest nesting of [ and { in a JSON text, outside strings (a cheap scan, no recursion)."""
+    """The deepest nesting of [ and { in a JSON text, outside strings (a cheap scan, no recursion): the largest
+    running sum of +1 per opening and −1 per closing bracket, 0 for none. Strings are matched by the unrolled
+    form of "(?:[^"\\]|\\.)*" (the same strings, without an alternation per character)."""
     import re
+    from itertools import accumulate
 
-    outside = re.sub(r'"(?:[^"\\]|\\.)*"', '""', text)
-    depth = deepest = 0
-    for ch in re.findall(r"[\[\]{}]", outside):
-        depth += 1 if ch in "[{" else -1
-        deepest = max(deepest, depth)
-    return deepest
+    outside = re.sub(r'"[^"\\]*(?:\\.[^"\\]*)*"', '""', text)
+    steps = map(_BRACKET_STEP.__getitem__, re.findall(r"[\[\]{}]", outside))
+    return max(accumulate(steps, initial=0))
+
+
+_BRACKET_STEP = {"[": 1, "{": 1, "]": -1, "}": -1}
 
 
 def _short(value) -> str:

@@ -3,6 +3,7 @@
 import json
 
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from taxitest.airport.geojson_file import geojson_text, read_geojson, write_geojson
 from taxitest.airport.loading import import_airport, load_airport
@@ -55,3 +56,31 @@ def test_show_command_lists_names(sources, capsys):
     assert main(["airport", "show", str(sources.apt_dat)]) == 0
     out = capsys.readouterr().out
     assert "hangar       Hangar 7" in out and "RWY 09" in out and "HS 09/27 A" in out
+
+
+def _depth_by_the_letter(text: str) -> int:
+    """The nesting guard's rule written out: strings "(?:[^"\\]|\\.)*" removed, then a running count."""
+    import re
+
+    depth = deepest = 0
+    for ch in re.findall(r"[\[\]{}]", re.sub(r'"(?:[^"\\]|\\.)*"', '""', text)):
+        depth += 1 if ch in "[{" else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
+@settings(max_examples=300)
+@given(st.text(alphabet='[]{}"\\ a:,\n', max_size=60))
+def test_the_nesting_guard_counts_as_its_rule_says(text):
+    from taxitest.airport.geojson_file import _nesting_depth
+
+    assert _nesting_depth(text) == _depth_by_the_letter(text)
+
+
+def test_the_nesting_guard_on_the_bundled_airports():
+    from taxitest.airport.geojson_file import _nesting_depth
+    from taxitest.resources import find_named
+
+    for name in ("KLAF", "EGLL"):
+        text = find_named(name, "airports", ".geojson").read_text()
+        assert _nesting_depth(text) == _depth_by_the_letter(text) == 6
