@@ -1,13 +1,16 @@
 """Start-up: CPU time from process start to the first control step of `taxitest run` (issue 15).
 
 Each repeat is a fresh process running the CLI on scenarios/klaf_mpc_none.toml (unicycle MPC-CBF) with
---no-plots and no MAVLink, its compiled MPC map in the cache (a first run warms it); the child notes its
-own CPU time (user + system, since the process started: interpreter, imports, parser, airport, route,
-reference, controller) when the controller is asked for its first step, and stops the run there. Also
-printed: a bare interpreter's CPU (`python -c pass`) as the floor, and which optional heavy packages the
-run imported. The children write and read their .pyc files in a private folder (PYTHONPYCACHEPREFIX;
-PYTHONDONTWRITEBYTECODE is dropped), as an installed taxitest has them: without them every one of our
-~90 modules is compiled from source at every start (+0.1 s), which --no-pyc shows. Target: <= 0.4 s.
+--no-plots and no MAVLink, with warm caches in a private cache folder (a first run fills it: the compiled
+MPC map, the airport file's positions, the route); the child notes its own CPU time (user + system of all
+its threads, since the process started: interpreter, imports, parser, airport, route, reference,
+controller) when the controller is asked for its first step, and stops the run there. Also printed: that
+first run's CPU (cold caches: cvxpy compiles the map, networkx plans, pyproj projects), a bare
+interpreter's CPU (`python -c pass`) as the floor, and which optional heavy packages, and which of the
+packages only a cold cache needs (networkx, pyproj), the warm runs imported. The children write and read
+their .pyc files in a private folder (PYTHONPYCACHEPREFIX; PYTHONDONTWRITEBYTECODE is dropped), as an
+installed taxitest has them: without them every one of our ~90 modules is compiled from source at every
+start (+0.1 s), which --no-pyc shows. Target: <= 0.4 s.
 
     python benchmarks/bench_startup.py [--repeats 5] [--scenario FILE]
 """
@@ -28,6 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_S = 0.4
 HEAVY = ("cvxpy", "scipy", "pymavlink", "matplotlib", "jsbsim", "casadi")
+COLD_ONLY = ("networkx", "pyproj")  # the route and position caches spare a warm run these
 CHILD = """
 import json, resource, sys, time
 wall0 = time.perf_counter()
@@ -67,21 +71,24 @@ def main() -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"machine: {os.cpu_count()} cores, Python {platform.python_version()}, load average {load:.2f}")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cpu, wall, heavy = [], [], None
+    cpu, wall, heavy, cold = [], [], None, None
     with tempfile.TemporaryDirectory() as tmp:
+        env["TAXITEST_CACHE_DIR"] = str(Path(tmp) / "cache")
         if args.no_pyc:
             env["PYTHONDONTWRITEBYTECODE"] = "1"
         else:
             env.pop("PYTHONDONTWRITEBYTECODE", None)
             env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pyc")
         for i in range(args.repeats + 1):  # the first warms the map cache and the .pyc files
-            proc = child_cpu(["-c", CHILD, str(args.scenario), str(Path(tmp) / f"run{i}"), *HEAVY], env)
+            proc = child_cpu(["-c", CHILD, str(args.scenario), str(Path(tmp) / f"run{i}"), *HEAVY, *COLD_ONLY], env)
             lines = proc.stdout.strip().splitlines()
             if not lines:
                 print(f"the child failed: {proc.stderr.strip()}")
                 return 2
             got = json.loads(lines[-1])
-            if i:
+            if not i:
+                cold = got["cpu"]
+            else:
                 cpu.append(got["cpu"])
                 wall.append(got["wall"])
                 heavy = got["heavy"]
@@ -97,8 +104,10 @@ def main() -> int:
           f"{'no .pyc files' if args.no_pyc else 'warm .pyc files'}; {args.repeats} fresh processes")
     print(f"  CPU to the first control step [s]: {' '.join(f'{c:.3f}' for c in cpu)}; median {med:.3f}")
     print(f"  wall to the first control step (after interpreter start) [s]: median {statistics.median(wall):.3f}")
+    print(f"  the first run, cold caches (map compiled, route planned, airport projected): {cold:.3f} s CPU")
     print(f"  a bare interpreter (python -c pass): median {statistics.median(bare):.3f} s CPU")
-    print(f"  heavy optional packages imported: {', '.join(heavy) or 'none'}")
+    print(f"  heavy optional packages imported: {', '.join(sorted(set(heavy) & set(HEAVY))) or 'none'}; "
+          f"needed only by a cold cache: {', '.join(sorted(set(heavy) & set(COLD_ONLY))) or 'none'}")
     verdict = "PASS" if med <= TARGET_S else "FAIL"
     print(f"  target <= {TARGET_S} s CPU: {verdict} (median {med:.3f} s; a loaded machine raises it, re-run idle)")
     return 0 if med <= TARGET_S else 1

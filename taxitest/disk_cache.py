@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -33,9 +35,11 @@ def cache_root() -> Path:
 
 
 def digest_of(text: str, files: tuple[Path, ...], packages: tuple[str, ...]) -> str | None:
-    """SHA-256 over text, the bytes of each file and each package's version; None when a file cannot be read
-    or a package is not installed (then nothing is cached)."""
+    """SHA-256 over text, the bytes of each file, each package's version and the interpreter's build and machine
+    (whose math library rounds the last digits; a cache folder may be shared between machines); None when a
+    file cannot be read or a package is not installed (then nothing is cached)."""
     h = hashlib.sha256(text.encode())
+    h.update(f"python={sys.version};machine={platform.machine()};".encode())
     try:
         for path in files:
             h.update(hashlib.sha256(Path(path).read_bytes()).digest())
