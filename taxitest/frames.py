@@ -18,8 +18,9 @@ import numpy as np
 class LocalFrame:
     """Azimuthal equidistant projection about (lat0, lon0) [deg]; alt0 is the reference altitude [m MSL].
 
-    The pyproj projection is made at the first conversion: a run whose route and waypoints come from the
-    route cache converts nothing and never imports pyproj (taxitest.routing.route_cache)."""
+    The pyproj projection is made at the first conversion: a run whose airport positions and route come from
+    their caches (taxitest.airport.positions, taxitest.routing.route_cache) converts nothing and never imports
+    pyproj."""
 
     lat0: float
     lon0: float
