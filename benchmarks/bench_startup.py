@@ -59,7 +59,8 @@ except FirstStep as done:
 
 
 def child_cpu(args: list[str], env: dict) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, timeout=300)
+    # in ROOT: a child's sys.path starts with its working folder, which must not hold another taxitest
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, timeout=300, cwd=ROOT)
 
 
 def main() -> int:
