@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import os
 import platform
+import stat
 import sys
 import tempfile
 import time
@@ -51,6 +52,16 @@ def digest_of(text: str, files: tuple[Path, ...], packages: tuple[str, ...]) -> 
             return None
         h.update(f"{name}={version};".encode())
     return h.hexdigest()
+
+
+def read_cache_file(path: Path) -> bytes:
+    """The bytes of a cache file; OSError when it is not a regular file (a FIFO or device put or linked in its
+    place would block the run or never end: opened without waiting, then refused)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OSError(f"{path}: not a regular file")
+        return fh.read()
 
 
 def write_atomic(path: Path, data: bytes) -> None:

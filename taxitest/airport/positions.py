@@ -23,7 +23,7 @@ import numpy as np
 from taxitest.airport.geojson_file import WHAT, airport_from_bytes
 from taxitest.airport.model import Airport
 from taxitest.airport.parts import read_source_bytes
-from taxitest.disk_cache import cache_root, digest_of, remove_stale_temporaries, write_atomic
+from taxitest.disk_cache import cache_root, digest_of, read_cache_file, remove_stale_temporaries, write_atomic
 
 POSITIONS_FORMAT = 1  # the file layout below; part of every key
 PACKAGES = ("numpy", "pyproj")
@@ -76,7 +76,7 @@ def save(airport: Airport, path: Path, key: str) -> None:
 def load(path: Path, key: str) -> tuple[dict[str, np.ndarray], list[np.ndarray]]:
     """(nodes' positions by id, runway ends' positions) [m] in path; ValueError (or OSError, KeyError,
     TypeError) when it is not a whole table for key."""
-    doc = json.loads(Path(path).read_bytes())
+    doc = json.loads(read_cache_file(Path(path)))
     if doc.get("format") != POSITIONS_FORMAT or doc.get("key") != key:
         raise ValueError("an airport positions file for another key or format")
     body = doc["positions"]

@@ -28,6 +28,7 @@ next build of that map removes once it is STALE_TEMPORARY_S old.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import tempfile
@@ -36,6 +37,8 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+
+from taxitest.disk_cache import read_cache_file
 
 MAP_FORMAT = 1  # the file layout and the extraction below; part of every key
 STALE_TEMPORARY_S = 600.0  # [s] a temporary file this old was left by a writer that was killed: removed
@@ -212,7 +215,7 @@ class ConicMap:
     @staticmethod
     def load(path: Path, key: str) -> "ConicMap":
         """The map in path; ValueError (or OSError) when it is not a whole, consistent map for key."""
-        with np.load(path, allow_pickle=False) as z:
+        with np.load(io.BytesIO(read_cache_file(Path(path))), allow_pickle=False) as z:
             meta = json.loads(z["meta"].tobytes().decode())
             if meta.get("format") != MAP_FORMAT or meta.get("key") != key:
                 raise ValueError("a conic map file for another key or format")

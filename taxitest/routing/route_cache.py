@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from taxitest.disk_cache import cache_root, digest_of, remove_stale_temporaries, write_atomic
+from taxitest.disk_cache import cache_root, digest_of, read_cache_file, remove_stale_temporaries, write_atomic
 from taxitest.routing.route import Manoeuvre, Route
 
 ROUTE_FORMAT = 1  # the file layout below; part of every key
@@ -93,7 +93,7 @@ def save(route: Route, path: Path, key: str) -> None:
 
 def load(path: Path, key: str) -> Route:
     """The route in path; ValueError (or OSError, KeyError, TypeError) when it is not a whole route for key."""
-    doc = json.loads(Path(path).read_bytes())
+    doc = json.loads(read_cache_file(Path(path)))
     if doc.get("format") != ROUTE_FORMAT or doc.get("key") != key:
         raise ValueError("a route file for another key or format")
     if _digest(doc["route"]) != doc.get("digest"):
