@@ -9,7 +9,9 @@ source text of every module that reads the airport or computes the route (SOURCE
 numpy, networkx and pyproj. Floats are written as Python's repr, which reads back as the same float, so a
 route read back equals the planned one bit for bit (tests/routing/test_route_cache.py).
 A file is written atomically and holds its key and a digest of its route; one whose key, digest or layout
-does not match (stale, truncated, corrupt) is planned again and replaced, never used. A query that fails
+does not match (stale, truncated, corrupt), or whose route is not one of the airport's (on_airport: a hand edit
+with its digest made again, a route of another version of the airport file), is planned again and replaced,
+never used. A query that fails
 (an InputError: no route, an unknown place) is not cached, so its message is the planner's. An airport
 without a file, or a cache folder that cannot be read or written, only costs the planning.
 """
@@ -65,7 +67,10 @@ def cached_route(airport, start: str, goal: str, limits: tuple, allow_runways: s
     folder = cache_root() / "routes" if folder is None else Path(folder)
     path = folder / f"route-{key[:40]}.json"
     try:
-        return load(path, key), "cache"
+        route = load(path, key)
+        if not on_airport(route, airport, limits):
+            raise ValueError("a route that is not one of this airport's under these limits")
+        return route, "cache"
     except Exception:  # noqa: BLE001 - missing, stale, truncated, corrupt in any way: planned again
         pass
     route = _plan(airport, start, goal, limits, allow_runways)
@@ -76,6 +81,36 @@ def cached_route(airport, start: str, goal: str, limits: tuple, allow_runways: s
         return route, f"planned, not cached ({exc.strerror or exc})"
     remove_stale_temporaries(path)
     return route, "planned"
+
+
+def on_airport(route: Route, airport, limits: tuple) -> bool:
+    """Whether a route read back is still a route of this airport: its nodes are the airport's, at the airport's
+    positions bit for bit, its taxi part keeps the turn rules on the airport's edges, and the waypoints the
+    reference follows are the taxi nodes' positions with at most the three points the planner may add (a
+    pushback's end, a stand's corner at each end). A file edited by hand with its digest made again (a corner
+    cut across the grass) or written from another version of the airport file is so planned again, never used."""
+    from taxitest.routing.route_check import route_violations
+    from taxitest.routing.turn_graph import directed_edges
+
+    if any(n not in airport.nodes for m in route.manoeuvres for n in m.nodes):
+        return False
+    if any(n not in airport.nodes for n in route.nodes):
+        return False
+    if not np.array_equal(route.xy, np.array([airport.xy(n) for n in route.nodes], dtype=float).reshape(-1, 2)):
+        return False
+    taxi = route.taxi_nodes
+    if route_violations(directed_edges(airport), taxi, limits[0], limits[1]):
+        return False
+    return _subsequence(route.xy[route.taxi_span[0]:route.taxi_span[1]].tolist(), route.taxi_xy.tolist(), 3)
+
+
+def _subsequence(points: list, waypoints: list, extra: int) -> bool:
+    """Whether points are waypoints in order with at most extra others between or around them."""
+    k = 0
+    for w in waypoints:
+        if k < len(points) and w == points[k]:
+            k += 1
+    return k == len(points) and len(waypoints) - len(points) <= extra
 
 
 def _plan(airport, start, goal, limits, allow_runways) -> Route:

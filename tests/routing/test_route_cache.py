@@ -75,7 +75,8 @@ def _route_file(folder: Path) -> Path:
     return path
 
 
-@pytest.mark.parametrize("damage", ["garbage", "truncated", "empty", "one_number", "another_key", "no_nodes"])
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "empty", "one_number", "another_key", "no_nodes",
+                                    "corner_cut", "waypoint_moved", "node_moved"])
 def test_a_damaged_or_foreign_route_file_is_planned_again_never_used(damage, tmp_path):
     spec, start, goal, limits, runways = QUERIES["klaf_paper"]
     airport = _airport(spec)
@@ -96,9 +97,21 @@ def test_a_damaged_or_foreign_route_file_is_planned_again_never_used(damage, tmp
         other = tmp_path / "other"
         route_cache.cached_route(airport, start, "RWY 10", limits, runways, other)
         path.write_bytes(_route_file(other).read_bytes())
-    else:  # consistent digest, but not a route
-        doc["route"]["nodes"] = []
-        doc["digest"] = route_cache._digest(doc["route"])
+    else:  # a consistent digest (made again after the edit), but not a route of this airport
+        r = doc["route"]
+        if damage == "no_nodes":
+            r["nodes"] = []
+        elif damage == "corner_cut":  # every other node left out: straight across the grass
+            keep = list(range(0, len(r["nodes"]) - 1, 2)) + [len(r["nodes"]) - 1]
+            for name in ("nodes", "names", "xy"):
+                r[name] = [r[name][i] for i in keep]
+            r["taxi_span"], r["taxi_waypoints"] = [0, len(keep)], None
+        elif damage == "waypoint_moved":  # what the reference follows, 30 m aside
+            r["taxi_waypoints"][5][0] += 30.0
+        else:  # a node and its position moved together
+            r["xy"][5][0] += 30.0
+            r["taxi_waypoints"][6][0] += 30.0
+        doc["digest"] = route_cache._digest(r)
         path.write_text(json.dumps(doc))
     again, how = route_cache.cached_route(airport, start, goal, limits, runways, tmp_path)
     assert how == "planned"
