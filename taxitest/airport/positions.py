@@ -8,7 +8,9 @@ taxitest/frames.py and this module, and the versions of numpy and pyproj. Floats
 which reads back as the same float (tests/airport/test_positions.py). Every check of the loader runs as
 before, on those positions. A file is written atomically after the airport passed its checks and holds its
 key and a digest of its positions; one whose key, digest or layout does not match (stale, truncated,
-corrupt), or whose nodes are not the airport's, is projected again and replaced, never used. A cache folder
+corrupt), whose nodes are not the airport's, or whose positions are not within PLAUSIBLE_M of an estimate
+without pyproj (near_projection: a hand edit with its digest made again), is projected again and replaced,
+never used. A cache folder
 that cannot be read or written only costs the projection.
 """
 
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +30,8 @@ from taxitest.disk_cache import cache_root, digest_of, read_cache_file, remove_s
 
 POSITIONS_FORMAT = 1  # the file layout below; part of every key
 PACKAGES = ("numpy", "pyproj")
+PLAUSIBLE_M = 1.0  # [m] a position read back farther than this from spherical_aeqd's estimate is not used
+_A, _E2 = 6378137.0, (1 / 298.257223563) * (2 - 1 / 298.257223563)  # WGS84 semi-major axis [m], e²
 _PACKAGE = Path(__file__).resolve().parents[1]  # taxitest/
 
 
@@ -52,7 +57,9 @@ def read_geojson_cached(path: str | Path, folder: Path | None = None) -> tuple[A
         known = None
     if known is not None:
         try:
-            return airport_from_bytes(data, path.name, known), "cache"
+            airport = airport_from_bytes(data, path.name, known)
+            if near_projection(airport):
+                return airport, "cache"
         except ValueError:  # positions of other nodes (Airport.use_positions): projected again
             pass
     airport = airport_from_bytes(data, path.name)
@@ -84,6 +91,37 @@ def load(path: Path, key: str) -> tuple[dict[str, np.ndarray], list[np.ndarray]]
         raise ValueError("an airport positions file whose positions do not match their digest")
     nodes = {str(i): _array(p, (2,)) for i, p in body["nodes"].items()}
     return nodes, [_array(p, (2, 2)) for p in body["runways"]]
+
+
+def near_projection(airport: Airport, tolerance_m: float = PLAUSIBLE_M) -> bool:
+    """Whether every node's and runway end's position read back is within tolerance_m of where its lat/lon
+    lies by spherical_aeqd, an estimate without pyproj: positions edited by hand with their digest made again
+    (a node moved off its taxiway) are so projected again, never used."""
+    lat0, lon0 = airport.ref_lat, airport.ref_lon
+    points = [(n.lat, n.lon, airport.xy(i)) for i, n in airport.nodes.items()]
+    for rw in airport.runways:
+        points += [(e.lat, e.lon, xy) for e, xy in zip(rw.ends, airport.runway_xy(rw))]
+    for lat, lon, (x, y) in points:
+        ex, ey = spherical_aeqd(lat0, lon0, lat, lon)
+        if not math.hypot(ex - x, ey - y) <= tolerance_m:
+            return False
+    return True
+
+
+def spherical_aeqd(lat0: float, lon0: float, lat: float, lon: float) -> tuple[float, float]:
+    """(x east, y north) [m] of lat/lon [deg] by the azimuthal equidistant projection about (lat0, lon0) [deg] on
+    the sphere of WGS84's Gaussian radius there, latitude and longitude differences scaled by the ellipsoid's
+    radii of curvature: within 0.35 m of LocalFrame's (ellipsoidal) projection up to 20 km from the origin."""
+    p0 = math.radians(lat0)
+    w = math.sqrt(1.0 - _E2 * math.sin(p0) ** 2)
+    meridian, normal = _A * (1.0 - _E2) / w**3, _A / w
+    r = math.sqrt(meridian * normal)
+    p1, p2 = p0, p0 + math.radians(lat - lat0) * meridian / r
+    dl = math.radians(math.remainder(lon - lon0, 360.0)) * normal / r
+    s1, c1, s2, c2 = math.sin(p1), math.cos(p1), math.sin(p2), math.cos(p2)
+    c = math.acos(max(-1.0, min(1.0, s1 * s2 + c1 * c2 * math.cos(dl))))
+    az = math.atan2(c2 * math.sin(dl), c1 * s2 - s1 * c2 * math.cos(dl))
+    return r * c * math.sin(az), r * c * math.cos(az)
 
 
 def _array(values, shape: tuple[int, ...]) -> np.ndarray:

@@ -47,9 +47,11 @@ def _positions_file(folder: Path) -> Path:
     return path
 
 
-@pytest.mark.parametrize("damage", ["garbage", "truncated", "one_number", "another_airport", "a_node_less"])
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "one_number", "another_airport", "a_node_less",
+                                    "node_moved", "runway_end_moved"])
 def test_a_damaged_or_foreign_positions_file_is_projected_again_never_used(damage, tmp_path):
-    good, _ = positions.read_geojson_cached(APRON, tmp_path)
+    airport = _klaf() if damage == "runway_end_moved" else APRON  # the apron has no runway
+    good, _ = positions.read_geojson_cached(airport, tmp_path)
     path = _positions_file(tmp_path)
     text = path.read_text()
     doc = json.loads(text)
@@ -64,14 +66,19 @@ def test_a_damaged_or_foreign_positions_file_is_projected_again_never_used(damag
     elif damage == "another_airport":
         positions.read_geojson_cached(_klaf(), tmp_path / "other")
         path.write_bytes(_positions_file(tmp_path / "other").read_bytes())
-    else:  # consistent digest and key, but a node is missing: not this airport's positions
-        doc["positions"]["nodes"].popitem()
+    else:  # consistent digest and key (made again after the edit), but not this airport's positions
+        if damage == "a_node_less":
+            doc["positions"]["nodes"].popitem()
+        elif damage == "node_moved":  # 2 m off its taxiway
+            doc["positions"]["nodes"][next(iter(doc["positions"]["nodes"]))][1] += 2.0
+        else:
+            doc["positions"]["runways"][0][1][0] -= 2.0
         doc["digest"] = positions._digest(doc["positions"])
         path.write_text(json.dumps(doc))
-    again, how = positions.read_geojson_cached(APRON, tmp_path)
+    again, how = positions.read_geojson_cached(airport, tmp_path)
     assert how == "projected"
     assert_same_positions(good, again)
-    assert positions.read_geojson_cached(APRON, tmp_path)[1] == "cache"  # replaced by a whole file
+    assert positions.read_geojson_cached(airport, tmp_path)[1] == "cache"  # replaced by a whole file
 
 
 def test_a_changed_file_is_projected_and_checked_again(tmp_path):
@@ -95,3 +102,17 @@ def test_an_unwritable_cache_folder_only_costs_the_projection(tmp_path):
     airport, how = positions.read_geojson_cached(APRON, blocker / "airports")
     assert how.startswith("projected, not cached (")
     assert_same_positions(airport, read_geojson(APRON))
+
+
+@pytest.mark.parametrize("lat0", [0.0, 40.4, 67.0, -54.8, 89.0])
+def test_the_estimate_without_pyproj_is_within_its_tolerance_up_to_20_km(lat0):
+    import numpy as np
+
+    from taxitest.frames import LocalFrame
+
+    frame = LocalFrame(lat0, -86.9)
+    x, y = np.meshgrid(np.linspace(-20_000.0, 20_000.0, 9), np.linspace(-20_000.0, 20_000.0, 9))
+    lat, lon = frame.to_geodetic(x.ravel(), y.ravel())
+    for xi, yi, la, lo in zip(x.ravel(), y.ravel(), lat, lon):
+        ex, ey = positions.spherical_aeqd(lat0, -86.9, float(la), float(lo))
+        assert np.hypot(ex - xi, ey - yi) < 0.35 * positions.PLAUSIBLE_M
