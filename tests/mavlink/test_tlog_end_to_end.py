@@ -1,6 +1,9 @@
 """`taxitest run ... --tlog FILE`: the recorded stream reads back with pymavlink and matches log.csv."""
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 
 from taxitest.cli import main
 from taxitest.frames import LocalFrame
@@ -37,3 +40,28 @@ def test_tlog_positions_match_the_log(tmp_path):
         matched += 1
     # 10 Hz stream over the whole run: one position per logged control step
     assert matched >= 0.9 * len(log["t"])
+
+
+def test_a_second_run_on_the_same_tlog_is_refused_before_it_truncates_the_first(tmp_path):
+    from taxitest.errors import InputError
+    from taxitest.mavlink.tlog import TlogWriter
+
+    path = tmp_path / "run.tlog"
+    first = TlogWriter(path, epoch=0.0)
+    first.write(0.0, b"\xfd\x00packet")
+    first.flush()
+    with pytest.raises(InputError, match="another run is writing this tlog"):
+        TlogWriter(path, epoch=0.0)
+    assert path.read_bytes() == bytes(8) + b"\xfd\x00packet"  # the first run's file untouched
+    first.close()
+    again = TlogWriter(path, epoch=0.0)  # free once the first run closed it: truncated, written anew
+    again.close()
+    assert path.read_bytes() == b""
+
+
+def test_a_tlog_on_a_device_is_written_without_truncating_it():
+    from taxitest.mavlink.tlog import TlogWriter
+
+    writer = TlogWriter(Path("/dev/null"), epoch=0.0)
+    writer.write(0.0, b"x")
+    writer.close()
