@@ -31,14 +31,13 @@ import hashlib
 import io
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from taxitest.disk_cache import read_cache_file
+from taxitest.disk_cache import read_cache_file, write_atomic
 
 MAP_FORMAT = 1  # the file layout and the extraction below; part of every key
 STALE_TEMPORARY_S = 600.0  # [s] a temporary file this old was left by a writer that was killed: removed
@@ -194,23 +193,12 @@ class ConicMap:
             for k in _ARRAYS)
 
     def save(self, path: Path, key: str) -> None:
-        """Write to path atomically (a temporary file in the same folder, renamed into place)."""
-        path = Path(path)
+        """Write to path atomically (disk_cache.write_atomic: a temporary file beside it, renamed into place)."""
         meta = json.dumps({"format": MAP_FORMAT, "key": key, "digest": self.digest(), **self.header()})
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.fchmod(fd, 0o644 & ~umask)  # mkstemp makes it private; a cache file is like any other
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, meta=np.frombuffer(meta.encode(), dtype=np.uint8),
-                         **{name: getattr(self, name) for name in _ARRAYS})
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        buffer = io.BytesIO()
+        np.savez(buffer, meta=np.frombuffer(meta.encode(), dtype=np.uint8),
+                 **{name: getattr(self, name) for name in _ARRAYS})
+        write_atomic(Path(path), buffer.getvalue())
 
     @staticmethod
     def load(path: Path, key: str) -> "ConicMap":
