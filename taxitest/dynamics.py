@@ -59,16 +59,22 @@ def model_bounds() -> dict[str, tuple[float, float]]:
     return {f.name: (f.metadata["low"], f.metadata["high"]) for f in fields(ModelParams)}
 
 
+def acceleration_terms(u_f, params: ModelParams, d=0.0):
+    """(c_v [1/s], c_e [m/s²], c_0 [m/s²]) of the model's acceleration v̇ = c_v v + c_e e + c_0: c_v = −f0/m,
+    c_e = u_F/m, c_0 = d/m, written only here. u_F [N] and d [N] as in acceleration(); c_v is a float."""
+    return -(params.friction / params.mass), u_f / params.mass, d / params.mass
+
+
 def acceleration(v, e, u_f, params: ModelParams, d=0.0):
-    """v̇ = −(f0/m) v + (u_F/m) e + d/m [m/s²]: the model's acceleration, written only here.
+    """v̇ = −(f0/m) v + (u_F/m) e + d/m [m/s²]: the model's acceleration, the affine form of acceleration_terms.
 
     v [m/s] the velocity, e the heading's unit vector e(θ) = (cos θ, sin θ), u_F [N], d [N] the disturbance
     force: arrays (..., 2) with u_F (..., 1), or one component of v, e and d at a time as plain floats
     (the per-step scalar code). Along the heading (v = u e, e·e = 1) it is the model's longitudinal
     acceleration (u_F − f0 u)/m with v = u, e = 1.
     """
-    k = params.friction / params.mass
-    return -k * v + (u_f / params.mass) * e + d / params.mass
+    c_v, c_e, c_0 = acceleration_terms(u_f, params, d)
+    return c_v * v + c_e * e + c_0
 
 
 def vector_field(x, u, params: ModelParams, d=(0.0, 0.0), *, cos=math.cos, sin=math.sin):
@@ -151,27 +157,32 @@ def _rk4_step_single(x: np.ndarray, u, dt: float, params: ModelParams, d) -> np.
 
 
 def rk4_step_floats(x, force: float, torque: float, dt: float, params: ModelParams, dx: float = 0.0,
-                    dy: float = 0.0) -> tuple[float, float, float, float, float, float]:
-    """One classical RK4 step of length dt [s] of one state in plain floats: x the six state values,
-    u = (force [N], torque [N m]) and d = (dx, dy) [N] held. The stages of rk4 (ẋ from acceleration())
-    written out per component: the same operations in the same order as the array form, so the same
-    floats, without numpy's per-call cost (the unicycle plant steps at 100 Hz)."""
-    cos, sin, acc = math.cos, math.sin, acceleration
+                    dy: float = 0.0, steps: int = 1) -> tuple[float, float, float, float, float, float]:
+    """steps classical RK4 steps of length dt [s] of one state in plain floats (one by default): x the six state
+    values, u = (force [N], torque [N m]) and d = (dx, dy) [N] held. The stages of rk4 written out per
+    component, v̇ in acceleration()'s affine form with acceleration_terms' coefficients: the same operations in
+    the same order as the array form, so the same floats, without numpy's per-call cost (the unicycle plant
+    steps at 100 Hz, the EKF's mean follows it)."""
+    cos, sin = math.cos, math.sin
     px, py, vx, vy, th, om = x
+    c_v, c_e, c_x = acceleration_terms(force, params, dx)
+    c_y = acceleration_terms(force, params, dy)[2]
     beta = torque / params.yaw_inertia  # ω̇, constant over the step
     half = 0.5 * dt
     w = dt / 6.0
-    # stage derivatives (ṗ, v̇, θ̇, ω̇) = (v, acceleration, ω, τ/I)
-    a1x, a1y = acc(vx, cos(th), force, params, dx), acc(vy, sin(th), force, params, dy)
-    v2x, v2y, th2, om2 = vx + half * a1x, vy + half * a1y, th + half * om, om + half * beta
-    a2x, a2y = acc(v2x, cos(th2), force, params, dx), acc(v2y, sin(th2), force, params, dy)
-    v3x, v3y, th3, om3 = vx + half * a2x, vy + half * a2y, th + half * om2, om + half * beta
-    a3x, a3y = acc(v3x, cos(th3), force, params, dx), acc(v3y, sin(th3), force, params, dy)
-    v4x, v4y, th4, om4 = vx + dt * a3x, vy + dt * a3y, th + dt * om3, om + dt * beta
-    a4x, a4y = acc(v4x, cos(th4), force, params, dx), acc(v4y, sin(th4), force, params, dy)
-    return (px + w * (vx + 2.0 * v2x + 2.0 * v3x + v4x), py + w * (vy + 2.0 * v2y + 2.0 * v3y + v4y),
-            vx + w * (a1x + 2.0 * a2x + 2.0 * a3x + a4x), vy + w * (a1y + 2.0 * a2y + 2.0 * a3y + a4y),
-            th + w * (om + 2.0 * om2 + 2.0 * om3 + om4), om + w * (beta + 2.0 * beta + 2.0 * beta + beta))
+    for _ in range(steps):
+        # stage derivatives (ṗ, v̇, θ̇, ω̇) = (v, acceleration, ω, τ/I)
+        a1x, a1y = c_v * vx + c_e * cos(th) + c_x, c_v * vy + c_e * sin(th) + c_y
+        v2x, v2y, th2, om2 = vx + half * a1x, vy + half * a1y, th + half * om, om + half * beta
+        a2x, a2y = c_v * v2x + c_e * cos(th2) + c_x, c_v * v2y + c_e * sin(th2) + c_y
+        v3x, v3y, th3, om3 = vx + half * a2x, vy + half * a2y, th + half * om2, om + half * beta
+        a3x, a3y = c_v * v3x + c_e * cos(th3) + c_x, c_v * v3y + c_e * sin(th3) + c_y
+        v4x, v4y, th4, om4 = vx + dt * a3x, vy + dt * a3y, th + dt * om3, om + dt * beta
+        a4x, a4y = c_v * v4x + c_e * cos(th4) + c_x, c_v * v4y + c_e * sin(th4) + c_y
+        px, py = px + w * (vx + 2.0 * v2x + 2.0 * v3x + v4x), py + w * (vy + 2.0 * v2y + 2.0 * v3y + v4y)
+        vx, vy = vx + w * (a1x + 2.0 * a2x + 2.0 * a3x + a4x), vy + w * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
+        th, om = th + w * (om + 2.0 * om2 + 2.0 * om3 + om4), om + w * (beta + 2.0 * beta + 2.0 * beta + beta)
+    return px, py, vx, vy, th, om
 
 
 _STAGE_C = (0.0, 0.5, 0.5, 1.0)  # RK4 stage offsets c_i
@@ -291,11 +302,7 @@ def state_from_pose(x: float, y: float, theta: float, speed: float = 0.0) -> np.
 
 def rk4_steps(x, u, dt: float, n: int, params: ModelParams, d=(0.0, 0.0)) -> np.ndarray:
     """n classical RK4 steps of length dt [s] of one state (6,) holding u and d: the same floats as n calls
-    of rk4_step (rk4_step_floats n times, without a numpy round trip per step: the EKF predicts in the
+    of rk4_step (rk4_step_floats with steps = n, without a numpy round trip per step: the EKF predicts in the
     plant's own step)."""
-    force, torque = float(u[0]), float(u[1])
-    dx, dy = float(d[0]), float(d[1])
-    state = tuple(float(v) for v in x)
-    for _ in range(n):
-        state = rk4_step_floats(state, force, torque, dt, params, dx, dy)
-    return np.array(state)
+    return np.array(rk4_step_floats(x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x],
+                                    float(u[0]), float(u[1]), dt, params, float(d[0]), float(d[1]), n))

@@ -61,7 +61,9 @@ class Perception:
         """The plant stepped from the previous state with command u and reached state."""
         self.commands.record(self._steps, u)
         self._steps += 1
-        self._take(state)
+        sensors = self.sensors
+        if state.t + sensors.slack >= sensors.next_due:  # SensorSuite.sample's own test, without its call
+            self._take(state)
 
     def _take(self, state: PlantState) -> None:
         for m in self.sensors.sample(state.t, state.x):

@@ -107,7 +107,8 @@ class _Normals:
 class SensorSuite:
     """Samples the true state at the plant steps where a sensor is due and returns what was measured there.
 
-    sample(t, x) may be called every plant step: until the earliest sensor's next instant it returns at once."""
+    sample(t, x) may be called every plant step: until the earliest sensor's next instant it returns at once;
+    a caller may skip the call itself while t + slack < next_due (both [s])."""
 
     def __init__(self, spec: SensorSpec, seed: int, dt: float):
         self.spec = spec
@@ -126,12 +127,12 @@ class SensorSuite:
             "gyro": _Schedule(spec.yaw_rate_rate_hz, dt),
             "wheel": _Schedule(spec.speed_rate_hz, dt),
         }
-        self._slack = 1e-6 * dt  # as the schedules'
-        self._next = 0.0  # [s] the earliest instant any sensor is due
+        self.slack = 1e-6 * dt  # as the schedules'
+        self.next_due = 0.0  # [s] the earliest instant any sensor is due
 
     def sample(self, t: float, x: np.ndarray) -> list[Measurement]:
         """The measurements taken at plant time t [s] of the true state x."""
-        if t + self._slack < self._next:
+        if t + self.slack < self.next_due:
             return []
         s = self.spec
         out: list[Measurement] = []
@@ -158,5 +159,5 @@ class SensorSuite:
             n = noise["wheel"].take(1)[0]
             along = vx * math.cos(theta) + vy * math.sin(theta)
             out.append(Measurement("wheel", t, t, (along + self.speed_bias + s.speed_sigma * n,)))
-        self._next = min(sched["gnss"].next, sched["heading"].next, sched["gyro"].next, sched["wheel"].next)
+        self.next_due = min(sched["gnss"].next, sched["heading"].next, sched["gyro"].next, sched["wheel"].next)
         return out

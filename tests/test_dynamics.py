@@ -124,6 +124,15 @@ def test_the_scalar_rk4_step_is_the_vector_form():
     assert np.array_equal(rk4_step(x[0], u[0], 0.01, PARAMS, d[0]), np.array(single[0]))  # the one-state path
 
 
+def test_the_scalar_rk4_takes_many_steps_as_one_step_at_a_time():
+    x, args = (1.0, -2.0, 0.5, 0.3, 0.7, -0.2), (1.3, -0.4, 0.01, ModelParams(mass=2.0, friction=0.4), 0.2, -0.1)
+    one_by_one = x
+    for _ in range(7):
+        one_by_one = rk4_step_floats(one_by_one, *args)
+    assert rk4_step_floats(x, *args, steps=7) == one_by_one
+    assert rk4_step_floats(x, *args, steps=0) == x
+
+
 def test_acceleration_known_answer_on_arrays_and_per_component():
     v, theta, u_f, d = np.array([3.0, -1.0]), np.pi / 6, 4.0, np.array([0.5, -1.5])
     e = np.array([np.cos(theta), np.sin(theta)])
@@ -135,16 +144,21 @@ def test_acceleration_known_answer_on_arrays_and_per_component():
 
 
 def test_every_integrator_uses_the_one_acceleration(monkeypatch):
-    """derivative, the single-state RK4 (rk4_step_floats), rk4_steps and the Jacobians' x⁺ all follow acceleration(): a
-    changed acceleration changes all of them (no private copy of v̇ is left)."""
+    """derivative, the single-state RK4 (rk4_step_floats), rk4_steps and the Jacobians' x⁺ all follow acceleration()'s
+    coefficients (acceleration_terms): changed coefficients change all of them (no private copy of v̇ is left)."""
     import taxitest.dynamics as dynamics
 
     x = np.array([1.0, 2.0, 3.0, -1.0, 0.4, 0.2])
     u, d = np.array([1.0, 0.5]), np.array([0.2, -0.1])
     before = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d), rk4_steps(x, u, 0.1, 3, PARAMS, d),
               rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0], np.array(rk4_step_floats(x, *u, 0.1, PARAMS, *d)))
-    original = dynamics.acceleration
-    monkeypatch.setattr(dynamics, "acceleration", lambda *a: original(*a) + 1.0)
+    original = dynamics.acceleration_terms
+
+    def shifted(*args):
+        c_v, c_e, c_0 = original(*args)
+        return c_v, c_e, c_0 + 1.0
+
+    monkeypatch.setattr(dynamics, "acceleration_terms", shifted)
     after = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d), rk4_steps(x, u, 0.1, 3, PARAMS, d),
              rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0], np.array(rk4_step_floats(x, *u, 0.1, PARAMS, *d)))
     for b, a in zip(before, after):
