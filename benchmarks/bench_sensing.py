@@ -4,10 +4,11 @@ Real scenarios end to end (taxitest.experiment.run_scenario), plots and progress
 unicycle (scenarios/klaf_mpc_none.toml, plant 100 Hz) and on the JSBSim c172p
 (scenarios/jsbsim/klaf_c172p_mpc_none.toml, plant 120 Hz), each with duration = 60 s, run alternately
 with [sensors] type = "perfect" and with realistic noisy sensors (GNSS 0.5 m, 5 Hz, 100 ms; heading, gyro
-and wheel speed 10 Hz) and the EKF. Medians of wall time are compared. Because the machine may be shared,
-the time spent inside the sensing code itself (Perception.observe per plant step and Perception.measure per
-control step, wrapped with a timer) is also reported as a share of the run's wall time; other processes
-disturb it far less than whole-run differences. Target: sensing + EKF < 10 %.
+and wheel speed 10 Hz) and the EKF. The time spent inside the sensing code itself (Perception.observe per
+plant step and Perception.measure per control step, wrapped with a timer) is what the step adds: the target
+(under 10 %) is judged on it as added to the rest of the run, inside / (run − inside). Medians of the whole
+runs' wall and CPU time are compared too, for reference: they also move with the machine's speed between
+minutes and with the controller's own work on a different (noisy) trajectory, so they swing more.
 
 The absolute cost, which does not depend on how fast the rest of the loop is: the calls one noisy run made
 to its Perception (every plant state and command, every control step) are recorded and replayed into a
@@ -147,32 +148,35 @@ def main() -> int:
         for label, path in SCENARIOS:
             base = [f"duration={args.duration}"]
             one_run(path, base, Path(tmp) / "warm")  # imports, JSBSim load
-            perfect, perfect_cpu, noisy, inside = [], [], [], []
+            perfect, perfect_cpu, noisy, noisy_cpu, inside = [], [], [], [], []
             for i in range(args.repeats):
                 wall, cpu = one_run(path, base, Path(tmp) / f"p{i}")
                 perfect.append(wall)
                 perfect_cpu.append(cpu)
                 with Timed() as timer:
-                    wall, _ = one_run(path, base + NOISY, Path(tmp) / f"n{i}")
+                    wall, cpu = one_run(path, base + NOISY, Path(tmp) / f"n{i}")
                 noisy.append(wall)
-                inside.append(timer.total / wall)
+                noisy_cpu.append(cpu)
+                inside.append(timer.total / (wall - timer.total))
             with Recorded() as recorded:
                 one_run(path, base + NOISY, Path(tmp) / "recorded")
             replay = statistics.median(recorded.replay_cpu() for _ in range(args.repeats))
             p, n = statistics.median(perfect), statistics.median(noisy)
-            share = statistics.median(inside)
-            added = n / p - 1.0
-            worst = max(worst, share)
+            pc, nc = statistics.median(perfect_cpu), statistics.median(noisy_cpu)
+            paired = statistics.median(c / b - 1.0 for b, c in zip(perfect_cpu, noisy_cpu))  # neighbours in time
+            added = statistics.median(inside)
+            worst = max(worst, added)
             per_s = 1000.0 / args.duration
-            print(f"  {label}: perfect {p:.2f} s, noisy + EKF {n:.2f} s (median of {args.repeats}, {args.duration:g} s "
-                  f"simulated): {100 * added:+.1f} % wall; time inside sensing + EKF {100 * share:.1f} % of the run")
+            print(f"  {label}: the sensing + EKF step adds {100 * added:.1f} % to the rest of the run (time inside it, "
+                  f"median of {args.repeats}, {args.duration:g} s simulated)")
+            print(f"    whole runs, perfect -> noisy + EKF: wall {p:.2f} -> {n:.2f} s ({100 * (n / p - 1):+.1f} %), "
+                  f"CPU {pc:.2f} -> {nc:.2f} s ({100 * (nc / pc - 1):+.1f} %; run by run {100 * paired:+.1f} %)")
             print(f"    sensing + EKF alone (the run's calls replayed): {replay * per_s:.2f} ms CPU per simulated s; "
-                  f"the perfect run: {statistics.median(perfect_cpu) * per_s:.1f} ms CPU per simulated s")
+                  f"the perfect run: {pc * per_s:.1f} ms CPU per simulated s")
     print(f"load average at the end: {os.getloadavg()[0]:.2f}")
     ok = worst < 0.10
-    print(
-        f"target: sensing + EKF < 10 % of a run's wall time: {'met' if ok else 'NOT met'} (worst {100 * worst:.1f} %)"
-    )
+    print(f"target: the sensing + EKF step adds under 10 % to a run's wall time: {'met' if ok else 'NOT met'} "
+          f"(worst {100 * worst:.1f} %)")
     return 0 if ok else 1
 
 

@@ -298,11 +298,3 @@ class Rk4Jacobians:
 def state_from_pose(x: float, y: float, theta: float, speed: float = 0.0) -> np.ndarray:
     """The state of a vehicle at (x, y) [m] heading θ [rad] moving at speed [m/s] along it, not turning."""
     return np.array([x, y, speed * np.cos(theta), speed * np.sin(theta), theta, 0.0])
-
-
-def rk4_steps(x, u, dt: float, n: int, params: ModelParams, d=(0.0, 0.0)) -> np.ndarray:
-    """n classical RK4 steps of length dt [s] of one state (6,) holding u and d: the same floats as n calls
-    of rk4_step (rk4_step_floats with steps = n, without a numpy round trip per step: the EKF predicts in the
-    plant's own step)."""
-    return np.array(rk4_step_floats(x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x],
-                                    float(u[0]), float(u[1]), dt, params, float(d[0]), float(d[1]), n))

@@ -5,7 +5,7 @@ taxitest.dynamics, the gyro and wheel-speed turn-on biases (random constants) an
 (a random walk). Measurement models are the sensors' (taxitest.sensors); the heading innovation is
 wrapped to (−π, π].
 
-Prediction. The mean follows taxitest.dynamics.rk4_steps in the plant's own step dt with the commands the
+Prediction. The mean follows taxitest.dynamics.rk4_step_floats in the plant's own step dt with the commands the
 controller sent (clipped to the model's bounds like the unicycle plant, shifted by the known transport
 delay), so with exact sensors on the unicycle plant the estimate is the true state to the last bit.
 The covariance uses one Jacobian per interval between measurement times: Φ = I + FΔ + (FΔ)²/2 with
@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from taxitest.dynamics import ModelParams, rk4_steps
+from taxitest.dynamics import ModelParams, rk4_step_floats
 from taxitest.frames import wrap_angle
 from taxitest.sensors import Measurement, SensorSpec
 
@@ -206,13 +206,13 @@ class Ekf:
         if k_to <= k_from:
             return state
         dt, params = self.dt, self.params
-        x = state[0, :6]
-        theta = float(x[4])
+        x = state[0, :6].tolist()
+        theta = x[4]
         u_f = None
         for u, n in self.commands.segments(k_from, k_to):
             if u_f is None:
                 u_f = u[0]  # the command at the interval's start, for the Jacobian
-            x = rk4_steps(x, u, dt, n, params)
+            x = rk4_step_floats(x, u[0], u[1], dt, params, 0.0, 0.0, n)
         steps = k_to - k_from
         lift = self._transition(theta, u_f, steps * dt)
         out = lift @ state @ lift[1:, 1:].T  # rows: Φ z (replaced below), Φ P Φᵀ

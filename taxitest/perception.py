@@ -34,7 +34,7 @@ class Perception:
         self.sensors: SensorSuite | None = None
         self.estimator: Ekf | RawHold | None = None
         self.commands: CommandLog | None = None
-        self._in_flight: deque = deque()  # late measurements taken, not yet arrived (sampling order)
+        self._in_flight: deque = deque()  # late measurements taken, not yet arrived (sampling = arrival order)
         self._arrived: list = []  # measurements without latency, taken since the last measure() (sampling order)
         self._steps = 0
         self.covariance: np.ndarray | None = None  # the EKF's covariance at the last measure()
@@ -75,17 +75,10 @@ class Perception:
         The late measurements that have arrived are handed over first, then those without latency (the
         order the sensors took them in, wherever a late one and one without latency share a stamp)."""
         add = self.estimator.add
-        pending = self._in_flight
-        if pending:
-            keep = deque()
-            horizon = t + 1e-6 * self.dt
-            while pending:
-                m = pending.popleft()
-                if m.arrival <= horizon:
-                    add(m)
-                else:
-                    keep.append(m)
-            self._in_flight = keep
+        pending = self._in_flight  # only GNSS is late, by one latency: they arrive in the order they were taken
+        horizon = t + 1e-6 * self.dt
+        while pending and pending[0].arrival <= horizon:
+            add(pending.popleft())
         for m in self._arrived:
             add(m)
         self._arrived.clear()

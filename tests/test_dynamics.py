@@ -13,7 +13,6 @@ from taxitest.dynamics import (
     rk4_step,
     rk4_step_floats,
     rk4_step_jacobians,
-    rk4_steps,
     state_from_pose,
 )
 
@@ -98,19 +97,6 @@ def test_rk4_jacobians_vectorise_over_a_horizon():
         np.testing.assert_allclose(b[k], bk)
 
 
-def test_rk4_steps_is_bitwise_n_calls_of_rk4_step():
-    from taxitest.dynamics import rk4_steps
-
-    p = ModelParams(mass=2.0, yaw_inertia=0.5, friction=0.4)
-    x = np.array([1.0, -2.0, 0.5, 0.3, 0.7, -0.2])
-    u, d = np.array([1.3, -0.4]), (0.2, -0.1)
-    ref = x
-    for _ in range(13):
-        ref = rk4_step(ref, u, 0.01, p, d)
-    assert np.array_equal(rk4_steps(x, u, 0.01, 13, p, d), ref)
-    assert np.array_equal(rk4_steps(x, u, 0.01, 0, p, d), x)
-
-
 def test_the_scalar_rk4_step_is_the_vector_form():
     """rk4_step_floats (the plant's per-step code) against rk4 over derivative() on a batch of states: the same
     model, stage for stage (bitwise where numpy's cos and sin are libm's; 1e-12 leaves room where they are not)."""
@@ -144,13 +130,15 @@ def test_acceleration_known_answer_on_arrays_and_per_component():
 
 
 def test_every_integrator_uses_the_one_acceleration(monkeypatch):
-    """derivative, the single-state RK4 (rk4_step_floats), rk4_steps and the Jacobians' x⁺ all follow acceleration()'s
-    coefficients (acceleration_terms): changed coefficients change all of them (no private copy of v̇ is left)."""
+    """derivative, the single-state RK4 (rk4_step_floats, one step and several) and the Jacobians' x⁺ all follow
+    acceleration()'s coefficients (acceleration_terms): changed coefficients change all of them (no private copy of v̇
+    is left)."""
     import taxitest.dynamics as dynamics
 
     x = np.array([1.0, 2.0, 3.0, -1.0, 0.4, 0.2])
     u, d = np.array([1.0, 0.5]), np.array([0.2, -0.1])
-    before = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d), rk4_steps(x, u, 0.1, 3, PARAMS, d),
+    before = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d),
+              np.array(rk4_step_floats(x, *u, 0.1, PARAMS, *d, steps=3)),
               rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0], np.array(rk4_step_floats(x, *u, 0.1, PARAMS, *d)))
     original = dynamics.acceleration_terms
 
@@ -159,7 +147,8 @@ def test_every_integrator_uses_the_one_acceleration(monkeypatch):
         return c_v, c_e, c_0 + 1.0
 
     monkeypatch.setattr(dynamics, "acceleration_terms", shifted)
-    after = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d), rk4_steps(x, u, 0.1, 3, PARAMS, d),
+    after = (derivative(x, u, PARAMS, d), rk4_step(x, u, 0.1, PARAMS, d),
+             np.array(rk4_step_floats(x, *u, 0.1, PARAMS, *d, steps=3)),
              rk4_step_jacobians(x, u, 0.1, PARAMS, d)[0], np.array(rk4_step_floats(x, *u, 0.1, PARAMS, *d)))
     for b, a in zip(before, after):
         assert np.all(np.abs(a[2:4] - b[2:4]) > 1e-3)
