@@ -4,6 +4,8 @@ and compares. Runs are made with the numeric kernels pinned (tests/pinned_kernel
 on any x86-64 machine.
 
     python tests/paper_positions.py --write    # regenerate paper_positions.npz (from a tree you trust)
+    python tests/paper_positions.py --ulp      # how far each run moves when the MPC's predicted states are one
+                                               # ulp off (what a kernel with other last bits would do)
 """
 
 from __future__ import annotations
@@ -58,6 +60,24 @@ def positions_here(path: Path, out_dir: Path) -> np.ndarray:
     return np.array(sink.xy, dtype=float).reshape(-1, 2)
 
 
+def positions_one_ulp_off(path: Path, out_dir: Path) -> np.ndarray:
+    """positions_here with every x⁺ of the MPC's linearisation (dynamics.Rk4Jacobians.linearise) moved one ulp up:
+    the smallest change a different numeric kernel could make."""
+    from taxitest import dynamics
+
+    exact = dynamics.Rk4Jacobians.linearise
+
+    def one_ulp_off(self, x, u, d=(0.0, 0.0)):
+        x_next, a, b, heading = exact(self, x, u, d)
+        return np.nextafter(x_next, np.inf), a, b, heading
+
+    dynamics.Rk4Jacobians.linearise = one_ulp_off
+    try:
+        return positions_here(path, out_dir)
+    finally:
+        dynamics.Rk4Jacobians.linearise = exact
+
+
 def kept(xy: np.ndarray) -> np.ndarray:
     """The rows of a run's positions that the baseline keeps: every EVERY-th control step and the last."""
     return xy[np.unique(np.r_[np.arange(0, len(xy), EVERY), len(xy) - 1])] if len(xy) else xy
@@ -71,7 +91,23 @@ def baseline_arrays(runs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return out
 
 
+def ulp_sensitivity() -> int:
+    """Print each paper run's largest distance [m] from the baseline with its predictions one ulp off."""
+    from pinned_kernels import call_pinned
+
+    with tempfile.TemporaryDirectory() as tmp, np.load(BASELINE) as z:
+        for path in paper_runs():
+            got = call_pinned(__file__, "positions_one_ulp_off", path, Path(tmp))
+            steps = int(z[f"{path.stem}__steps"])
+            moved = (f"{len(got)} steps instead of {steps}" if len(got) != steps
+                     else f"{float(np.max(np.abs(kept(got) - z[path.stem]))):.3g} m")
+            print(f"{path.stem}: {moved}", flush=True)
+    return 0
+
+
 def main(argv: list[str]) -> int:
+    if argv == ["--ulp"]:
+        return ulp_sensitivity()
     if argv != ["--write"]:
         print(__doc__)
         return 2
