@@ -20,6 +20,11 @@ from taxitest.interfaces import ReferenceSample
 
 _ANGLE_EPS = 1e-9  # [rad] heading changes below this are straight through (no arc)
 LENGTH_EPS = 1e-9  # [m] slack when checking that fillets fit their legs (the route planner checks with it too)
+_TIE = 1e-12  # [m] project(): a later segment is taken only when nearer by more than this
+_CELL = 8.0  # [m] side of project()'s grid cells
+_HALF_DIAGONAL = 0.7072  # a cell's half-diagonal over its side (√2/2 rounded up)
+_FAR = 1e-6  # [m] project() leaves out segments farther than this beyond the nearest; ≫ rounding and 4·n·_TIE
+_MAX_CELLS = 1 << 16  # cells whose candidates a reference keeps
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,7 @@ class Reference:
         self._py_segments = [tuple(float(v) for v in row) for row in np.column_stack([
             segments.s0, segments.length, segments.start, segments.theta0, segments.kappa, segments.center,
             phi0, ends])]
+        self._cells: dict[tuple[int, int], list] = {}  # project()'s candidates per grid cell, made when first asked
 
     @staticmethod
     def straight(start, end, speed: float) -> "Reference":
@@ -159,14 +165,47 @@ class Reference:
     def project(self, point) -> tuple[float, float]:
         """Nearest point of the path to a point [m]: (s along the path [m], signed cross-track
         distance [m], left of the direction of travel positive). Plain floats over the segments: this
-        runs every control step, and a few dozen segments cost less this way than as numpy arrays."""
+        runs every control step, and a few dozen segments cost less this way than as numpy arrays.
+
+        The segments are scanned in order, a later one taken when nearer by more than 1e-12 m; only the
+        point's grid cell's candidates are scanned (_cell_segments), which gives the same answer."""
         qx, qy = float(point[0]), float(point[1])
+        try:
+            cell = (math.floor(qx / _CELL), math.floor(qy / _CELL))
+        except (ValueError, OverflowError):  # NaN or inf: every segment, as the definition says
+            return self._scan(self._py_segments, qx, qy)
+        segments = self._cells.get(cell)
+        if segments is None:
+            segments = self._cell_segments(cell)
+        return self._scan(segments, qx, qy)
+
+    def _scan(self, segments, qx: float, qy: float) -> tuple[float, float]:
         best = (math.inf, 0.0, 0.0)
-        for g in self._py_segments:
+        for g in segments:
             found = self._py_foot(g, qx, qy)
-            if found[0] < best[0] - 1e-12:
+            if found[0] < best[0] - _TIE:
                 best = found
         return best[1], best[2]
+
+    def _cell_segments(self, cell: tuple[int, int]) -> list:
+        """The segments, in order, that can be the nearest to a point of a grid cell (side _CELL [m]).
+
+        With the cell's centre c and half-diagonal r, a point q of the cell is within r of c, so
+        d_j(q) ≥ d_j(c) − r for every segment j and the nearest distance m(q) ≤ min_j d_j(c) + r. A segment
+        with d_j(c) > min_j d_j(c) + 2r + _FAR is therefore farther from q than m(q) + _FAR. Leaving such
+        segments out of the scan changes nothing: among the at most n + 1 values of the kept distances
+        within [m, m + _FAR/2] and m + _FAR/2 itself there is a gap wider than 4·_TIE, at some T; every scan
+        takes the first distance below T (all before it are above T + 2·_TIE or none, so nearer by more than
+        _TIE), and after that never one above T + 2·_TIE (every left-out one is), so every scan, full or
+        kept, is the scan of the distances below T in order. Kept per cell (at most _MAX_CELLS cells)."""
+        cx, cy = (cell[0] + 0.5) * _CELL, (cell[1] + 0.5) * _CELL
+        r = _CELL * _HALF_DIAGONAL
+        dist = [self._py_foot(g, cx, cy)[0] for g in self._py_segments]
+        limit = min(dist) + 2.0 * r + _FAR
+        segments = [g for g, d in zip(self._py_segments, dist) if d <= limit]
+        if len(self._cells) < _MAX_CELLS:
+            self._cells[cell] = segments
+        return segments
 
     def project_at(self, t: float, point) -> tuple[float, float]:
         """project(point) for the path followed at time t [s] (one path here, so t does not matter;

@@ -185,3 +185,31 @@ def test_heading_is_the_unwrapped_leg_heading_at_the_ends_and_never_jumps(route)
     _, theta, _ = ref.at_length(s)
     assert np.all(np.abs(np.diff(theta)) <= (s[1] - s[0]) / route.q + 1e-9)
     assert abs(theta[-1] - theta[0] - route.turns.sum()) <= 1e-9  # unwrapped: no 2π jumps
+
+
+def _project_by_every_segment(ref, point):
+    """Reference.project's definition: every segment in order, a later one when nearer by more than 1e-12 m."""
+    best = (math.inf, 0.0, 0.0)
+    for g in ref._py_segments:
+        found = ref._py_foot(g, float(point[0]), float(point[1]))
+        if found[0] < best[0] - 1e-12:
+            best = found
+    return best[1], best[2]
+
+
+@given(routes(), st.lists(st.tuples(st.floats(0.0, 1.0), st.floats(-40.0, 40.0), st.integers(0, 3)),
+                          min_size=1, max_size=20))
+def test_project_scans_only_a_cells_candidates_and_gives_what_every_segment_gives(route, draws):
+    # Points beside the path, at its joints (where a line's and an arc's feet tie), at grid-cell corners and far off.
+    ref = build_reference(route.waypoints, turn_radius=route.q, speed=2.0)
+    joints = [p for _, p, _ in route.joints()] or [route.waypoints[0]]
+    for fraction, offset, kind in draws:
+        p, theta, _ = ref.at_length(fraction * ref.length)
+        if kind == 1:
+            p = joints[int(fraction * (len(joints) - 1))] + offset * 1e-3
+        elif kind == 2:
+            p = 8.0 * np.round(p / 8.0) + [0.0, offset * 1e-9]
+        elif kind == 3:
+            p = p + offset * 100.0
+        point = p + offset * np.array([-math.sin(theta), math.cos(theta)]) if kind == 0 else p
+        assert ref.project(point) == _project_by_every_segment(ref, point)
