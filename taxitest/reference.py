@@ -83,6 +83,12 @@ class Reference:
         self._prof_table = np.array([profile.t0, profile.dt, profile.s0, profile.v0, profile.alpha])
         # a constant-speed reference (the paper's) is one piece: its numbers as plain floats, no gather
         self._one_piece = tuple(float(v) for v in self._prof_table[:, 0]) if len(profile.t0) == 1 else None
+        # v0 [m/s] of one piece from t0 = s0 = 0 at constant speed (the paper's), for _s_of_t's short form
+        self._constant_speed = None
+        if self._one_piece is not None:
+            t0, _, s0, v0, alpha = self._one_piece
+            if all(x == 0.0 and math.copysign(1.0, x) > 0.0 for x in (t0, s0, alpha)) and v0 > 0.0:
+                self._constant_speed = v0
         ends, _, _ = self.at_length(segments.s0 + segments.length)
         r0 = segments.start - segments.center
         phi0 = np.arctan2(r0[:, 1], r0[:, 0])
@@ -128,19 +134,33 @@ class Reference:
         return p, theta, kappa, cos, sin
 
     def _s_of_t(self, t):
+        """(s [m], ṡ [m/s], s̈ [m/s²]) at times t [s]: s = s0 + v0 τ + ½ α τ² on the piece of tc = t clipped to
+        [0, duration], τ = min(tc − t0, Δt); ṡ = max(v0 + α τ, 0); s clipped to [0, length]; ṡ = s̈ = 0 outside."""
         tc = np.minimum(np.maximum(t, 0.0), self.duration)
-        if self._one_piece is not None:
-            t0, dt, s0, v0, alpha = self._one_piece
-        else:  # t0[0] = 0 and tc ≥ 0 (NaN sorts last), so the piece index is in range without a clip
-            k = np.searchsorted(self._prof.t0, tc, side="right") - 1
-            t0, dt, s0, v0, alpha = self._prof_table.take(k, axis=1)
-        tau = np.minimum(tc - t0, dt)
-        v = v0 + alpha * tau
-        s = s0 + v0 * tau + 0.5 * alpha * tau**2
         outside = (t < 0.0) | (t > self.duration)
-        v = np.where(outside, 0.0, np.maximum(v, 0.0))
-        alpha = np.where(outside, 0.0, alpha)
-        return np.minimum(np.maximum(s, 0.0), self.length), v, alpha
+        if self._constant_speed is not None:
+            # the same with t0 = s0 = α = +0 and v0 > 0 (the paper's reference), operation for operation:
+            # τ = min(tc − 0, Δt) = tc; v0 + 0·τ; (0 + v0 τ) + (½·0) τ² = v0 τ + 0 since (½·0) τ² is +0 or NaN
+            # (τ² ≥ +0); so ṡ and s need no clip at 0 (v0 > 0, s ≥ +0 or NaN), and s̈ is +0 everywhere
+            v0 = self._constant_speed
+            v = v0 + 0.0 * tc
+            s = v0 * tc + 0.0
+            alpha = np.zeros(t.shape)
+        else:
+            if self._one_piece is not None:
+                t0, dt, s0, v0, alpha = self._one_piece
+            else:  # t0[0] = 0 and tc ≥ 0 (NaN sorts last), so the piece index is in range without a clip
+                k = np.searchsorted(self._prof.t0, tc, side="right") - 1
+                t0, dt, s0, v0, alpha = self._prof_table.take(k, axis=1)
+            tau = np.minimum(tc - t0, dt)
+            v = np.maximum(v0 + alpha * tau, 0.0)
+            s = np.maximum(s0 + v0 * tau + 0.5 * alpha * tau**2, 0.0)
+            alpha = np.where(outside, 0.0, alpha)
+        if t.ndim:
+            np.putmask(v, outside, 0.0)
+        else:
+            v = np.where(outside, 0.0, v)
+        return np.minimum(s, self.length), v, alpha
 
     def sample(self, t) -> ReferenceSample:
         """The reference at time(s) t [s]. Before 0: the start point; after duration: the end point,

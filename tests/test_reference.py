@@ -188,3 +188,37 @@ def _distance_to_polyline(p, wp):
         t = np.clip((p - a) @ u / (u @ u), 0, 1)
         best = min(best, float(np.linalg.norm(p - (a + t * u))))
     return best
+
+
+def _s_of_t_by_the_formulas(r, t):
+    """Reference._s_of_t as the general formulas on the profile's pieces (no short form), in numpy."""
+    tc = np.minimum(np.maximum(t, 0.0), r.duration)
+    k = np.searchsorted(r._prof.t0, tc, side="right") - 1
+    t0, dt, s0, v0, alpha = (getattr(r._prof, f)[k] for f in ("t0", "dt", "s0", "v0", "alpha"))
+    tau = np.minimum(tc - t0, dt)
+    v = v0 + alpha * tau
+    s = s0 + v0 * tau + 0.5 * alpha * tau**2
+    outside = (t < 0.0) | (t > r.duration)
+    return (np.minimum(np.maximum(s, 0.0), r.length), np.where(outside, 0.0, np.maximum(v, 0.0)),
+            np.where(outside, 0.0, alpha))
+
+
+@pytest.mark.parametrize("kind", ["constant", "profiled", "two_pieces", "one_ramp"])
+def test_path_length_of_time_is_the_general_formulas_bit_for_bit(kind, ref, profiled):
+    # The constant-speed short form, one piece and the pieces' gathering give the formulas' floats, signed
+    # zeros and NaN.
+    leg = WAYPOINTS[:2]
+    r = {"constant": ref, "profiled": profiled,
+         "two_pieces": build_reference(leg, turn_radius=Q, speed=V, start_speed=0.5),
+         "one_ramp": build_reference(leg, turn_radius=Q, speed=V, start_speed=0.0, accel=0.045)}[kind]
+    assert (r._constant_speed is not None) == (kind == "constant")
+    rng = np.random.default_rng(3)
+    d = r.duration
+    edges = [-0.0, 0.0, -1.0, d, np.nextafter(d, 0), np.nextafter(d, 2 * d), d + 3.0, np.nan, 1e-300]
+    for t in [np.array(edges), rng.uniform(-5.0, d + 5.0, 500), rng.uniform(0, d, (7, 3)), np.float64(d / 3),
+              np.array(-0.0), np.array(np.nan), 10.0 + np.arange(11) * 0.01]:
+        t = np.asarray(t, dtype=float)
+        for got, want in zip(r._s_of_t(t), _s_of_t_by_the_formulas(r, t)):
+            assert np.shape(got) == np.shape(want) and type(got) is type(want)
+            np.testing.assert_array_equal(got, want)
+            assert np.array_equal(np.signbit(got), np.signbit(want))
