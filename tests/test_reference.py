@@ -222,3 +222,43 @@ def test_path_length_of_time_is_the_general_formulas_bit_for_bit(kind, ref, prof
             assert np.shape(got) == np.shape(want) and type(got) is type(want)
             np.testing.assert_array_equal(got, want)
             assert np.array_equal(np.signbit(got), np.signbit(want))
+
+
+def _sample_by_the_formulas(r, t):
+    """Reference.sample from the segments' fields one by one (no gathered table, no short form of s(t))."""
+    t = np.asarray(t, dtype=float)
+    s, v, alpha = _s_of_t_by_the_formulas(r, t)
+    g = r._seg
+    k = np.searchsorted(g.s0, s, side="right") - 1
+    arc = g.kappa[k] != 0.0
+    ax, ay = (np.where(arc, g.center[k, i], g.start[k, i]) for i in (0, 1))
+    b = np.where(arc, 1.0 / np.where(arc, g.kappa[k], 1.0), 0.0)
+    c = np.where(arc, 0.0, 1.0)
+    sigma = s - g.s0[k]
+    theta = g.theta0[k] + g.kappa[k] * sigma
+    cos, sin = np.cos(theta), np.sin(theta)
+    p = np.stack([ax + b * sin + c * sigma * np.cos(g.theta0[k]), ay - b * cos + c * sigma * np.sin(g.theta0[k])], -1)
+    lateral = g.kappa[k] * v**2
+    velocity = np.stack([v * cos, v * sin], -1)
+    acceleration = np.stack([alpha * cos - lateral * sin, alpha * sin + lateral * cos], -1)
+    return p, theta, velocity, acceleration, g.kappa[k], s, v
+
+
+@pytest.mark.parametrize("kind", ["constant", "profiled"])
+def test_sample_is_the_formulas_bit_for_bit(kind, ref, profiled):
+    # The gathered table and s(t)'s short form give the formulas' floats and signed zeros.
+    r = ref if kind == "constant" else profiled
+    rng = np.random.default_rng(5)
+    d = r.duration
+    for t in [np.array([-1.0, -0.0, 0.0, d, d + 1.0, np.nan]), rng.uniform(-5.0, d + 5.0, 400),
+              rng.uniform(0, d, (6, 4)), np.float64(d / 3), 10.0 + np.arange(11) * 0.01]:
+        got = r.sample(t)
+        want = _sample_by_the_formulas(r, t)
+        fields = (got.p, got.theta, got.velocity, got.acceleration, got.curvature, got.s, got.speed)
+        for name, a, b in zip(("p", "theta", "velocity", "acceleration", "curvature", "s", "speed"), fields, want):
+            assert np.shape(a) == np.shape(b), name
+            np.testing.assert_array_equal(a, b, err_msg=name)
+            number = ~np.isnan(b)  # a NaN's sign bit is no result
+            assert np.array_equal(np.signbit(a)[number], np.signbit(b)[number]), name
+        p, theta, kappa = r.at_length(got.s)
+        np.testing.assert_array_equal(p, got.p)
