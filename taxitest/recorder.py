@@ -21,6 +21,8 @@ import time
 from array import array
 from pathlib import Path
 
+import numpy as np
+
 from taxitest.interfaces import StepRecord
 
 BASE_COLUMNS = (
@@ -61,14 +63,14 @@ class CsvRecorder:
     def __call__(self, record: StepRecord, stats) -> None:
         if self._fd is None:
             self._open(record)
-        x, u, info = record.x, record.u, record.info
-        e = x if record.x_est is None else record.x_est  # what the controller saw
+        x, u, info, p_ref = _floats(record.x), _floats(record.u), record.info, _floats(record.p_ref)
+        e = x if record.x_est is None else _floats(record.x_est)  # what the controller saw
         row = [
             record.t, x[0], x[1], x[2], x[3], x[4], x[5], math.hypot(x[2], x[3]),
             e[0], e[1], e[4], math.hypot(e[2], e[3]), u[0], u[1],
-            record.p_ref[0], record.p_ref[1], record.theta_ref, record.h_ref, record.h_obs_min,
+            p_ref[0], p_ref[1], record.theta_ref, record.h_ref, record.h_obs_min,
             stats.h_ref_min, stats.h_obs_min, stats.violation_s,
-            record.cross_track, math.hypot(x[0] - record.p_ref[0], x[1] - record.p_ref[1]),
+            record.cross_track, math.hypot(x[0] - p_ref[0], x[1] - p_ref[1]),
             info.solve_ms, info.status, int(info.feasible), info.slack, info.slack_applied, info.correction,
             " ".join(info.active),
             record.raw.get("phase", "taxi"),  # pushback | hold | taxi (taxitest.pushback)
@@ -78,11 +80,8 @@ class CsvRecorder:
         raw = record.raw
         row += [raw.get(k, "") for k in self._raw_keys]
         finite = math.isfinite
-        cells = [(f"{v:.9g}" if finite(v) else "") if isinstance(v, float) else _fmt(v) for v in row]  # _fmt inlined
-        self._line.seek(0)
-        self._line.truncate()
-        self._writer.writerow(cells)
-        line = self._line.getvalue().encode("utf-8", "replace")
+        cells = [("%.9g" % v if finite(v) else "") if isinstance(v, float) else _fmt(v) for v in row]  # _fmt inlined
+        line = _csv_line(cells, self._line, self._writer).encode("utf-8", "replace")
         self._keep(cells)
         self._pending.append(line)
         self._pending_bytes += len(line)
@@ -110,15 +109,25 @@ class CsvRecorder:
     def _keep(self, cells: list[str]):
         """Keep a row's values as written: numbers parsed back from their cells, text as it is."""
         nan = math.nan
-        for i, (column, cell) in enumerate(zip(self._columns, cells)):
-            if type(column) is list:
-                column.append(cell)
-                continue
-            try:
-                column.append(float(cell) if cell != "" else nan)
-            except ValueError:  # a raw value that turned out to be text: keep the column as text from here
-                name = self._header[i]
-                self._values[name] = self._columns[i] = [_fmt(v) for v in column] + [cell]
+        before = len(self._columns[0])
+        try:
+            for column, cell in zip(self._columns, cells):
+                if type(column) is list:
+                    column.append(cell)
+                else:
+                    column.append(float(cell) if cell else nan)
+        except ValueError:  # a raw value that turned out to be text: keep the column as text from here
+            for column in self._columns:
+                del column[before:]
+            for i, (column, cell) in enumerate(zip(self._columns, cells)):
+                if type(column) is list:
+                    column.append(cell)
+                    continue
+                try:
+                    column.append(float(cell) if cell else nan)
+                except ValueError:
+                    name = self._header[i]
+                    self._values[name] = self._columns[i] = [_fmt(v) for v in column] + [cell]
 
     def flush(self):
         """Write the waiting rows; on an OS error the file keeps every whole row written before it."""
@@ -183,10 +192,30 @@ class CsvRecorder:
             self._fd = None
 
 
+def _csv_line(cells: list[str], buffer: io.StringIO, writer) -> str:
+    """The row as csv.writer (writing into buffer) writes it; joined directly when no cell has a character that
+    could make it quote one (a comma, a quote, a line break)."""
+    text = ",".join(cells)
+    if text.count(",") == len(cells) - 1 and '"' not in text and "\n" not in text and "\r" not in text:
+        return text + "\n"
+    buffer.seek(0)
+    buffer.truncate()
+    writer.writerow(cells)
+    return buffer.getvalue()
+
+
+def _floats(values):
+    """A float64 array's values as Python floats (the same values, cheaper to read one by one); else as given."""
+    if type(values) is np.ndarray and values.dtype == np.float64:
+        return values.tolist()
+    return values
+
+
 def _fmt(v) -> str:
-    """A cell: floats with 9 significant digits, a value that is not finite as an empty cell."""
+    """A cell: floats with 9 significant digits, a value that is not finite as an empty cell. ("%.9g" % v is
+    f"{v:.9g}": the same float formatting, called with less overhead.)"""
     if isinstance(v, float):
-        return f"{v:.9g}" if math.isfinite(v) else ""
+        return "%.9g" % v if math.isfinite(v) else ""
     return "" if v is None else str(v)
 
 

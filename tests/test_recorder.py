@@ -112,3 +112,27 @@ def test_an_old_log_is_removed_even_when_no_row_comes(tmp_path):
     old.write_text("t,x\n1,2\n")
     CsvRecorder(old).close()
     assert not old.exists()
+
+
+def test_a_row_is_what_csv_writer_writes_also_when_a_cell_needs_quotes():
+    # Rows without a comma, quote or line break are joined directly; any other goes through csv.writer.
+    import csv
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    texts = ["down", "a,b", 'say "up"', "two\nlines", "cr\rhere", "", " spaced ", "1.5", "\t", "'", "é"]
+    for first in texts:
+        for second in texts:
+            cells = ["0.1", first, "", second, "-3e-05"]
+            want = io.StringIO()
+            csv.writer(want, lineterminator="\n").writerow(cells)
+            assert recorder_module._csv_line(cells, buffer, writer) == want.getvalue()
+
+
+def test_a_float_cell_has_nine_significant_digits_as_format_gives_them():
+    rng = np.random.default_rng(7)
+    values = rng.standard_normal(2000) * 10.0 ** rng.integers(-320, 308, 2000)
+    for v in [*values, 0.0, -0.0, 5e-324, 1.7976931348623157e308, 1e16, 123456789.5, 5e-06]:
+        assert recorder_module._fmt(float(v)) == recorder_module._fmt(np.float64(v)) == f"{float(v):.9g}"
+    assert recorder_module._fmt(math.inf) == recorder_module._fmt(math.nan) == ""
