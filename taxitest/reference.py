@@ -51,6 +51,11 @@ class _Profile:
 
 
 
+def _shifted(table: np.ndarray) -> np.ndarray:
+    """table (rows, m) with its first column repeated in front: (rows, m + 1), column j + 1 being column j."""
+    return np.concatenate([table[:, :1], table], axis=1)
+
+
 def sample_times(duration: float, dt: float) -> np.ndarray:
     """t = 0, dt, 2dt, … and finally duration [s] (the last step may be shorter): where a reference of that
     duration is sampled every dt (Reference.samples)."""
@@ -77,16 +82,20 @@ class Reference:
         base = np.where(is_arc[:, None], segments.center, segments.start)
         b = np.divide(1.0, segments.kappa, out=np.zeros_like(segments.kappa), where=is_arc)
         c = np.where(is_arc, 0.0, 1.0)
-        # one row per quantity, one column per segment (at_length's a, b, c): a segment's numbers in one gather
-        self._seg_table = np.array([segments.s0, segments.kappa, segments.theta0, base[:, 0], base[:, 1], b, c,
-                                    np.cos(segments.theta0), np.sin(segments.theta0)])
-        self._prof_table = np.array([profile.t0, profile.dt, profile.s0, profile.v0, profile.alpha])
+        # one row per quantity, one column per segment (at_length's a, b, c): a segment's numbers in one gather;
+        # column j + 1 is segment j, so searchsorted(..., "right") indexes it without the − 1 (column 0 is never
+        # taken: s0[0] = 0 ≤ s, and NaN sorts last)
+        self._seg_table = _shifted(np.array([segments.s0, segments.kappa, segments.theta0, base[:, 0], base[:, 1], b,
+                                             c, np.cos(segments.theta0), np.sin(segments.theta0)]))
+        # the profile's pieces likewise, with ½α (the value ½·α that s's formula multiplies τ² by)
+        self._prof_table = _shifted(np.array([profile.t0, profile.dt, profile.s0, profile.v0, profile.alpha,
+                                              0.5 * profile.alpha]))
         # a constant-speed reference (the paper's) is one piece: its numbers as plain floats, no gather
-        self._one_piece = tuple(float(v) for v in self._prof_table[:, 0]) if len(profile.t0) == 1 else None
+        self._one_piece = tuple(float(v) for v in self._prof_table[:, 1]) if len(profile.t0) == 1 else None
         # v0 [m/s] of one piece from t0 = s0 = 0 at constant speed (the paper's), for _s_of_t's short form
         self._constant_speed = None
         if self._one_piece is not None:
-            t0, _, s0, v0, alpha = self._one_piece
+            t0, _, s0, v0, alpha, _ = self._one_piece
             if all(x == 0.0 and math.copysign(1.0, x) > 0.0 for x in (t0, s0, alpha)) and v0 > 0.0:
                 self._constant_speed = v0
         ends, _, _ = self.at_length(segments.s0 + segments.length)
@@ -121,8 +130,7 @@ class Reference:
 
     def _geometry_at(self, s):
         """(p, θ, κ, cos θ, sin θ) at path lengths s [m] already in [0, length] (or NaN)."""
-        # s0[0] = 0 and s ≥ 0 (NaN sorts last), so the segment index is in range without a clip
-        k = np.searchsorted(self._seg.s0, s, side="right") - 1
+        k = self._seg.s0.searchsorted(s, "right")  # the segment's column in _seg_table
         s0, kappa, theta0, ax, ay, b, c, cos0, sin0 = self._seg_table.take(k, axis=1)
         sigma = s - s0
         theta = theta0 + kappa * sigma
@@ -148,14 +156,17 @@ class Reference:
             alpha = np.zeros(t.shape)
         else:
             if self._one_piece is not None:
-                t0, dt, s0, v0, alpha = self._one_piece
-            else:  # t0[0] = 0 and tc ≥ 0 (NaN sorts last), so the piece index is in range without a clip
-                k = np.searchsorted(self._prof.t0, tc, side="right") - 1
-                t0, dt, s0, v0, alpha = self._prof_table.take(k, axis=1)
+                t0, dt, s0, v0, alpha, half_alpha = self._one_piece
+            else:  # the piece's column in _prof_table (t0[0] = 0 ≤ tc, NaN sorts last)
+                k = self._prof.t0.searchsorted(tc, "right")
+                t0, dt, s0, v0, alpha, half_alpha = self._prof_table.take(k, axis=1)
             tau = np.minimum(tc - t0, dt)
             v = np.maximum(v0 + alpha * tau, 0.0)
-            s = np.maximum(s0 + v0 * tau + 0.5 * alpha * tau**2, 0.0)
-            alpha = np.where(outside, 0.0, alpha)
+            s = np.maximum(s0 + v0 * tau + half_alpha * tau**2, 0.0)
+            if t.ndim and self._one_piece is None:
+                np.putmask(alpha, outside, 0.0)  # a row of the gathered copy
+            else:
+                alpha = np.where(outside, 0.0, alpha)
         if t.ndim:
             np.putmask(v, outside, 0.0)
         else:
