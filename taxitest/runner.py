@@ -166,16 +166,16 @@ class Stack:
         stream its control step; False when a value was not finite."""
         t, state, u, cinfo, seen = self._pending
         self._pending = None
-        held_t, held_p = np.asarray(self._held_t), np.asarray(self._held_p)
-        judged = self.monitor.judge(held_t, held_p, trajectory=True, after=after, margin=True)
+        # the positions as the list of (x, y) float pairs they are (judge() takes it as it is)
+        judged = self.monitor.judge(np.asarray(self._held_t), self._held_p, trajectory=True, after=after, margin=True)
         h_obs_min = judged.h_obs_min
-        robustness = float(judged.margin.min()) if judged.finite else -math.inf
         stats = StepStats(judged.h_ref_min, math.inf if h_obs_min is None else h_obs_min,
-                          float(np.count_nonzero(judged.unsafe)) * self.plant.dt, judged.finite, robustness)
-        s, cross = self.monitor.reference.project_at(t, state.x[:2])  # the phase's path at t
+                          float(judged.unsafe_count) * self.plant.dt, judged.finite, judged.margin_min)
+        s, cross = self.monitor.reference.project_at(t, self._held_p[0])  # the phase's path at t
+        h_ref, h_obs = judged.values[0], judged.values[1]
         record = StepRecord(
             t=t, x=state.x, u=np.asarray(u, dtype=float), p_ref=judged.ref.p[0], theta_ref=float(judged.ref.theta[0]),
-            h_ref=float(judged.h_ref[0]), h_obs_min=math.inf if judged.h_obs is None else float(judged.h_obs[0]),
+            h_ref=h_ref[0], h_obs_min=math.inf if h_obs is None else h_obs[0],
             cross_track=float(cross), info=cinfo, raw=state.raw, x_est=seen,
         )
         if self.on_step is not None:

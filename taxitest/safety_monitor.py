@@ -16,7 +16,7 @@ largest value is at a state.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -37,16 +37,36 @@ class Judgement:
     unsafe: np.ndarray  # (k,) bool: a condition violated, or a position or barrier value not finite
     finite: bool  # every position and barrier value is finite
     margin: np.ndarray | None = None  # (k,) [m] SafetyMonitor.robustness at the same states, when asked for
+    # (h_ref, h_obs or None, margin or None, unsafe) as lists of Python floats (bools), when judge() made them
+    values: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def h_ref_min(self) -> float:
         """The smallest h_ref [m²]; NaN when any value is NaN."""
+        if self.finite and self.values is not None:
+            return min(self.values[0])  # the same float: no NaN, and no value is −0 (h_ref = ½(w² − e), e ≥ +0)
         return float(self.h_ref.min())
 
     @property
     def h_obs_min(self) -> float | None:
         """The smallest h_obs [m²]; NaN when any value is NaN; None without obstacles."""
-        return None if self.h_obs is None else float(self.h_obs.min())
+        if self.h_obs is None:
+            return None
+        if self.finite and self.values is not None:
+            return min(self.values[1])  # as h_ref_min: h_obs = ½(c − Δ²) with c ≥ +0 is never −0
+        return float(self.h_obs.min())
+
+    @property
+    def margin_min(self) -> float:
+        """The smallest margin [m] (judge(margin=True)); −inf when a value was not finite."""
+        if self.finite and self.values is not None and self.values[2] is not None:
+            return min(self.values[2])  # finite, never −0 (w − √e, √c − Δ with Δ ≥ 0)
+        return float(self.margin.min()) if self.finite else -math.inf
+
+    @property
+    def unsafe_count(self) -> int:
+        """How many of the k states are unsafe (or not finite)."""
+        return sum(self.values[3]) if self.values is not None else int(np.count_nonzero(self.unsafe))
 
 
 @dataclass(frozen=True)
@@ -56,7 +76,8 @@ class SafetyMonitor:
     w: float  # corridor half-width [m]
 
     def judge(self, t, p, *, trajectory: bool = False, after=None, margin: bool = False) -> Judgement:
-        """Safety at times t [s] (k,) and positions p [m] (k, 2). trajectory: they are consecutive plant states
+        """Safety at times t [s] (k,) and positions p [m] (k, 2) (an array, or a list of (x, y) pairs of Python
+        floats, used as they are). trajectory: they are consecutive plant states
         of one run, and each is judged with the plant step that follows it: to the next state, and from the
         last one to `after` = (t [s], p [m]) when given (the first state of the next batch, judged there).
         margin: also give robustness() at these states (Judgement.margin) from the same closest approaches.
@@ -65,9 +86,8 @@ class SafetyMonitor:
         worked out in plain floats (numpy's per-call cost is far above the arithmetic on arrays this short),
         operation for operation as numpy would (x·x for a square, np.minimum's rule for NaN)."""
         t = np.asarray(t, dtype=float)
-        p = np.asarray(p, dtype=float)
         ref = self.reference.sample(t)
-        points = p.tolist()
+        points = p if type(p) is list else np.asarray(p, dtype=float).tolist()  # a list: (x, y) pairs of floats
         errors = _distances_sq(points, ref.p.tolist())
         w2 = self.w**2
         h_ref = [0.5 * (w2 - e) for e in errors]
@@ -84,9 +104,9 @@ class SafetyMonitor:
         else:
             finite = [math.isfinite(h) and math.isfinite(o) for h, o in zip(h_ref, h_obs)]
             unsafe = [not (f and h >= 0.0 and o >= 0.0) for f, h, o in zip(finite, h_ref, h_obs)]
-        margins = np.array(self._margin(errors, closests)) if margin else None
+        margins = self._margin(errors, closests) if margin else None
         return Judgement(np.array(h_ref), None if h_obs is None else np.array(h_obs), ref, np.array(unsafe),
-                         all(finite), margins)
+                         all(finite), None if margins is None else np.array(margins), (h_ref, h_obs, margins, unsafe))
 
     def evaluate(self, t, p):
         """At times t [s] (k,) and positions p [m] (k, 2): h_ref [m²], the smallest h_obs [m²] (+inf

@@ -85,3 +85,30 @@ def test_each_steps_obstacle_value_is_its_least_over_the_step():
             least = min(least, 0.5 * (np.min(np.sum((r0 + f * (r1 - r0)) ** 2, axis=-1)) - ob.safe_distance**2))
         want.append(least)
     assert np.all(h_obs <= np.array(want) + 1e-9) and np.allclose(h_obs, want, atol=1e-3)
+
+
+def test_the_least_values_from_the_judged_floats_are_the_arrays_least_and_a_list_of_pairs_judges_alike():
+    # The runner reads h_ref_min, h_obs_min, margin_min and unsafe_count (taken from judge()'s floats) and passes
+    # the hold's positions as a list of (x, y) pairs: the same numbers as the arrays' reductions and an array input.
+    rng = np.random.default_rng(11)
+    ref = Reference.straight((0.0, 0.0), (100.0, 0.0), 2.0)
+    obstacles = [Obstacle("o", (30.0, 6.0), velocity=(-3.0, 0.5), safe_distance=4.0)]
+    for obs in ((), obstacles):
+        monitor = SafetyMonitor(ref, obs, w=8.0)
+        for case in range(60):
+            t = 0.1 * case + np.arange(11) * 0.01
+            p = np.column_stack([2.0 * t, rng.normal(scale=6.0, size=11)])
+            if case % 7 == 3:
+                p[case % 11, case % 2] = (math.nan, math.inf, -math.inf)[case % 3]
+            after = (t[-1] + 0.01, p[-1] + 0.02)
+            pairs = [tuple(row) for row in p.tolist()]
+            a = monitor.judge(t, p, trajectory=True, after=after, margin=True)
+            b = monitor.judge(t, pairs, trajectory=True, after=after, margin=True)
+            for x, y in ((a.h_ref, b.h_ref), (a.h_obs, b.h_obs), (a.margin, b.margin), (a.unsafe, b.unsafe)):
+                assert np.array_equal(x, y, equal_nan=True) if x is not None else y is None
+            assert a.finite == b.finite and a.finite == (case % 7 != 3)
+            assert np.array_equal(b.h_ref_min, float(a.h_ref.min()), equal_nan=True)
+            if obs:
+                assert np.array_equal(b.h_obs_min, float(a.h_obs.min()), equal_nan=True)
+            assert b.margin_min == (float(a.margin.min()) if a.finite else -math.inf)
+            assert b.unsafe_count == np.count_nonzero(a.unsafe)
