@@ -262,3 +262,26 @@ def test_sample_is_the_formulas_bit_for_bit(kind, ref, profiled):
             assert np.array_equal(np.signbit(a)[number], np.signbit(b)[number]), name
         p, theta, kappa = r.at_length(got.s)
         np.testing.assert_array_equal(p, got.p)
+
+
+def test_project_gives_what_every_segment_gives_along_the_paper_runs():
+    # Every kept position of the KLAF paper runs (tests/fixtures/paper_positions.npz), the points halfway between
+    # and points beside them, on the runs' own reference: the cells' candidates give the full scan's answer.
+    from paper_positions import BASELINE, ROOT
+    from test_reference_properties import _project_by_every_segment
+
+    from taxitest.scenario import load_scenario
+    from taxitest.scenario.build import build_parts
+
+    reference = build_parts(load_scenario(ROOT / "scenarios" / "klaf_mpc_none.toml")).reference
+    rng = np.random.default_rng(2)
+    with np.load(BASELINE) as z:
+        runs = [z[n] for n in z.files if n.startswith("klaf_") and "c172p" not in n and not n.endswith("__steps")]
+    checked = 0
+    for xy in runs:
+        points = np.vstack([xy, 0.5 * (xy[1:] + xy[:-1]), xy + rng.normal(scale=0.5, size=xy.shape),
+                            xy + rng.normal(scale=6.0, size=xy.shape)])
+        for point in points:
+            assert reference.project(point) == _project_by_every_segment(reference, point)
+            checked += 1
+    assert checked > 10000
