@@ -36,6 +36,7 @@ BASE_COLUMNS = (
 TEXT_COLUMNS = ("status", "active", "phase")
 FLUSH_INTERVAL_S = 0.5  # [s] wall time a logged row may wait in memory before it is written
 FLUSH_BYTES = 1 << 16  # rows are written at the latest when this many bytes wait
+PARSE_ROWS = 256  # rows kept as cells before their numbers are parsed into the columns
 
 
 class CsvRecorder:
@@ -57,6 +58,7 @@ class CsvRecorder:
         self._writer = csv.writer(self._line, lineterminator="\n")
         self._values: dict[str, array | list] = {}
         self._columns: list[array | list] = []  # the same columns in the header's order
+        self._unparsed: list[list[str]] = []  # rows' cells not yet in the columns (_parse)
         self.rows = 0  # rows logged
         self.rows_written = 0  # rows in the file, whole
 
@@ -107,27 +109,38 @@ class CsvRecorder:
         self._write_all([self._line.getvalue().encode("utf-8")], count_rows=False)
 
     def _keep(self, cells: list[str]):
-        """Keep a row's values as written: numbers parsed back from their cells, text as it is."""
+        """Keep a row's values as written: numbers parsed back from their cells, text as it is. Rows wait as
+        cells and are parsed PARSE_ROWS at a time, column by column (_parse)."""
+        self._unparsed.append(cells)
+        if len(self._unparsed) >= PARSE_ROWS:
+            self._parse()
+
+    def _parse(self):
+        """The waiting rows' cells into the columns: a numeric column's cells in one map(float) when none is empty
+        (an empty cell is NaN); else, and for a raw value that turns out to be text, cell by cell, the column
+        kept as text from that cell on (its earlier numbers written as cells again, _fmt)."""
+        rows, self._unparsed = self._unparsed, []
+        if not rows:
+            return
         nan = math.nan
-        before = len(self._columns[0])
-        try:
-            for column, cell in zip(self._columns, cells):
-                if type(column) is list:
-                    column.append(cell)
-                else:
-                    column.append(float(cell) if cell else nan)
-        except ValueError:  # a raw value that turned out to be text: keep the column as text from here
-            for column in self._columns:
-                del column[before:]
-            for i, (column, cell) in enumerate(zip(self._columns, cells)):
-                if type(column) is list:
-                    column.append(cell)
+        for i, cells in enumerate(zip(*rows)):
+            column = self._columns[i]
+            if type(column) is list:
+                column.extend(cells)
+                continue
+            if "" not in cells:
+                try:
+                    column.extend(list(map(float, cells)))
                     continue
+                except ValueError:
+                    pass
+            for k, cell in enumerate(cells):
                 try:
                     column.append(float(cell) if cell else nan)
-                except ValueError:
+                except ValueError:  # text from here: this column's cells as they are
                     name = self._header[i]
-                    self._values[name] = self._columns[i] = [_fmt(v) for v in column] + [cell]
+                    self._values[name] = self._columns[i] = [_fmt(v) for v in column] + list(cells[k:])
+                    break
 
     def flush(self):
         """Write the waiting rows; on an OS error the file keeps every whole row written before it."""
@@ -164,12 +177,14 @@ class CsvRecorder:
 
     def _drop_unwritten(self):
         """After a failed write, the kept values are cut to the rows that are in the file."""
+        self._parse()
         for column in self._values.values():
             del column[self.rows_written:]
         self._pending, self._pending_bytes = [], 0
 
     def columns(self) -> dict[str, list]:
         """The rows in the file as columns, as read_log() would read them (numbers as floats, empty as NaN)."""
+        self._parse()
         out = {}
         for name, column in self._values.items():
             values = list(column[: self.rows_written])

@@ -136,3 +136,51 @@ def test_a_float_cell_has_nine_significant_digits_as_format_gives_them():
     for v in [*values, 0.0, -0.0, 5e-324, 1.7976931348623157e308, 1e16, 123456789.5, 5e-06]:
         assert recorder_module._fmt(float(v)) == recorder_module._fmt(np.float64(v)) == f"{float(v):.9g}"
     assert recorder_module._fmt(math.inf) == recorder_module._fmt(math.nan) == ""
+
+
+def _kept_row_by_row(rows: list[list[str]], numeric: list[bool]) -> list[list]:
+    """The kept columns by the rule, one row at a time: numbers parsed ("" is NaN); a column whose cell does not
+    parse is text from there, its earlier numbers written as cells again."""
+    columns = [[] for _ in numeric]
+    text = [not n for n in numeric]
+    for cells in rows:
+        for i, cell in enumerate(cells):
+            if text[i]:
+                columns[i].append(cell)
+                continue
+            try:
+                columns[i].append(float(cell) if cell else math.nan)
+            except ValueError:
+                columns[i] = [recorder_module._fmt(v) for v in columns[i]] + [cell]
+                text[i] = True
+    return columns
+
+
+@pytest.mark.parametrize("parse_rows", [1, 7, 256])
+def test_the_kept_columns_are_parsed_as_row_by_row_also_when_a_raw_number_turns_to_text(tmp_path, monkeypatch,
+                                                                                         parse_rows):
+    monkeypatch.setattr(recorder_module, "PARSE_ROWS", parse_rows)
+    rec = CsvRecorder(tmp_path / "log.csv", flush_interval=0.0)
+    modes = [1.5, 12345678901, math.nan, 2, "auto", 3.0, True]
+    for i in range(40):
+        r = _record(i, h_obs=math.inf if i % 3 else 2.5)
+        mode = modes[min(i // 5, len(modes) - 1)] if i != 23 else "manual"
+        rec(StepRecord(**{**r.__dict__, "raw": {"throttle": 0.25 * i, "gear": "down", "mode": mode}}), _stats(i))
+    rec.close()
+    import csv
+
+    with open(tmp_path / "log.csv", newline="") as fh:
+        header, *rows = list(csv.reader(fh))
+    numeric = [name not in ("status", "active", "phase", "raw_gear") for name in header]
+    want = dict(zip(header, _kept_row_by_row(rows, numeric)))
+    got = rec.columns()
+    assert list(got) == header
+    for name in header:
+        values = want[name]
+        if name not in recorder_module.TEXT_COLUMNS and isinstance(values[0], str):
+            try:  # columns() gives a text column back as numbers when every cell is one
+                values = [float(v) if v != "" else math.nan for v in values]
+            except ValueError:
+                pass
+        assert repr(got[name]) == repr(values), name
+    assert isinstance(got["raw_mode"][0], str) and got["raw_mode"][:5] == ["1.5"] * 5
