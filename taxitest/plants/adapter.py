@@ -140,47 +140,62 @@ class Adapter:
 
     def step(self, u_cmd: np.ndarray, speed: float, omega: float) -> AdapterOutput:
         """Actuator commands for this step from the held command, speed u [m/s] and yaw rate ω [rad/s]."""
-        p = self.p
+        return AdapterOutput(*self.commands(u_cmd, speed, omega))
+
+    def commands(self, u_cmd, speed: float, omega: float) -> tuple[float, float, float, float, float, float]:
+        """step() as a plain tuple (throttle, brake, steer_cmd, a_model, u_ref, omega_ref), the plant's every step:
+        the longitudinal and lateral loops written out in one body, min/max as the comparisons they make
+        (min(a, b) is b only when b < a, max(a, b) b only when b > a: the same floats, NaN included)."""
+        p, dt = self.p, self.dt
         u_f, u_tau = float(u_cmd[0]), float(u_cmd[1])
         if self._new_hold:
             self._u_ref, self._w_ref = speed, omega
             self._new_hold = False
         a_model = acceleration(speed, 1.0, u_f, p.model)  # along the heading: v = u e, e·e = 1
-        throttle, brake = self._longitudinal(a_model, u_f <= 0.0, speed)
-        steer = self._lateral(u_tau, speed, omega)
-        return AdapterOutput(throttle, brake, steer, a_model, self._u_ref, self._w_ref)
 
-    def _longitudinal(self, a_model: float, no_push: bool, speed: float) -> tuple[float, float]:
-        p, dt = self.p, self.dt
-        if speed < p.stop_speed and no_push:
-            self._u_ref, self._speed_int = max(speed, 0.0), 0.0
-            return 0.0, p.hold_brake
-        self._u_ref = max(self._u_ref + a_model * dt, 0.0)
-        error = self._u_ref - speed
-        a_des = a_model + p.speed_gain * error + p.speed_integral * self._speed_int
-        r0, r2 = p.resistance
-        a_prop = a_des + r0 + r2 * speed * speed
-        idle = self._idle
-        if a_prop >= idle:
-            throttle, brake = p.thrust_accel.inverse(a_prop), 0.0
-            saturated = a_prop >= p.thrust_accel.ys[-1]
+        # longitudinal
+        if speed < p.stop_speed and u_f <= 0.0:
+            self._u_ref, self._speed_int = 0.0 if 0.0 > speed else speed, 0.0
+            throttle, brake = 0.0, p.hold_brake
         else:
-            throttle, brake = 0.0, p.brake_decel.inverse(idle - a_prop)
-            saturated = idle - a_prop >= p.brake_decel.ys[-1]
-        if not saturated:
-            self._speed_int += error * dt
-        return min(max(throttle, 0.0), 1.0), min(max(brake, 0.0), 1.0)
+            u_ref = self._u_ref + a_model * dt
+            self._u_ref = u_ref = 0.0 if 0.0 > u_ref else u_ref
+            error = u_ref - speed
+            a_des = a_model + p.speed_gain * error + p.speed_integral * self._speed_int
+            r0, r2 = p.resistance
+            a_prop = a_des + r0 + r2 * speed * speed
+            idle = self._idle
+            if a_prop >= idle:
+                thrust = p.thrust_accel
+                throttle, brake = _interp(a_prop, thrust.ys, thrust.xs), 0.0
+                saturated = a_prop >= thrust.ys[-1]
+            else:
+                decel = idle - a_prop
+                brakes = p.brake_decel
+                throttle, brake = 0.0, _interp(decel, brakes.ys, brakes.xs)
+                saturated = decel >= brakes.ys[-1]
+            if not saturated:
+                self._speed_int += error * dt
+            throttle = 0.0 if 0.0 > throttle else throttle
+            throttle = 1.0 if 1.0 < throttle else throttle
+            brake = 0.0 if 0.0 > brake else brake
+            brake = 1.0 if 1.0 < brake else brake
 
-    def _lateral(self, u_tau: float, speed: float, omega: float) -> float:
-        p, dt = self.p, self.dt
-        inertia, w_max = p.model.yaw_inertia, p.model.max_yaw_rate
-        self._w_ref = min(max(self._w_ref + u_tau / inertia * dt, -w_max), w_max)
-        u = max(speed, p.min_steer_speed)
-        w_ff = self._w_ref + p.yaw_lag * u * u_tau / inertia
+        # lateral
+        model = p.model
+        inertia, w_max = model.yaw_inertia, model.max_yaw_rate
+        w_ref = self._w_ref + u_tau / inertia * dt
+        w_ref = -w_max if -w_max > w_ref else w_ref
+        self._w_ref = w_ref = w_max if w_max < w_ref else w_ref
+        u = p.min_steer_speed
+        u = u if u > speed else speed
+        w_ff = w_ref + p.yaw_lag * u * u_tau / inertia
         delta_ff = math.atan(w_ff * (p.wheelbase + p.understeer * u * u) / u)
-        error = self._w_ref - omega
+        error = w_ref - omega
         delta = delta_ff + p.yaw_gain * error + p.yaw_integral * self._yaw_int
-        if abs(delta) < p.max_steer and speed >= p.stop_speed:
+        max_steer = p.max_steer
+        if abs(delta) < max_steer and speed >= p.stop_speed:
             self._yaw_int += error * dt
-        delta = min(max(delta, -p.max_steer), p.max_steer)
-        return -delta / p.max_steer
+        delta = -max_steer if -max_steer > delta else delta
+        delta = max_steer if max_steer < delta else delta
+        return throttle, brake, -delta / max_steer, a_model, self._u_ref, w_ref

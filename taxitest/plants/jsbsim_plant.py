@@ -32,7 +32,7 @@ import numpy as np
 from taxitest.actuation import Actuation
 from taxitest.aircraft import jsbsim_model_root
 from taxitest.errors import InputError
-from taxitest.frames import LocalFrame, heading_to_theta, theta_to_heading, unwrap_near
+from taxitest.frames import LocalFrame, theta_to_heading
 from taxitest.interfaces import PlantState, Pose
 from taxitest.options import option
 from taxitest.plants.adapter import Adapter, AdapterParams, MonotoneMap
@@ -47,6 +47,8 @@ MAX_GROUND_SPEED = 60 * KT  # [m/s]
 MAX_START_SPEED = 30.0  # [m/s]
 TOW_MIN_STEER_SPEED = 0.3  # [m/s] speed floor of the towbar's steering law (it steers from rest)
 JSBSIM_SEEDS = 2**31  # simulation/randomseed is a C int: the scenario's seed modulo this
+_HALF_PI = math.pi / 2  # the float frames.yaw_to_theta subtracts from
+_TWO_PI = 2 * math.pi  # the float frames.wrap_angle takes the remainder by
 
 
 @dataclass(frozen=True)
@@ -170,10 +172,10 @@ class _Nodes:
         self.throttle = get("fcs/throttle-cmd-norm[0]")
         self.brake_left, self.brake_right = get("fcs/left-brake-cmd-norm"), get("fcs/right-brake-cmd-norm")
         self.steer_cmd, self.steer_deg = get("fcs/steer-cmd-norm"), get("fcs/steer-pos-deg[0]")
-        self.thrust = [get(f"propulsion/engine[{i}]/thrust-lbs") for i in range(engines)]
-        self.wow = [get(f"gear/unit[{i}]/WOW") for i in range(3)]
-        self.set_throttle = [put(f"fcs/throttle-cmd-norm[{i}]") for i in range(engines)]
-        self.set_mixture = [put(f"fcs/mixture-cmd-norm[{i}]") for i in range(engines)]
+        self.thrust = tuple(get(f"propulsion/engine[{i}]/thrust-lbs") for i in range(engines))
+        self.wow_0, self.wow_1, self.wow_2 = (get(f"gear/unit[{i}]/WOW") for i in range(3))
+        self.set_engine = tuple((put(f"fcs/throttle-cmd-norm[{i}]"), put(f"fcs/mixture-cmd-norm[{i}]"))
+                                for i in range(engines))  # (throttle, mixture) per engine
         self.set_brake_left, self.set_brake_right = put("fcs/left-brake-cmd-norm"), put("fcs/right-brake-cmd-norm")
         self.set_steer = put("fcs/steer-cmd-norm")
 
@@ -218,6 +220,9 @@ class JsbsimPlant:
         self._t = 0.0
         self._accel = 0.0
         self._theta = 0.0
+        self._heading = 0.0  # [rad] heading_to_theta of the last state's ψ (not unwrapped): the wind load's
+        self._omega = 0.0  # [rad/s] the last state's yaw rate
+        self._v_cg = (0.0, 0.0)  # [m/s] the last state's CG velocity (east, north)
         self._last_speed = 0.0
         self._winds: WindApplier | None = None
         # runway surface, loading, actuator delay/rate limits (taxitest/plants/surface.py, loading.py,
@@ -284,7 +289,6 @@ class JsbsimPlant:
         self._accel = 0.0
         self._theta = pose.theta
         state = self._state(None)
-        self._last_speed = state.raw["speed"]
         self.adapter.reset(state.raw["speed"], state.x[5])
         return state
 
@@ -374,64 +378,72 @@ class JsbsimPlant:
         if self._tug_force:
             self._set_tug(0.0, 0.0)
             self._tug_force = 0.0
-        n = self._nodes
-        speed = self._last_speed
-        omega = -n.r()
         if self.override is not None:
             throttle, brake, steer = self.override
-            info = None
+            adapted = None
         else:
-            info = self.adapter.step(u, speed, omega)
-            throttle, brake, steer = info.throttle, info.brake, info.steer_cmd
+            adapted = self.adapter.commands(u, self._last_speed, self._omega)
+            throttle, brake, steer = adapted[0], adapted[1], adapted[2]
             if self._actuation is not None:
                 throttle, brake, steer = self._actuation.apply((throttle, brake, steer))
         self._actuate(throttle, brake, steer)
-        return self._advance(info)
+        return self._advance(adapted)
 
-    def _advance(self, info) -> PlantState:
-        """Apply this step's wind load, run JSBSim one step, and report the new state."""
-        n = self._nodes
-        speed = self._last_speed
-        theta = heading_to_theta(n.psi())
-        self._winds.update(self.fdm, theta, (n.v_east() * FT, n.v_north() * FT))  # CG velocity [m/s]
+    def _advance(self, adapted) -> PlantState:
+        """Apply this step's wind load, run JSBSim one step, and report the new state. The wind load takes the
+        heading and CG velocity the last state read (nothing has run JSBSim since)."""
+        self._winds.update(self.fdm, self._heading, self._v_cg)
         self.fdm.run()
         self._t += self.dt
-        state = self._state(info)
-        if self._surface is not None:
-            self._surface.update(state.x[0], state.x[1], state.x[4])
-        raw = state.raw
-        self._accel = raw["accel"] = (raw["speed"] - speed) / self.dt
-        self._last_speed = raw["speed"]
-        return state
+        return self._state(adapted, advanced=True)
 
     def _actuate(self, throttle: float, brake: float, steer: float) -> None:
         n = self._nodes
-        for set_throttle, set_mixture in zip(n.set_throttle, n.set_mixture):
+        for set_throttle, set_mixture in n.set_engine:
             set_throttle(throttle)
             set_mixture(1.0)
         n.set_brake_left(brake)
         n.set_brake_right(brake)
         n.set_steer(steer)
 
-    def _state(self, info) -> PlantState:
+    def _state(self, adapted, advanced: bool = False) -> PlantState:
+        """The state JSBSim holds now; adapted: the adapter's commands tuple of this step (None: no adapter);
+        advanced: JSBSim ran a step since the last state (raw accel is then this step's, else the last one).
+
+        Each property is read once. Kept for the next step: ω (the adapter's measured yaw rate), the heading
+        and the CG velocity (the wind load) and the speed. frames.heading_to_theta and unwrap_near are written
+        out (the same operations on the same floats) as the plant converts its heading every step.
+        """
         n = self._nodes
         lat, lon = n.lat(), n.lon()
         cx, cy = self.frame.to_local_point(lat, lon)
         psi = n.psi()
-        theta = unwrap_near(heading_to_theta(psi), self._theta)  # continuous, no 2π jumps
-        self._theta = theta
-        omega = -n.r()
+        heading = _HALF_PI - math.radians(psi)  # heading_to_theta(psi)
+        near = self._theta
+        w = (heading - near + math.pi) % _TWO_PI - math.pi  # unwrap_near(heading, near): continuous, no 2π jumps
+        self._theta = theta = near + (math.pi if w == -math.pi else w)
+        self._heading = heading
+        self._omega = omega = -n.r()
         ve, vn = n.v_east() * FT, n.v_north() * FT
+        self._v_cg = (ve, vn)  # [m/s]
         d = self._gear_offset
         c, s = math.cos(theta), math.sin(theta)
         # tracked point p = p_cg − d e(θ); its velocity v_cg − d ω e⊥(θ), e⊥ = (−sin θ, cos θ)
         values = (cx - d * c, cy - d * s, ve + d * omega * s, vn - d * omega * c, theta, omega)
-        x = np.array(values)
         fx, fy = self._winds.force_body if self._winds is not None else (0.0, 0.0)
         thrust = 0.0
         for get in n.thrust:
             thrust += get()
-        wow = [get() for get in n.wow]
+        wow_0, wow_1, wow_2 = n.wow_0(), n.wow_1(), n.wow_2()
+        speed = n.u() * FT
+        if advanced:
+            self._accel = (speed - self._last_speed) / self.dt
+        self._last_speed = speed
+        ground_speed = math.hypot(ve, vn)
+        if adapted is None:
+            a_model = u_ref = omega_ref = 0.0
+        else:
+            a_model, u_ref, omega_ref = adapted[3], adapted[4], adapted[5]
         raw = {
             "throttle": n.throttle(),
             "brake_left": n.brake_left(),
@@ -441,24 +453,31 @@ class JsbsimPlant:
             "lat": lat,
             "lon": lon,
             "psi_deg": psi,
-            "speed": n.u() * FT,
-            "ground_speed": math.hypot(ve, vn),
+            "speed": speed,
+            "ground_speed": ground_speed,
             "thrust_n": thrust * LBF,
             "wind_fx_n": fx,
             "wind_fy_n": fy,
-            "a_model": info.a_model if info else 0.0,
-            "u_ref": info.u_ref if info else 0.0,
-            "omega_ref": info.omega_ref if info else 0.0,
+            "a_model": a_model,
+            "u_ref": u_ref,
+            "omega_ref": omega_ref,
             "accel": self._accel,
-            "wow_0": wow[0],
-            "wow_1": wow[1],
-            "wow_2": wow[2],
+            "wow_0": wow_0,
+            "wow_1": wow_1,
+            "wow_2": wow_2,
         }
         if self._towed:
             raw["tug_force_n"] = self._tug_force
-        return PlantState(self._t, x, raw, self._health(values, wow, raw["ground_speed"]))
+        status = None
+        if (wow_0 < 0.5 or wow_1 < 0.5 or wow_2 < 0.5 or ground_speed > MAX_GROUND_SPEED
+                or not math.isfinite(sum(values))):
+            status = self._health(values, [wow_0, wow_1, wow_2], ground_speed)
+        if advanced and self._surface is not None:
+            self._surface.update(values[0], values[1], theta)
+        return PlantState(self._t, np.array(values), raw, status)
 
     def _health(self, x: tuple[float, ...], wow: list[float], ground_speed: float) -> str | None:
+        """Why the run must stop (None: healthy), in this order of checks; _state calls it only when a check fails."""
         if not math.isfinite(sum(x)):  # a NaN or inf anywhere makes the sum non-finite
             return "diverged: non-finite state"
         for i, contact in enumerate(wow):

@@ -124,6 +124,7 @@ class PlainPlant(JsbsimPlant):
 
     def reset(self, pose, **kw):
         state = super().reset(pose, **kw)
+        self._last_speed = state.raw["speed"]
         self._winds = PlainWind(self.wind, self.config.side_area, self.config.front_area, self._mass_kg)
         return state
 
