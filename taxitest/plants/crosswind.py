@@ -68,24 +68,6 @@ class WindSpec:
         return self.speed * np.array([math.sin(to), math.cos(to)])
 
 
-def side_force_body(air_body, side_area: float, front_area: float, rho: float = RHO_SEA_LEVEL) -> tuple[float, float]:
-    """Wind load [N] in body axes (x forward, y right) for the relative air velocity air_body [m/s] (body axes)."""
-    ax, ay = float(air_body[0]), float(air_body[1])
-    fx = 0.5 * rho * C_FRONT * front_area * abs(ax) * ax
-    fy = 0.5 * rho * C_SIDE * side_area * abs(ay) * ay
-    return fx, fy
-
-
-def local_to_body(vec_local, theta: float) -> tuple[float, float]:
-    """A horizontal vector in the local frame -> body axes (x forward, y right) for math heading θ [rad]; plain
-    floats (the plant converts its wind load every step)."""
-    c, s = math.cos(theta), math.sin(theta)
-    x, y = float(vec_local[0]), float(vec_local[1])
-    forward = c * x + s * y
-    left = -s * x + c * y
-    return forward, -left
-
-
 class WindApplier:
     """Writes a WindSpec into one FGFDMExec: once at start (jsbsim mode) or every step (force modes)."""
 
@@ -95,6 +77,9 @@ class WindApplier:
         self._constant = (float(constant[0]), float(constant[1]))  # [N] local frame
         self.side_area = side_area
         self.front_area = front_area
+        # F = ½ ρ C A |a| a, the product taken left to right: its first four factors once
+        self._k_front = 0.5 * RHO_SEA_LEVEL * C_FRONT * front_area  # [kg/m]
+        self._k_side = 0.5 * RHO_SEA_LEVEL * C_SIDE * side_area  # [kg/m]
         w_local = spec.velocity_local()
         self._w_local = (float(w_local[0]), float(w_local[1]))  # [m/s]
         self.force_body = (0.0, 0.0)  # last applied load [N], body axes, for the log
@@ -108,31 +93,38 @@ class WindApplier:
         fdm["external_reactions/wind/magnitude"] = 0.0
 
     def update(self, fdm, theta: float, v_local) -> None:
-        """Set this step's external force from the heading θ [rad] and CG velocity v_local [m/s] (x, y)."""
+        """Set this step's external force from the heading θ [rad] and CG velocity v_local [m/s] (x, y).
+
+        A vector (x, y) in the local frame is (c x + s y, −(−s x + c y)) in body axes (x forward, y right),
+        c, s = cos θ, sin θ; the air velocity relative to the aircraft is w − v."""
         mode = self.spec.mode
         if mode == "side_force":
             w = self._w_local
-            air = local_to_body((w[0] - v_local[0], w[1] - v_local[1]), theta)
-            fx, fy = side_force_body(air, self.side_area, self.front_area)
+            x, y = w[0] - v_local[0], w[1] - v_local[1]
+            c, s = math.cos(theta), math.sin(theta)
+            ax, ay = c * x + s * y, -(-s * x + c * y)
+            fx, fy = self._k_front * abs(ax) * ax, self._k_side * abs(ay) * ay
         elif mode == "constant_force":
-            fx, fy = local_to_body(self._constant, theta)
+            x, y = self._constant
+            c, s = math.cos(theta), math.sin(theta)
+            fx, fy = c * x + s * y, -(-s * x + c * y)
         else:
             return
         self.force_body = (fx, fy)
         magnitude = float(np.hypot(fx, fy))  # numpy's hypot: math.hypot rounds differently in the last bit
-        set_magnitude, set_x, set_y, set_z = self._setters(fdm)
+        if self._nodes_of is not fdm:
+            self._cache_setters(fdm)
+        set_magnitude, set_x, set_y, set_z = self._setters_cached
         set_magnitude(magnitude / LBF)
         if magnitude > 0.0:
             set_x(fx / magnitude)
             set_y(fy / magnitude)
             set_z(0.0)
 
-    def _setters(self, fdm):
+    def _cache_setters(self, fdm) -> None:
         """The wind force's property setters in this FGFDMExec, looked up once (fdm["name"] = v looks the name
         up on every write)."""
-        if self._nodes_of is not fdm:
-            pm = fdm.get_property_manager()
-            self._setters_cached = tuple(pm.get_node(f"external_reactions/wind/{name}").set_double_value
-                                         for name in ("magnitude", "x", "y", "z"))
-            self._nodes_of = fdm
-        return self._setters_cached
+        pm = fdm.get_property_manager()
+        self._setters_cached = tuple(pm.get_node(f"external_reactions/wind/{name}").set_double_value
+                                     for name in ("magnitude", "x", "y", "z"))
+        self._nodes_of = fdm

@@ -16,7 +16,7 @@ from taxitest.dynamics import acceleration
 from taxitest.frames import LocalFrame, heading_to_theta, unwrap_near
 from taxitest.interfaces import Actuators, PlantState, Pose
 from taxitest.plants.adapter import Adapter, AdapterOutput, MonotoneMap
-from taxitest.plants.crosswind import WindApplier, WindSpec, local_to_body, side_force_body
+from taxitest.plants.crosswind import C_FRONT, C_SIDE, RHO_SEA_LEVEL, WindApplier, WindSpec
 from taxitest.plants.jsbsim_plant import MAX_GROUND_SPEED, JsbsimPlant
 from taxitest.plants.surface import SurfaceRegion, SurfaceSpec
 from taxitest.plants.tug import TugCommand
@@ -91,6 +91,23 @@ class PlainAdapter(Adapter):
             self._yaw_int += error * dt
         delta = min(max(delta, -p.max_steer), p.max_steer)
         return -delta / p.max_steer
+
+
+def side_force_body(air_body, side_area: float, front_area: float, rho=RHO_SEA_LEVEL) -> tuple[float, float]:
+    """Wind load [N] in body axes (x forward, y right) for the relative air velocity air_body [m/s] (body axes)."""
+    ax, ay = float(air_body[0]), float(air_body[1])
+    fx = 0.5 * rho * C_FRONT * front_area * abs(ax) * ax
+    fy = 0.5 * rho * C_SIDE * side_area * abs(ay) * ay
+    return fx, fy
+
+
+def local_to_body(vec_local, theta: float) -> tuple[float, float]:
+    """A horizontal vector in the local frame -> body axes (x forward, y right) for math heading θ [rad]."""
+    c, s = math.cos(theta), math.sin(theta)
+    x, y = float(vec_local[0]), float(vec_local[1])
+    forward = c * x + s * y
+    left = -s * x + c * y
+    return forward, -left
 
 
 class PlainWind(WindApplier):
