@@ -143,52 +143,53 @@ class Adapter:
         return AdapterOutput(*self.commands(u_cmd, speed, omega))
 
     def commands(self, u_cmd, speed: float, omega: float) -> tuple[float, float, float, float, float, float]:
-        """step() as a plain tuple (throttle, brake, steer_cmd, a_model, u_ref, omega_ref), the plant's every step:
-        the longitudinal and lateral loops written out in one body, min/max as the comparisons they make
-        (min(a, b) is b only when b < a, max(a, b) b only when b > a: the same floats, NaN included)."""
-        p, dt = self.p, self.dt
+        """step() as a plain tuple (throttle, brake, steer_cmd, a_model, u_ref, omega_ref): the plant's every step."""
         u_f, u_tau = float(u_cmd[0]), float(u_cmd[1])
         if self._new_hold:
             self._u_ref, self._w_ref = speed, omega
             self._new_hold = False
-        a_model = acceleration(speed, 1.0, u_f, p.model)  # along the heading: v = u e, e·e = 1
+        a_model = acceleration(speed, 1.0, u_f, self.p.model)  # along the heading: v = u e, e·e = 1
+        throttle, brake = self._longitudinal(a_model, u_f <= 0.0, speed)
+        steer = self._lateral(u_tau, speed, omega)
+        return throttle, brake, steer, a_model, self._u_ref, self._w_ref
 
-        # longitudinal
-        if speed < p.stop_speed and u_f <= 0.0:
+    # The loops clip with conditional expressions, not min/max (0.35 µs for min(max(x, lo), hi), 0.04 µs as
+    # written): max(a, b) is b only when b > a, min(a, b) b only when b < a, so the floats are the same, NaN included.
+    def _longitudinal(self, a_model: float, no_push: bool, speed: float) -> tuple[float, float]:
+        p, dt = self.p, self.dt
+        if speed < p.stop_speed and no_push:
             self._u_ref, self._speed_int = 0.0 if 0.0 > speed else speed, 0.0
-            throttle, brake = 0.0, p.hold_brake
+            return 0.0, p.hold_brake
+        u_ref = self._u_ref + a_model * dt
+        self._u_ref = u_ref = 0.0 if 0.0 > u_ref else u_ref
+        error = u_ref - speed
+        a_des = a_model + p.speed_gain * error + p.speed_integral * self._speed_int
+        r0, r2 = p.resistance
+        a_prop = a_des + r0 + r2 * speed * speed
+        idle = self._idle
+        if a_prop >= idle:
+            thrust = p.thrust_accel
+            throttle, brake = _interp(a_prop, thrust.ys, thrust.xs), 0.0  # thrust.inverse(a_prop)
+            saturated = a_prop >= thrust.ys[-1]
         else:
-            u_ref = self._u_ref + a_model * dt
-            self._u_ref = u_ref = 0.0 if 0.0 > u_ref else u_ref
-            error = u_ref - speed
-            a_des = a_model + p.speed_gain * error + p.speed_integral * self._speed_int
-            r0, r2 = p.resistance
-            a_prop = a_des + r0 + r2 * speed * speed
-            idle = self._idle
-            if a_prop >= idle:
-                thrust = p.thrust_accel
-                throttle, brake = _interp(a_prop, thrust.ys, thrust.xs), 0.0
-                saturated = a_prop >= thrust.ys[-1]
-            else:
-                decel = idle - a_prop
-                brakes = p.brake_decel
-                throttle, brake = 0.0, _interp(decel, brakes.ys, brakes.xs)
-                saturated = decel >= brakes.ys[-1]
-            if not saturated:
-                self._speed_int += error * dt
-            throttle = 0.0 if 0.0 > throttle else throttle
-            throttle = 1.0 if 1.0 < throttle else throttle
-            brake = 0.0 if 0.0 > brake else brake
-            brake = 1.0 if 1.0 < brake else brake
+            decel = idle - a_prop
+            brakes = p.brake_decel
+            throttle, brake = 0.0, _interp(decel, brakes.ys, brakes.xs)  # brakes.inverse(decel)
+            saturated = decel >= brakes.ys[-1]
+        if not saturated:
+            self._speed_int += error * dt
+        throttle = 0.0 if 0.0 > throttle else throttle
+        brake = 0.0 if 0.0 > brake else brake
+        return 1.0 if 1.0 < throttle else throttle, 1.0 if 1.0 < brake else brake
 
-        # lateral
-        model = p.model
-        inertia, w_max = model.yaw_inertia, model.max_yaw_rate
+    def _lateral(self, u_tau: float, speed: float, omega: float) -> float:
+        p, dt = self.p, self.dt
+        inertia, w_max = p.model.yaw_inertia, p.model.max_yaw_rate
         w_ref = self._w_ref + u_tau / inertia * dt
         w_ref = -w_max if -w_max > w_ref else w_ref
         self._w_ref = w_ref = w_max if w_max < w_ref else w_ref
         u = p.min_steer_speed
-        u = u if u > speed else speed
+        u = u if u > speed else speed  # max(speed, u_min)
         w_ff = w_ref + p.yaw_lag * u * u_tau / inertia
         delta_ff = math.atan(w_ff * (p.wheelbase + p.understeer * u * u) / u)
         error = w_ref - omega
@@ -198,4 +199,4 @@ class Adapter:
             self._yaw_int += error * dt
         delta = -max_steer if -max_steer > delta else delta
         delta = max_steer if max_steer < delta else delta
-        return throttle, brake, -delta / max_steer, a_model, self._u_ref, w_ref
+        return -delta / max_steer
