@@ -59,15 +59,15 @@ class CommandLog:
         self.delay_steps = int(delay_steps)
         self._k: list[int] = []
         self._u: list[tuple[float, float]] = []
-        self._last = (math.nan, math.nan)
+        self._last: list[float] = []
 
     def record(self, k: int, u) -> None:
         """The command u sent at plant step k (held from k dt to (k+1) dt), clipped like the unicycle plant."""
-        last = self._last
-        if u[0] == last[0] and u[1] == last[1]:  # the common case, a held command: no conversions
+        values = u.tolist() if isinstance(u, np.ndarray) else [float(u[0]), float(u[1])]
+        if values == self._last:  # the common case, a held command (NaN never equals: recorded each step)
             return
-        sent = (float(u[0]), float(u[1]))
-        self._last = sent
+        self._last = values
+        sent = (values[0], values[1])
         p = self.params
         applied = (min(max(sent[0], p.force_min), p.force_max), min(max(sent[1], p.torque_min), p.torque_max))
         k = k + self.delay_steps

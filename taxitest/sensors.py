@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -56,9 +57,9 @@ class SensorSpec:
         return self.gnss_latency
 
 
-@dataclass(frozen=True)
-class Measurement:
-    """One sensor report: valid at stamp [s], known to the estimator from arrival [s]."""
+class Measurement(NamedTuple):
+    """One sensor report: valid at stamp [s], known to the estimator from arrival [s]. A named tuple: a few
+    are made every control step, at a third of a frozen dataclass's cost."""
 
     sensor: str  # gnss | heading | gyro | wheel
     stamp: float
