@@ -89,6 +89,7 @@ class ClarabelQP:
         a_nnz, m = conic.a_nnz, conic.m
         self._cut = (int(np.searchsorted(self._varying, a_nnz)), int(np.searchsorted(self._varying, a_nnz + m)))
         i, j = self._cut
+        self._splits = (slice(0, i), slice(i, j), slice(j, None))
         self._a_index = self._varying[:i].tolist()
         self._b_index = (self._varying[i:j] - a_nnz).tolist()
         self._q_index = (self._varying[j:] - a_nnz - m).tolist()
@@ -140,10 +141,10 @@ class ClarabelQP:
             self._updated = True
         else:
             # lists, not arrays: Clarabel reads a numpy array element by element (~5x slower than a list)
-            values = self._varying_values().tolist()
-            i, j = self._cut
-            self._solver.update(A=(self._a_index, values[:i]), b=(self._b_index, values[i:j]),
-                                q=(self._q_index, values[j:]))
+            values = self._varying_values()
+            a, b, q = self._splits
+            self._solver.update(A=(self._a_index, values[a].tolist()), b=(self._b_index, values[b].tolist()),
+                                q=(self._q_index, values[q].tolist()))
         solution = self._solver.solve()
         self.iterations = solution.iterations
         status = _STATUS.get(str(solution.status), "solver_error")

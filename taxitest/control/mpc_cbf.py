@@ -189,11 +189,17 @@ class MpcCbf:
         self._x0_p = self._p["x0"]
         self._qxref_p = self._p["qxref"].reshape(n, 6)
         self._rus_p = self._p["rus"].reshape(n, 2)
+        self._pa_p, self._pb_p, self._c_p = self._p["pa"], self._p["pb"], self._p["c"]
+        self._names = tuple(b.name for b in self.barriers)
         if self._n_rows:  # the rows' parameters as (rows, N, ·) views
             self._g0_p = self._p["g0"].T.reshape(6, self._n_rows, n).transpose(1, 2, 0)
             self._b_p = self._p["b"].reshape(self._n_rows, n)
+            # _g0_p's (_g1_p's) values in C order, written with them: _row_values reads these instead of copying
+            # the strided view into C order on every call (the same products and sums, so the same floats)
+            self._g0_c = np.zeros(self._g0_p.shape)
             if self.discrete_cbf:
                 self._g1_p = self._p["g1"].T.reshape(6, self._n_rows, n).transpose(1, 2, 0)
+                self._g1_c = np.zeros(self._g1_p.shape)
             else:
                 self._f_p = self._p["f"].reshape(self._n_rows, n)
 
@@ -287,50 +293,59 @@ class MpcCbf:
         rows = self._row_values(x_plan, u_plan)
         slack = self._solution["s"].reshape(self._n_rows, self.horizon)
         used = len(self.barriers)
-        self._rows = (rows / self._scale)[:used]
-        lowest = (rows + slack).min(axis=1)
-        active = tuple(b.name for j, b in enumerate(self.barriers) if lowest[j] <= self.active_tol)
-        applied, predicted = physical_slack(slack[:used], self._scale[:used])
-        return ControlInfo(status=status, feasible=float(slack.max()) <= SLACK_TOL, slack=predicted,
-                           slack_applied=applied, active=active)
+        self._rows = rows[:used] / self._scale[:used]
+        rows += slack
+        lowest = np.minimum.reduce(rows[:used], axis=1)
+        active = tuple(self._names[j] for j in np.flatnonzero(lowest <= self.active_tol).tolist())
+        # the solution is finite (_solve checks it): no slack above the tolerance is slack.max() <= SLACK_TOL
+        feasible = not np.greater(slack, SLACK_TOL).any()
+        applied, predicted = (0.0, 0.0) if feasible else physical_slack(slack[:used], self._scale[:used])
+        return ControlInfo(status=status, feasible=feasible, slack=predicted, slack_applied=applied, active=active)
 
     def _linearise(self, x_bar: np.ndarray, u_bar: np.ndarray, times: np.ndarray, ref, d: np.ndarray) -> None:
         """Write the dynamics and CBF parameters about (x_bar, u_bar) in place; ref: the reference sampled at
         times. One pass over the horizon: the RK4 Jacobians, then every barrier's rows at once, scaled
         (row_scale) straight into the parameter views; spare obstacle rows are never written (0 + s ≥ 0)."""
-        n, p = self.horizon, self._p
+        n = self.horizon
         x_h = x_bar[:n]
         f_bar, a, b, heading = self._jacobians.linearise(x_h, u_bar, d)
-        p["pa"][...] = a[:, self._varying_a_index[0], self._varying_a_index[1]]
-        p["pb"][...] = b[:, self._varying_b_index[0], self._varying_b_index[1]]
-        np.subtract(f_bar - (a @ x_h[:, :, None])[:, :, 0], (b @ u_bar[:, :, None])[:, :, 0], out=p["c"])
+        self._pa_p[...] = a[:, self._varying_a_index[0], self._varying_a_index[1]]
+        self._pb_p[...] = b[:, self._varying_b_index[0], self._varying_b_index[1]]
+        np.subtract(f_bar - (a @ x_h[:, :, None])[:, :, 0], (b @ u_bar[:, :, None])[:, :, 0], out=self._c_p)
         count = len(self._stack)
         if not count:
             return
         stack, used = self._stack, slice(0, count)
         scale = self._scale[used]
+        # np.add.reduce(·, axis=2) is what np.sum calls: the same sums, without its Python wrapper
         if self.discrete_cbf:
             known = {} if self._reference_row is None else {0: (ref.p, ref.velocity, ref.acceleration)}
             h, grad = stack.h_gradient(x_bar, stack.centers(times, known))
             decay = 1.0 - self.gamma
-            lin = h - np.sum(grad * x_bar[None], axis=2)  # h(x) ≈ lin + grad·x
+            lin = h - np.add.reduce(np.multiply(grad, x_bar), axis=2)  # h(x) ≈ lin + grad·x
             g1, g0 = grad[:, 1:], -decay * grad[:, :n]
             bb = lin[:, 1:] - decay * lin[:, :n]
-            value = np.sum(g0 * x_bar[None, :n], axis=2) + bb
-            value += np.sum(g1 * x_bar[None, 1:], axis=2)
-            scale[...] = row_scale(value)
-            np.multiply(g1, scale[:, :, None], out=self._g1_p[used])
+            value = np.add.reduce(np.multiply(g0, x_h), axis=2)
+            value += bb
+            value += np.add.reduce(np.multiply(g1, x_bar[1:]), axis=2)
+            row_scale(value, out=scale)
+            g1_c = np.multiply(g1, scale[:, :, None], out=self._g1_c[used])
+            self._g1_p[used] = g1_c
         else:
             known = {} if self._reference_row is None else {0: (ref.p[:n], ref.velocity[:n], ref.acceleration[:n])}
             value, g0, grad_u = stack.condition_gradients(
                 x_h, u_bar, stack.centers(times[:n], known), self.model, d, heading)
             f = grad_u[..., 0]
-            g0_x = np.sum(g0 * x_h[None], axis=2)
-            f_u = f * u_bar[None, :, 0]
-            bb = value - g0_x - f_u
-            scale[...] = row_scale(g0_x + bb + f_u)  # the row's value at the linearisation point
+            g0_x = np.add.reduce(np.multiply(g0, x_h), axis=2)
+            f_u = f * u_bar[:, 0]
+            bb = value - g0_x
+            bb -= f_u
+            value = g0_x + bb
+            value += f_u
+            row_scale(value, out=scale)  # from the row's value at the linearisation point
             np.multiply(f, scale, out=self._f_p[used])
-        np.multiply(g0, scale[:, :, None], out=self._g0_p[used])
+        g0_c = np.multiply(g0, scale[:, :, None], out=self._g0_c[used])
+        self._g0_p[used] = g0_c
         np.multiply(bb, scale, out=self._b_p[used])
 
     def _solve(self) -> str:
@@ -363,12 +378,12 @@ class MpcCbf:
 
     def _row_values(self, x_all: np.ndarray, u_plan: np.ndarray) -> np.ndarray:
         """The CBF rows (scaled, without slack) at the solution x_all (N+1, 6), u (N, 2): (rows, N)."""
-        n = self.horizon
-        values = np.sum(np.multiply(self._g0_p, x_all[None, :n], order="C"), axis=2) + self._b_p
+        values = np.add.reduce(np.multiply(self._g0_c, x_all[:self.horizon]), axis=2)
+        values += self._b_p
         if self.discrete_cbf:
-            values += np.sum(np.multiply(self._g1_p, x_all[None, 1:], order="C"), axis=2)
+            values += np.add.reduce(np.multiply(self._g1_c, x_all[1:]), axis=2)
         else:
-            values += self._f_p * u_plan[None, :, 0]
+            values += self._f_p * u_plan[:, 0]
         return values
 
 

@@ -29,9 +29,12 @@ def check_weights(Q, R) -> tuple[np.ndarray, np.ndarray]:
     return q, r
 
 
-def row_scale(value: np.ndarray) -> np.ndarray:
-    """The factor each CBF row is multiplied by, from its value at the linearisation point or warm start."""
-    return 1.0 / np.maximum(1.0, np.asarray(value, dtype=float) / ROW_SCALE)
+def row_scale(value: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """The factor each CBF row is multiplied by, from its value at the linearisation point or warm start;
+    out: the array to write it into (may be value itself)."""
+    factor = np.divide(np.asarray(value, dtype=float), ROW_SCALE, out=out)
+    np.maximum(1.0, factor, out=factor)
+    return np.divide(1.0, factor, out=factor)
 
 
 def physical_slack(slack: np.ndarray, factor: np.ndarray) -> tuple[float, float]:
