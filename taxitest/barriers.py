@@ -133,7 +133,7 @@ class DiscBarrier:
         u = np.asarray(u, dtype=float)
         center = self.center(np.asarray(t, dtype=float)) if center is None else center
         s, a01, a_sum = self.sign, self.alpha0 * self.alpha1, self.alpha0 + self.alpha1
-        return _condition_gradients((s, self.radius**2, a_sum, a01), (s, a_sum, a01), x, u, center, params, d)
+        return _condition_gradients((s, self.radius**2, a_sum, a01 * 0.5), (s, a_sum, a01), x, u, center, params, d)
 
     def h_gradient(self, x, t):
         """(h, ∂h/∂x (..., 6)), for the discrete-time CBF h(x_{k+1}) ≥ (1 − γ) h(x_k)."""
@@ -152,8 +152,9 @@ def _components(a):
 def _condition_gradients(gains, gains_2d, x, u, center, params: ModelParams, d, heading=None):
     """DiscBarrier.condition_gradients written once for one barrier (gains plain floats) or several at once
     (BarrierStack: gains (B, 1) arrays, gains_2d (B, 1, 1), centers (B, N, 2)). gains = (σ, ρ², α0 + α1,
-    α0 α1); gains_2d = (σ, α0 + α1, α0 α1) shaped for the (…, 2) terms; heading: e(θ) of x when known."""
-    s, radius2, a_sum, a01 = gains
+    ½ α0 α1); gains_2d = (σ, α0 + α1, α0 α1) shaped for the (…, 2) terms; heading: e(θ) of x when known.
+    e(θ), e⊥(θ) and v̇ are computed on x's own shape and broadcast over the barriers (the same floats)."""
+    s, radius2, a_sum, a01_half = gains
     s2, a_sum2, a01_2 = gains_2d
     c, c_dot, c_ddot = center
     r = x[..., 0:2] - c
@@ -164,21 +165,21 @@ def _condition_gradients(gains, gains_2d, x, u, center, params: ModelParams, d, 
     batch = r.shape[:-1]  # r holds x and the centres broadcast; u (..., 2) broadcasts against it, or widens it
     if batch[len(batch) - u.ndim + 1:] != u.shape[:-1]:
         batch = np.broadcast_shapes(batch, u.shape[:-1])
-    rows = np.empty(batch + (5, 2))
-    rows[..., 0, :] = q
     if heading is None:
         theta = x[..., 4]
-        rows[..., 3, 0] = np.cos(theta)
-        rows[..., 3, 1] = np.sin(theta)
-    else:
-        rows[..., 3, :] = heading
-    rows[..., 4, :] = rows[..., 3, ::-1] * _NORMAL_SIGN
-    v_dot = acceleration(x[..., 2:4], rows[..., 3, :], u[..., 0:1], params, np.asarray(d, dtype=float))
-    rows[..., 1, :] = v_dot - c_ddot
+        heading = np.empty(theta.shape + (2,))
+        heading[..., 0] = np.cos(theta)
+        heading[..., 1] = np.sin(theta)
+    rows = np.empty(batch + (5, 2))
+    rows[..., 0, :] = q
+    rows[..., 3, :] = heading
+    rows[..., 4, :] = heading[..., ::-1] * _NORMAL_SIGN
+    v_dot = acceleration(x[..., 2:4], heading, u[..., 0:1], params, np.asarray(d, dtype=float))
+    np.subtract(v_dot, c_ddot, out=rows[..., 1, :])
     rows[..., 2, :] = r
     r_dot = (rows @ r[..., :, None])[..., 0]  # r·q, r·(v̇ − c̈), r·r, r·e, r·e⊥
     q_q = q[..., 0] * q[..., 0] + q[..., 1] * q[..., 1]
-    value = s * (q_q + r_dot[..., 1] + a_sum * r_dot[..., 0] + a01 * 0.5 * (r_dot[..., 2] - radius2))
+    value = s * (q_q + r_dot[..., 1] + a_sum * r_dot[..., 0] + a01_half * (r_dot[..., 2] - radius2))
     grad = np.zeros(value.shape + (6,))
     grad[..., 0:2] = s2 * (rows[..., 1, :] + a_sum2 * q + a01_2 * r)
     grad[..., 2:4] = s2 * (2.0 * q + (a_sum2 - k) * r)
@@ -200,9 +201,10 @@ class BarrierStack:
             return np.array(values, dtype=float).reshape(-1, 1)
 
         b = self.barriers
+        a01 = column([x.alpha0 * x.alpha1 for x in b])
         self._gains = (column([x.sign for x in b]), column([x.radius**2 for x in b]),
-                       column([x.alpha0 + x.alpha1 for x in b]), column([x.alpha0 * x.alpha1 for x in b]))
-        self._gains_2d = tuple(g[:, :, None] for g in (self._gains[0], self._gains[2], self._gains[3]))
+                       column([x.alpha0 + x.alpha1 for x in b]), a01 * 0.5)
+        self._gains_2d = (self._gains[0][:, :, None], self._gains[2][:, :, None], a01[:, :, None])
         self._moving = [j for j, x in enumerate(b) if x.motion is not None]
         self._others = [j for j, x in enumerate(b) if x.motion is None]
         self._p0 = np.array([b[j].motion[0] for j in self._moving], dtype=float).reshape(-1, 1, 2)
