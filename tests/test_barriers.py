@@ -145,3 +145,22 @@ def test_the_stacked_centres_are_each_barriers_own_for_straight_and_other_motion
     for j, b in enumerate(barriers):
         for got, want in zip(stacked, b.center(t)):
             np.testing.assert_array_equal(got[j], np.broadcast_to(want, got[j].shape))
+
+
+def test_the_stacked_rows_are_each_barriers_own_bit_for_bit_with_or_without_the_heading():
+    from taxitest.barriers import BarrierStack
+
+    barriers = _barriers()
+    stack = BarrierStack(barriers)
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 2.0, 9)
+    x = rng.normal(size=(9, 6)) * [15, 15, 2, 2, 2, 0.5] + [20, 10, 0, 0, 0, 0]
+    u = rng.normal(size=(9, 2)) * [2, 3]
+    heading = np.stack([np.cos(x[:, 4]), np.sin(x[:, 4])], axis=-1)
+    centers = stack.centers(t)
+    given = stack.condition_gradients(x, u, centers, PARAMS, WIND, heading)
+    for got, want in zip(stack.condition_gradients(x, u, centers, PARAMS, WIND), given):
+        assert got.tobytes() == want.tobytes()
+    for j, barrier in enumerate(barriers):
+        for got, want in zip(given, barrier.condition_gradients(x, u, t, PARAMS, WIND)):
+            assert got[j].tobytes() == want.tobytes()

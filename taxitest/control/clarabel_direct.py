@@ -4,7 +4,8 @@ problem.solve re-applies cvxpy's map through general-purpose code and inverts th
 on every call, which costs several milliseconds for an MPC of a few hundred variables, more than
 Clarabel itself. Here the parameter vector θ is a numpy array that the caller writes in place through
 one view per Parameter; each solve evaluates only the data entries that depend on θ (the rest are
-constants, written once) and hands them to Clarabel's solver object as a partial update, in the same
+constants, written once; so are those on parameter values the caller holds, ClarabelQP.hold) and hands
+them to Clarabel's solver object as a partial update, in the same
 floats cvxpy's map gives (its CSR sums, from 0, in order). Clarabel is created once, on the first
 solve, with presolve off so that its data can be updated; an update reapplies the equilibration of
 that first data. The first update is whole (see solve()), so the data Clarabel solves are, bit for bit,
@@ -73,32 +74,50 @@ class ClarabelQP:
         self.theta[-1] = 1.0  # the map's constant column
         self._views = {name: self.theta[col: col + int(np.prod(shape, dtype=np.int64))].reshape(shape, order="F")
                        for name, (col, shape) in conic.params.items()}
-        entries = conic.a_nnz + conic.m + conic.n
-        counts = np.diff(conic.map_ptr)
-        self._term_entry = np.repeat(np.arange(entries), counts)
-        on_param = conic.map_col != conic.param_size
-        varying = np.zeros(entries, dtype=bool)
-        varying[self._term_entry[on_param]] = True
-        self._varying = np.flatnonzero(varying)
-        terms = np.isin(self._term_entry, self._varying)
-        self._v_col = conic.map_col[terms]
-        self._v_coef = conic.map_coef[terms]
-        # one term per varying entry (the MPC's map): its value is coef θ[col] (+ 0, as a sum from 0 makes it)
-        self._single = bool(np.all(counts[self._varying] == 1))
-        self._v_entry = np.searchsorted(self._varying, self._term_entry[terms])
-        a_nnz, m = conic.a_nnz, conic.m
-        self._cut = (int(np.searchsorted(self._varying, a_nnz)), int(np.searchsorted(self._varying, a_nnz + m)))
-        i, j = self._cut
-        self._splits = (slice(0, i), slice(i, j), slice(j, None))
-        self._a_index = self._varying[:i].tolist()
-        self._b_index = (self._varying[i:j] - a_nnz).tolist()
-        self._q_index = (self._varying[j:] - a_nnz - m).tolist()
+        self._term_entry = np.repeat(np.arange(conic.a_nnz + conic.m + conic.n), np.diff(conic.map_ptr))
+        self._select(conic.map_col != conic.param_size)  # the terms on a parameter
         self._settings = clarabel_settings(settings)
         self._cones = [_CONES[kind](dim) for kind, dim in conic.cones]
         self._solver = None
         self._updated = False  # a whole update has been made since set-up
         self._x: np.ndarray | None = None
         self.iterations = 0
+
+    def _select(self, free_terms: np.ndarray) -> None:
+        """The data entries a partial update writes: those with a term in free_terms (a mask over the map's
+        terms), each evaluated from all its terms."""
+        c = self.conic
+        counts = np.diff(c.map_ptr)
+        varying = np.zeros(len(counts), dtype=bool)
+        varying[self._term_entry[free_terms]] = True
+        self._varying = np.flatnonzero(varying)
+        terms = np.isin(self._term_entry, self._varying)
+        self._v_col = c.map_col[terms]
+        self._v_coef = c.map_coef[terms]
+        # one term per varying entry (the MPC's map): its value is coef θ[col] (+ 0, as a sum from 0 makes it)
+        self._single = bool(np.all(counts[self._varying] == 1))
+        self._v_entry = np.searchsorted(self._varying, self._term_entry[terms])
+        a_nnz, m = c.a_nnz, c.m
+        self._cut = (int(np.searchsorted(self._varying, a_nnz)), int(np.searchsorted(self._varying, a_nnz + m)))
+        i, j = self._cut
+        self._splits = (slice(0, i), slice(i, j), slice(j, None))
+        self._a_index = self._varying[:i].tolist()
+        self._b_index = (self._varying[i:j] - a_nnz).tolist()
+        self._q_index = (self._varying[j:] - a_nnz - m).tolist()
+
+    def hold(self, held: dict[str, np.ndarray]) -> None:
+        """Leave out of the partial updates the data entries that depend only on held parameter values and
+        constants: held maps a Parameter's name to a mask of its shape (True: that value stays as it is now,
+        the caller's promise). Before the first solve only, so Clarabel's data hold those values from set-up
+        on and are, bit for bit, those of updating every entry. Fewer entries make each update cheaper."""
+        if self._solver is not None:
+            raise RuntimeError("hold() must come before the first solve")
+        fixed = np.zeros(self.theta.size, dtype=bool)
+        fixed[-1] = True  # the constant column
+        for name, mask in held.items():
+            col, shape = self.conic.params[name]
+            fixed[col: col + mask.size] = np.broadcast_to(mask, shape).reshape(-1, order="F")
+        self._select(~fixed[self.conic.map_col])
 
     def view(self, name: str) -> np.ndarray:
         return self._views[name]

@@ -176,6 +176,7 @@ class MpcCbf:
             from taxitest.control.clarabel_direct import ClarabelQP
 
             self._qp = ClarabelQP(conic, self.solver_options)
+            self._qp.hold(self._held())
             self._p = {name: self._qp.view(name) for name in conic.params}
             names = ("z", "u", "s") if self._n_rows else ("z", "u")
             self._slices = {v: slice(c, c + k) for v, (c, k) in ((v, conic.variables[v]) for v in names)}
@@ -202,6 +203,22 @@ class MpcCbf:
                 self._g1_c = np.zeros(self._g1_p.shape)
             else:
                 self._f_p = self._p["f"].reshape(self._n_rows, n)
+
+    def _held(self) -> dict[str, np.ndarray]:
+        """The parameter values no step changes (ClarabelQP.hold): R u_ref without input_reference, the spare
+        obstacle rows, and the state entries a row's gradient never has (the continuous condition is free of ω,
+        h depends on the position only)."""
+        n, rows = self.horizon, self._n_rows
+        held = {} if self.input_reference else {"rus": np.ones(2 * n, dtype=bool)}
+        if rows:
+            spare = np.arange(rows) >= len(self.barriers)
+            columns = np.zeros(6, dtype=bool)
+            columns[2 if self.discrete_cbf else 5:] = True
+            row_mask = np.repeat(spare, n)  # (rows N,): row j, step k at j N + k
+            gradient = np.repeat(spare[:, None] | columns, n, axis=0)  # (rows N, 6)
+            held.update(g0=gradient, b=row_mask)
+            held.update({"g1": gradient} if self.discrete_cbf else {"f": row_mask})
+        return held
 
     def _cvxpy_problem(self):
         if self._problem is None:
