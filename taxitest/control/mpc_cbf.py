@@ -48,6 +48,7 @@ once that plan is used up; ControlInfo.feasible is False either way.
 from __future__ import annotations
 
 import time
+from itertools import compress
 from pathlib import Path
 from typing import Sequence
 
@@ -313,7 +314,7 @@ class MpcCbf:
         self._rows = rows[:used] / self._scale[:used]
         rows += slack
         lowest = np.minimum.reduce(rows[:used], axis=1)
-        active = tuple(self._names[j] for j in np.flatnonzero(lowest <= self.active_tol).tolist())
+        active = tuple(compress(self._names, (lowest <= self.active_tol).tolist()))
         # the solution is finite (_solve checks it): no slack above the tolerance is slack.max() <= SLACK_TOL
         feasible = not np.greater(slack, SLACK_TOL).any()
         applied, predicted = (0.0, 0.0) if feasible else physical_slack(slack[:used], self._scale[:used])
