@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from taxitest.dynamics import ModelParams, rk4_step
+from taxitest.dynamics import ModelParams, rk4_step, rk4_step_floats
 from taxitest.frames import unwrap_near
 from taxitest.interfaces import ControlInfo
 
@@ -146,13 +146,18 @@ class DisturbanceObserver:
         self._last: tuple[np.ndarray, np.ndarray] | None = None
 
     def update(self, x: np.ndarray) -> np.ndarray:
-        """d̂ after measuring x (the state one dt after the last remembered (x, u))."""
+        """d̂ after measuring x (the state one dt after the last remembered (x, u)). The prediction is rk4_step's
+        of one state (rk4_step_floats) and the update its two components in floats: the same operations in the
+        same order as the array form, so the same floats, with fewer numpy calls."""
         if self.gain > 0.0 and self._last is not None:
             x_prev, u_prev = self._last
-            x_prev = x_prev.copy()
-            x_prev[4] = unwrap_near(x_prev[4], x[4])  # same branch of θ as the measurement
-            predicted = rk4_step(x_prev, u_prev, self.dt, self.model, self.estimate)
-            self.estimate = self.estimate + self.gain * self.model.mass * (x[2:4] - predicted[2:4]) / self.dt
+            state = x_prev.tolist()
+            state[4] = float(unwrap_near(x_prev[4], x[4]))  # same branch of θ as the measurement
+            d = self.estimate
+            _, _, vx, vy, _, _ = rk4_step_floats(state, float(u_prev[0]), float(u_prev[1]), self.dt, self.model,
+                                                 float(d[0]), float(d[1]))
+            gain = self.gain * self.model.mass
+            self.estimate = np.array([d[0] + gain * (x[2] - vx) / self.dt, d[1] + gain * (x[3] - vy) / self.dt])
         return self.estimate
 
     def remember(self, x: np.ndarray, u: np.ndarray) -> None:
