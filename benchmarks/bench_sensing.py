@@ -6,9 +6,10 @@ unicycle (scenarios/klaf_mpc_none.toml, plant 100 Hz) and on the JSBSim c172p
 with [sensors] type = "perfect" and with realistic noisy sensors (GNSS 0.5 m, 5 Hz, 100 ms; heading, gyro
 and wheel speed 10 Hz) and the EKF. The time spent inside the sensing code itself (Perception.observe per
 plant step and Perception.measure per control step, wrapped with a timer) is what the step adds: the target
-(under 10 %) is judged on it as added to the rest of the run, inside / (run − inside). Medians of the whole
-runs' wall and CPU time are compared too, for reference: they also move with the machine's speed between
-minutes and with the controller's own work on a different (noisy) trajectory, so they swing more.
+(under 10 %) is judged on it as added to the rest of the run, inside / (run − inside), and on the whole runs'
+CPU, each noisy run against the perfect run just before it (median of the ratios): that one also carries what
+the step costs the rest of the loop (its caches) and swings more with the machine's speed between minutes.
+Both must be under 10 %.
 
 The absolute cost, which does not depend on how fast the rest of the loop is: the calls one noisy run made
 to its Perception (every plant state and command, every control step) are recorded and replayed into a
@@ -165,7 +166,7 @@ def main() -> int:
             pc, nc = statistics.median(perfect_cpu), statistics.median(noisy_cpu)
             paired = statistics.median(c / b - 1.0 for b, c in zip(perfect_cpu, noisy_cpu))  # neighbours in time
             added = statistics.median(inside)
-            worst = max(worst, added)
+            worst = max(worst, added, paired)
             per_s = 1000.0 / args.duration
             print(f"  {label}: the sensing + EKF step adds {100 * added:.1f} % to the rest of the run (time inside it, "
                   f"median of {args.repeats}, {args.duration:g} s simulated)")
@@ -175,8 +176,8 @@ def main() -> int:
                   f"the perfect run: {pc * per_s:.1f} ms CPU per simulated s")
     print(f"load average at the end: {os.getloadavg()[0]:.2f}")
     ok = worst < 0.10
-    print(f"target: the sensing + EKF step adds under 10 % to a run's wall time: {'met' if ok else 'NOT met'} "
-          f"(worst {100 * worst:.1f} %)")
+    print(f"target: the sensing + EKF step adds under 10 % to a run's wall time, by its own time and by the whole "
+          f"runs' CPU run by run: {'met' if ok else 'NOT met'} (worst {100 * worst:.1f} %)")
     return 0 if ok else 1
 
 
