@@ -142,6 +142,9 @@ class MpcCbf:
         """The problem's shape (taxitest.control.mpc_problem), its compiled map (from the cache or cvxpy) and
         the arrays each step writes: views into the map's parameter vector, or the cvxpy Parameters' values."""
         n, m = self.horizon, self.model
+        # the rows' gradients are free of these state entries (the continuous condition of ω, h of all but the
+        # position): the direct backend holds them at zero (_held) and _linearise checks that they stay so
+        self._held_from = 2 if self.discrete_cbf else 5
         scale = max(q.max(), r.max())  # normalise the cost; the minimiser is unchanged
         varying_a, varying_b, a_const, b_const = _jacobian_structure(self.dt, m)
         # (rows, cols) of the varying entries, to gather them from the horizon's Jacobians in one index
@@ -214,7 +217,7 @@ class MpcCbf:
         if rows:
             spare = np.arange(rows) >= len(self.barriers)
             columns = np.zeros(6, dtype=bool)
-            columns[2 if self.discrete_cbf else 5:] = True
+            columns[self._held_from:] = True  # _linearise checks every step that the rows keep them at zero
             row_mask = np.repeat(spare, n)  # (rows N,): row j, step k at j N + k
             gradient = np.repeat(spare[:, None] | columns, n, axis=0)  # (rows N, 6)
             held.update(g0=gradient, b=row_mask)
@@ -363,6 +366,10 @@ class MpcCbf:
             row_scale(value, out=scale)  # from the row's value at the linearisation point
             np.multiply(f, scale, out=self._f_p[used])
         g0_c = np.multiply(g0, scale[:, :, None], out=self._g0_c[used])
+        held = self._held_from
+        if np.any(np.abs(g0_c[..., held:]) > 0.0) or (self.discrete_cbf and np.any(np.abs(g1_c[..., held:]) > 0.0)):
+            raise RuntimeError(f"a CBF row has a gradient in state entries {held}.. that the QP holds at zero "
+                               "(MpcCbf._held): a barrier that depends on them must not be held")
         self._g0_p[used] = g0_c
         np.multiply(bb, scale, out=self._b_p[used])
 

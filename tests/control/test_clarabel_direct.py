@@ -59,3 +59,26 @@ def test_hold_comes_before_the_first_solve_only():
     mpc.make_step(0.0, np.zeros(6))
     with pytest.raises(RuntimeError):
         mpc._qp.hold({"rus": np.ones(10, dtype=bool)})
+
+
+@pytest.mark.parametrize("discrete", [False, True])
+def test_a_row_gradient_in_a_held_state_entry_stops_the_step(discrete, monkeypatch):
+    """The held gradient entries are a property of today's barriers (the continuous condition is free of ω, h of
+    all but the position); a barrier that had one would be solved without it, so the step refuses to go on."""
+    from taxitest.barriers import BarrierStack
+
+    name = "h_gradient" if discrete else "condition_gradients"
+    exact = getattr(BarrierStack, name)
+
+    def with_omega(self, *args, **kwargs):
+        out = list(exact(self, *args, **kwargs))
+        out[1] = out[1].copy()
+        out[1][..., 5] += 1e-3  # ∂/∂ω
+        return tuple(out)
+
+    mpc = MpcCbf(MODEL, REF, OBSTACLES, horizon=5, discrete_cbf=discrete)
+    x = np.array([0.0, 1.5, 2.0, 0.2, 0.1, 0.05])
+    mpc.make_step(0.0, x)  # today's barriers pass
+    monkeypatch.setattr(BarrierStack, name, with_omega)
+    with pytest.raises(RuntimeError, match="holds at zero"):
+        mpc.make_step(0.1, x)
