@@ -32,7 +32,7 @@ import numpy as np
 from taxitest.actuation import Actuation
 from taxitest.aircraft import jsbsim_model_root
 from taxitest.errors import InputError
-from taxitest.frames import LocalFrame, theta_to_heading
+from taxitest.frames import LocalFrame, heading_to_theta, theta_to_heading, unwrap_near
 from taxitest.interfaces import PlantState, Pose
 from taxitest.options import option
 from taxitest.plants.adapter import Adapter, AdapterParams, MonotoneMap
@@ -47,8 +47,6 @@ MAX_GROUND_SPEED = 60 * KT  # [m/s]
 MAX_START_SPEED = 30.0  # [m/s]
 TOW_MIN_STEER_SPEED = 0.3  # [m/s] speed floor of the towbar's steering law (it steers from rest)
 JSBSIM_SEEDS = 2**31  # simulation/randomseed is a C int: the scenario's seed modulo this
-_HALF_PI = math.pi / 2  # the float frames.yaw_to_theta subtracts from
-_TWO_PI = 2 * math.pi  # the float frames.wrap_angle takes the remainder by
 
 
 @dataclass(frozen=True)
@@ -411,17 +409,14 @@ class JsbsimPlant:
         advanced: JSBSim ran a step since the last state (raw accel is then this step's, else the last one).
 
         Each property is read once. Kept for the next step: ω (the adapter's measured yaw rate), the heading
-        and the CG velocity (the wind load) and the speed. frames.heading_to_theta and unwrap_near are written
-        out (the same operations on the same floats) as the plant converts its heading every step.
+        and the CG velocity (the wind load) and the speed.
         """
         n = self._nodes
         lat, lon = n.lat(), n.lon()
         cx, cy = self.frame.to_local_point(lat, lon)
         psi = n.psi()
-        heading = _HALF_PI - math.radians(psi)  # heading_to_theta(psi)
-        near = self._theta
-        w = (heading - near + math.pi) % _TWO_PI - math.pi  # unwrap_near(heading, near): continuous, no 2π jumps
-        self._theta = theta = near + (math.pi if w == -math.pi else w)
+        heading = heading_to_theta(psi)
+        self._theta = theta = unwrap_near(heading, self._theta)  # continuous, no 2π jumps
         self._heading = heading
         self._omega = omega = -n.r()
         ve, vn = n.v_east() * FT, n.v_north() * FT

@@ -54,14 +54,9 @@ class UnicyclePlant:
         if self._actuation is not None:
             force, torque = self._actuation.apply((force, torque))
         dx, dy = self._d
-        self._x = x = rk4_step_floats(self._x, force, torque, self.dt, p, dx, dy)
+        self._x = rk4_step_floats(self._x, force, torque, self.dt, p, dx, dy)
         self._steps += 1
-        if self._towed:
-            return self._state((force, torque), None if _finite(x) else "unicycle state is not finite")
-        # _state written out (this runs at 100 Hz)
-        status = None if _finite(x) else "unicycle state is not finite"
-        raw = {"u_F_applied": force, "u_tau_applied": torque, "d_x": dx, "d_y": dy}
-        return PlantState(self._steps * self.dt, np.array(x), raw, status)
+        return self._state((force, torque), None if _finite(self._x) else "unicycle state is not finite")
 
     def begin_hold(self) -> None:
         """Nothing to restart: the command acts on the model as it is."""
