@@ -68,6 +68,13 @@ class WindSpec:
         return self.speed * np.array([math.sin(to), math.cos(to)])
 
 
+def local_to_body(x: float, y: float, theta: float) -> tuple[float, float]:
+    """A horizontal vector (x, y) in the local frame -> body axes (x forward, y right) for math heading θ [rad],
+    plain floats: (c x + s y, −(−s x + c y)), c, s = cos θ, sin θ (the plant converts its wind load every step)."""
+    c, s = math.cos(theta), math.sin(theta)
+    return c * x + s * y, -(-s * x + c * y)
+
+
 class WindApplier:
     """Writes a WindSpec into one FGFDMExec: once at start (jsbsim mode) or every step (force modes)."""
 
@@ -93,21 +100,15 @@ class WindApplier:
         fdm["external_reactions/wind/magnitude"] = 0.0
 
     def update(self, fdm, theta: float, v_local) -> None:
-        """Set this step's external force from the heading θ [rad] and CG velocity v_local [m/s] (x, y).
-
-        A vector (x, y) in the local frame is (c x + s y, −(−s x + c y)) in body axes (x forward, y right),
-        c, s = cos θ, sin θ; the air velocity relative to the aircraft is w − v."""
+        """Set this step's external force from the heading θ [rad] and CG velocity v_local [m/s] (x, y); the air
+        velocity relative to the aircraft is w − v."""
         mode = self.spec.mode
         if mode == "side_force":
             w = self._w_local
-            x, y = w[0] - v_local[0], w[1] - v_local[1]
-            c, s = math.cos(theta), math.sin(theta)
-            ax, ay = c * x + s * y, -(-s * x + c * y)
+            ax, ay = local_to_body(w[0] - v_local[0], w[1] - v_local[1], theta)
             fx, fy = self._k_front * abs(ax) * ax, self._k_side * abs(ay) * ay
         elif mode == "constant_force":
-            x, y = self._constant
-            c, s = math.cos(theta), math.sin(theta)
-            fx, fy = c * x + s * y, -(-s * x + c * y)
+            fx, fy = local_to_body(*self._constant, theta)
         else:
             return
         self.force_body = (fx, fy)
