@@ -463,16 +463,13 @@ class JsbsimPlant:
         }
         if self._towed:
             raw["tug_force_n"] = self._tug_force
-        status = None
-        if (wow_0 < 0.5 or wow_1 < 0.5 or wow_2 < 0.5 or ground_speed > MAX_GROUND_SPEED
-                or not math.isfinite(sum(values))):
-            status = self._health(values, [wow_0, wow_1, wow_2], ground_speed)
+        status = self._health(values, (wow_0, wow_1, wow_2), ground_speed)
         if advanced and self._surface is not None:
             self._surface.update(values[0], values[1], theta)
         return PlantState(self._t, np.array(values), raw, status)
 
-    def _health(self, x: tuple[float, ...], wow: list[float], ground_speed: float) -> str | None:
-        """Why the run must stop (None: healthy), in this order of checks; _state calls it only when a check fails."""
+    def _health(self, x: tuple[float, ...], wow: tuple[float, ...], ground_speed: float) -> str | None:
+        """Why the run must stop (None: healthy), in this order of checks."""
         if not math.isfinite(sum(x)):  # a NaN or inf anywhere makes the sum non-finite
             return "diverged: non-finite state"
         for i, contact in enumerate(wow):
