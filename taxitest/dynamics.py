@@ -170,18 +170,23 @@ def rk4_step_floats(x, force: float, torque: float, dt: float, params: ModelPara
     beta = torque / params.yaw_inertia  # ω̇, constant over the step
     half = 0.5 * dt
     w = dt / 6.0
+    # ω's stages do not depend on the state: ω + ½dt β at stages 2 and 3 (one float), ω + dt β at stage 4, and
+    # the step's change w (β + 2β + 2β + β), each formed once as the written-out stages form it
+    om_half, om_full, om_step = half * beta, dt * beta, w * (beta + 2.0 * beta + 2.0 * beta + beta)
     for _ in range(steps):
         # stage derivatives (ṗ, v̇, θ̇, ω̇) = (v, acceleration, ω, τ/I)
         a1x, a1y = c_v * vx + c_e * cos(th) + c_x, c_v * vy + c_e * sin(th) + c_y
-        v2x, v2y, th2, om2 = vx + half * a1x, vy + half * a1y, th + half * om, om + half * beta
+        om2 = om + om_half  # = ω at stage 3 too
+        v2x, v2y, th2 = vx + half * a1x, vy + half * a1y, th + half * om
         a2x, a2y = c_v * v2x + c_e * cos(th2) + c_x, c_v * v2y + c_e * sin(th2) + c_y
-        v3x, v3y, th3, om3 = vx + half * a2x, vy + half * a2y, th + half * om2, om + half * beta
+        v3x, v3y, th3 = vx + half * a2x, vy + half * a2y, th + half * om2
         a3x, a3y = c_v * v3x + c_e * cos(th3) + c_x, c_v * v3y + c_e * sin(th3) + c_y
-        v4x, v4y, th4, om4 = vx + dt * a3x, vy + dt * a3y, th + dt * om3, om + dt * beta
+        v4x, v4y, th4 = vx + dt * a3x, vy + dt * a3y, th + dt * om2
         a4x, a4y = c_v * v4x + c_e * cos(th4) + c_x, c_v * v4y + c_e * sin(th4) + c_y
         px, py = px + w * (vx + 2.0 * v2x + 2.0 * v3x + v4x), py + w * (vy + 2.0 * v2y + 2.0 * v3y + v4y)
         vx, vy = vx + w * (a1x + 2.0 * a2x + 2.0 * a3x + a4x), vy + w * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
-        th, om = th + w * (om + 2.0 * om2 + 2.0 * om3 + om4), om + w * (beta + 2.0 * beta + 2.0 * beta + beta)
+        twice = 2.0 * om2
+        th, om = th + w * (om + twice + twice + (om + om_full)), om + om_step
     return px, py, vx, vy, th, om
 
 
