@@ -115,19 +115,19 @@ class SensorSuite:
         self.spec = spec
         self.dt = dt
         gens = [np.random.Generator(np.random.PCG64(s)) for s in np.random.SeedSequence(seed).spawn(len(SENSOR_NAMES))]
-        self._rng = dict(zip(SENSOR_NAMES, gens))
-        self._noise = {name: _Normals(self._rng[name]) for name in ("gnss", "heading", "gyro", "wheel")}
-        bias = self._rng["bias"]
+        rng = dict(zip(SENSOR_NAMES, gens))
+        self._gnss_noise, self._heading_noise, self._gyro_noise, self._wheel_noise = (
+            _Normals(rng[name]) for name in ("gnss", "heading", "gyro", "wheel"))
+        bias = rng["bias"]
         self.yaw_rate_bias = float(bias.normal(0.0, 1.0)) * spec.yaw_rate_bias_sigma  # [rad/s]
         self.speed_bias = float(bias.normal(0.0, 1.0)) * spec.speed_bias_sigma  # [m/s]
+        self._walk = _Normals(bias)  # the GNSS bias walk's steps: the bias generator's draws after these two
         self.gnss_bias = [0.0, 0.0]  # [m], the random walk's state at _walk_t
         self._walk_t = 0.0
-        self._schedules = {
-            "gnss": _Schedule(spec.gnss_rate_hz, dt),
-            "heading": _Schedule(spec.heading_rate_hz, dt),
-            "gyro": _Schedule(spec.yaw_rate_rate_hz, dt),
-            "wheel": _Schedule(spec.speed_rate_hz, dt),
-        }
+        self._gnss_at = _Schedule(spec.gnss_rate_hz, dt)
+        self._heading_at = _Schedule(spec.heading_rate_hz, dt)
+        self._gyro_at = _Schedule(spec.yaw_rate_rate_hz, dt)
+        self._wheel_at = _Schedule(spec.speed_rate_hz, dt)
         self.slack = 1e-6 * dt  # as the schedules'
         self.next_due = 0.0  # [s] the earliest instant any sensor is due
 
@@ -137,28 +137,29 @@ class SensorSuite:
             return []
         s = self.spec
         out: list[Measurement] = []
-        sched, noise = self._schedules, self._noise
+        gnss_at, heading_at, gyro_at, wheel_at = self._gnss_at, self._heading_at, self._gyro_at, self._wheel_at
         px, py, vx, vy, theta, omega = x.tolist()
-        if sched["gnss"].due(t):
+        if gnss_at.due(t):
             if s.gnss_bias_walk:  # the walk advanced over the time since the last fix
-                step = self._rng["bias"].normal(0.0, s.gnss_bias_walk * math.sqrt(max(t - self._walk_t, 0.0)), 2)
-                self.gnss_bias[0] += float(step[0])
-                self.gnss_bias[1] += float(step[1])
+                scale = s.gnss_bias_walk * math.sqrt(max(t - self._walk_t, 0.0))
+                n = self._walk.take(2)  # Generator.normal(0, scale) is 0 + scale n of its standard normal n
+                self.gnss_bias[0] += 0.0 + scale * n[0]
+                self.gnss_bias[1] += 0.0 + scale * n[1]
                 self._walk_t = t
-            n = noise["gnss"].take(4)
+            n = self._gnss_noise.take(4)
             z = (px + self.gnss_bias[0] + s.gnss_sigma * n[0], py + self.gnss_bias[1] + s.gnss_sigma * n[1])
             if s.gnss_velocity:
                 z += (vx + s.gnss_velocity_sigma * n[2], vy + s.gnss_velocity_sigma * n[3])
             out.append(Measurement("gnss", t, t + s.gnss_latency, z))
-        if sched["heading"].due(t):
-            n = noise["heading"].take(1)[0]
+        if heading_at.due(t):
+            n = self._heading_noise.take(1)[0]
             out.append(Measurement("heading", t, t, (theta + s.heading_sigma * n,)))
-        if sched["gyro"].due(t):
-            n = noise["gyro"].take(1)[0]
+        if gyro_at.due(t):
+            n = self._gyro_noise.take(1)[0]
             out.append(Measurement("gyro", t, t, (omega + self.yaw_rate_bias + s.yaw_rate_sigma * n,)))
-        if sched["wheel"].due(t):
-            n = noise["wheel"].take(1)[0]
+        if wheel_at.due(t):
+            n = self._wheel_noise.take(1)[0]
             along = vx * math.cos(theta) + vy * math.sin(theta)
             out.append(Measurement("wheel", t, t, (along + self.speed_bias + s.speed_sigma * n,)))
-        self.next_due = min(sched["gnss"].next, sched["heading"].next, sched["gyro"].next, sched["wheel"].next)
+        self.next_due = min(gnss_at.next, heading_at.next, gyro_at.next, wheel_at.next)
         return out

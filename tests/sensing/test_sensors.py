@@ -74,6 +74,27 @@ def test_gnss_bias_walk_grows_like_its_intensity():
     assert abs(np.std(finals) - walk * math.sqrt(100.0)) < 0.15 * walk * math.sqrt(100.0)
 
 
+def test_the_gnss_bias_walk_steps_are_the_bias_generators_normal_draws_after_the_turn_on_biases():
+    """The walk's steps come from a block of standard normals: the same floats as Generator.normal(0, σ√Δt, 2)
+    drawn fix by fix after the two turn-on biases (past block ends; the first fix's Δt is 0)."""
+    walk, seed = 0.05, 4
+    suite = SensorSuite(SensorSpec(kind="noisy", gnss_bias_walk=walk, gnss_sigma=0.0, gnss_rate_hz=5.0), seed, DT)
+    bias = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed).spawn(5)[4]))
+    bias.normal(0.0, 1.0), bias.normal(0.0, 1.0)  # the gyro's and the wheel's turn-on biases
+    expected, last = [0.0, 0.0], 0.0
+    fixes = 0
+    for k in range(0, 8001, 20):  # 80 s at the GNSS rate: 401 fixes, 802 draws, past twelve blocks
+        t = k * DT
+        suite.sample(t, np.zeros(6))
+        step = bias.normal(0.0, walk * math.sqrt(max(t - last, 0.0)), 2)
+        expected[0] += float(step[0])
+        expected[1] += float(step[1])
+        last = t
+        fixes += 1
+        assert suite.gnss_bias == expected, t
+    assert fixes * 2 > 12 * 64
+
+
 def test_the_seed_decides_every_draw_and_the_global_random_state_plays_no_part():
     _, a = _collect(NOISY, seed=7)
     np.random.seed(12345)
