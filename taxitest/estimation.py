@@ -260,27 +260,28 @@ class Ekf:
         kind = m.sensor
         if kind == "heading":
             col = state[:, 4]
-            return _fold(state, col, self._r_heading + col[5], wrap_angle(m.z[0] - col[0]))
+            return _fold(state, col, self._r_heading + col.item(5), wrap_angle(m.z[0] - col.item(0)))
         if kind == "gyro":
             col = state[:, 5] + state[:, I_BW]
-            return _fold(state, col, self._r_gyro + col[6] + col[1 + I_BW], m.z[0] - col[0])
+            return _fold(state, col, self._r_gyro + col.item(6) + col.item(1 + I_BW), m.z[0] - col.item(0))
         if kind == "wheel":
             _, _, vx, vy, theta = state[0, :5].tolist()
             c, s = math.cos(theta), math.sin(theta)
             g = -vx * s + vy * c
             col = state @ np.array((0.0, 0.0, c, s, g, 0.0, 0.0, 1.0, 0.0, 0.0))
-            predicted = vx * c + vy * s + float(state[0, I_BS])
-            return _fold(state, col, self._r_wheel + c * col[3] + s * col[4] + g * col[5] + col[1 + I_BS],
-                         m.z[0] - predicted)
+            predicted = vx * c + vy * s + state.item(0, I_BS)
+            p_vx, p_vy, p_theta, _, _, p_bs = col[3:9].tolist()  # P hᵀ's entries where h is not zero
+            return _fold(state, col, self._r_wheel + c * p_vx + s * p_vy + g * p_theta + p_bs, m.z[0] - predicted)
         if kind == "gnss":
             for axis in (0, 1):
                 b = I_BG + axis
                 col = state[:, axis] + state[:, b]
-                state = _fold(state, col, col[1 + axis] + col[1 + b] + self._r_gnss, m.z[axis] - col[0])
+                h = col.tolist()
+                state = _fold(state, col, h[1 + axis] + h[1 + b] + self._r_gnss, m.z[axis] - h[0])
             if len(m.z) == 4:
                 for axis in (2, 3):
                     col = state[:, axis]
-                    state = _fold(state, col, col[1 + axis] + self._r_vel, m.z[axis] - col[0])
+                    state = _fold(state, col, col.item(1 + axis) + self._r_vel, m.z[axis] - col.item(0))
             return state
         raise ValueError(f"unknown sensor {kind!r}")
 
