@@ -8,8 +8,10 @@ import pytest
 from nees_harness import NOISY, PARAMS, anees, run
 from scipy import stats
 
-from taxitest.dynamics import derivative_jacobians
+from taxitest.dynamics import derivative_jacobians, rk4_step
 from taxitest.estimation import CommandLog, Ekf, RawHold
+from taxitest.interfaces import PlantState
+from taxitest.perception import Perception
 from taxitest.sensors import Measurement, SensorSpec
 
 EXACT = SensorSpec(kind="noisy", gnss_sigma=0.0, gnss_velocity_sigma=0.0, heading_sigma=0.0, yaw_rate_sigma=0.0,
@@ -149,3 +151,26 @@ def test_raw_hold_keeps_the_latest_of_each_sensor_and_ignores_older_ones():
     no_velocity.add(Measurement("wheel", 1.0, 1.0, (3.0,)))
     x, _ = no_velocity.estimate(1.0)
     assert x[2] == pytest.approx(0.0, abs=1e-12) and x[3] == pytest.approx(3.0)
+
+
+def test_the_replay_history_covers_the_latency_and_stays_bounded_over_a_long_run():
+    """Checkpoints are dropped once a second: the oldest kept is always older than the largest latency (a late
+    fix can be replayed) and never older than that latency plus two seconds (memory does not grow)."""
+    latency, dt = 0.5, 0.01
+    spec = dataclasses.replace(NOISY, gnss_latency=latency)
+    perception = Perception(spec, PARAMS, dt, seed=2)
+    x = np.array([0.0, 0.0, 2.0, 0.0, 0.3, 0.05])
+    perception.reset(PlantState(0.0, x.copy()))
+    u = np.array([0.6, 0.0])
+    ages, counts = [], []
+    for k in range(1, 6001):  # 60 s
+        x = np.array(rk4_step(x, u, dt, PARAMS))
+        perception.observe(u, PlantState(k * dt, x.copy()))
+        if k % 10 == 0:
+            perception.measure(k * dt, PlantState(k * dt, x.copy()))
+            checks = perception.estimator._checks
+            ages.append(k * dt - checks[0][0] * dt)
+            counts.append(len(checks))
+    settled = ages[int(round((latency + 2.0) / 0.1)):]  # once the run is longer than the window
+    assert min(settled) >= latency and max(ages) <= latency + 2.0 + 1e-9
+    assert max(counts) <= 3 * (latency + 2.0) / 0.1  # a checkpoint per stamp: about 2 per control step
