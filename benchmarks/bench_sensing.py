@@ -1,20 +1,23 @@
 """Benchmark: what the sensor layer and the EKF add to a run's wall time, and what they cost per simulated second.
 
-Real scenarios end to end (taxitest.experiment.run_scenario), plots and progress off: MPC-CBF on the
-unicycle (scenarios/klaf_mpc_none.toml, plant 100 Hz) and on the JSBSim c172p
-(scenarios/jsbsim/klaf_c172p_mpc_none.toml, plant 120 Hz), each with duration = 60 s, run alternately
-with [sensors] type = "perfect" and with realistic noisy sensors (GNSS 0.5 m, 5 Hz, 100 ms; heading, gyro
-and wheel speed 10 Hz) and the EKF. The time spent inside the sensing code itself (Perception.observe per
-plant step and Perception.measure per control step, wrapped with a timer) is what the step adds: the target
-(under 10 %) is judged on it as added to the rest of the run, inside / (run − inside), and on the whole runs'
-CPU, each noisy run against the perfect run just before it (median of the ratios): that one also carries what
-the step costs the rest of the loop (its caches) and swings more with the machine's speed between minutes.
-Both must be under 10 %.
+Real scenarios, plots and progress off: MPC-CBF on the unicycle (scenarios/klaf_mpc_none.toml, plant 100 Hz)
+and on the JSBSim c172p (scenarios/jsbsim/klaf_c172p_mpc_none.toml, plant 120 Hz), each with duration = 60 s,
+with [sensors] type = "perfect" and with realistic noisy sensors (GNSS 0.5 m, 5 Hz, 100 ms; heading, gyro and
+wheel speed 10 Hz) and the EKF. OpenBLAS runs one thread, as taxitest's command line sets it.
+
+The target (under 10 %) is judged two ways, both must hold:
+- paired wall time: the perfect run and the noisy run are built side by side in one process (the runner's
+  Stack, with the log written) and stepped in turn, one control interval each, so that both meet the same
+  machine speed (this machine's speed swings by tens of % between seconds; two runs a second apart do
+  not compare to 1 %); the noisy run's wall time per plant step against the perfect run's (median of pairs,
+  the first run alternating);
+- the step's own time: in other pairs, Perception.observe (per plant step) and Perception.measure (per
+  control step) wrapped with a timer, as added to the rest of the noisy run, inside / (run - inside).
 
 The absolute cost, which does not depend on how fast the rest of the loop is: the calls one noisy run made
 to its Perception (every plant state and command, every control step) are recorded and replayed into a
 fresh Perception alone, and its process CPU time is given per simulated second (median of the repeats).
-The perfect run's own CPU per simulated second is printed beside it.
+The perfect run's own wall time per simulated second (in the pairs) is printed beside it.
 
     .venv/bin/python benchmarks/bench_sensing.py [--duration 60] [--repeats 5]
 """
@@ -22,6 +25,7 @@ The perfect run's own CPU per simulated second is printed beside it.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import sys
@@ -29,16 +33,21 @@ import tempfile
 import time
 from pathlib import Path
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy loads OpenBLAS, as taxitest.cli sets it
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+import numpy as np  # noqa: E402
 from bench_closed_loop import machine  # noqa: E402
 
 from taxitest import perception as perception_module  # noqa: E402
 from taxitest.experiment import run_scenario  # noqa: E402
 from taxitest.interfaces import PlantState  # noqa: E402
+from taxitest.recorder import CsvRecorder  # noqa: E402
+from taxitest.runner import Stack  # noqa: E402
 from taxitest.scenario import load_scenario  # noqa: E402
+from taxitest.scenario.build import build_controller, build_parts, build_plant, build_sensing  # noqa: E402
 
 NOISY = ['sensors.type="noisy"', 'sensors.estimator="ekf"', "sensors.gnss_sigma_m=0.5", "sensors.gnss_rate_hz=5.0",
          "sensors.gnss_latency_s=0.1"]
@@ -52,7 +61,8 @@ class Timed:
     """Wraps Perception.observe / measure with a wall-clock accumulator."""
 
     def __init__(self):
-        self.total = 0.0
+        self.total = 0.0  # [s] inside the wrapped calls
+        self.per_step = 0.0  # [s] of that per plant step of the noisy run (set by paired())
         self._orig = (perception_module.Perception.observe, perception_module.Perception.measure)
 
     def __enter__(self):
@@ -103,7 +113,7 @@ class Recorded:
             reset(self, state)
 
         def recorded_observe(self, u, state):
-            rec.calls.append(("observe", (tuple(map(float, u)), copied(state))))
+            rec.calls.append(("observe", (np.array(u, dtype=float), copied(state))))  # an array, as the runner sends
             observe(self, u, state)
 
         def recorded_measure(self, t, state):
@@ -130,12 +140,57 @@ class Recorded:
         return time.process_time() - t0
 
 
-def one_run(path: str, overrides: list[str], out: Path) -> tuple[float, float]:
-    """(wall [s], process CPU [s]) of one run."""
+def one_run(path: str, overrides: list[str], out: Path) -> None:
+    """One whole run, as `taxitest run` makes it."""
+    run_scenario(load_scenario(ROOT / path, overrides), out, progress=False, plots=False)
+
+
+def _stack(path: str, overrides: list[str], out: Path):
+    """A run's Stack as the runner builds it (taxitest.runner.Loop), logging to out/log.csv; (stack, closers)."""
     scenario = load_scenario(ROOT / path, overrides)
-    cpu = time.process_time()
-    result = run_scenario(scenario, out, progress=False, plots=False)
-    return result.outcome.wall_s, time.process_time() - cpu
+    parts = build_parts(scenario)
+    plant, measure = build_sensing(parts, build_plant(parts))
+    out.mkdir(parents=True, exist_ok=True)
+    recorder = CsvRecorder(out / "log.csv")
+    stack = Stack(
+        plant=plant, controller=build_controller(parts), monitor=parts.monitor, start=parts.start, goal=parts.goal,
+        goal_tolerance=scenario.goal_tolerance, n_steps=int(math.ceil(parts.duration / plant.dt - 1e-9)),
+        info=parts.info, earliest_goal_time=0.5 * parts.reference.duration, measure=measure, on_step=recorder,
+        duration=parts.duration,
+    )
+    return stack, (recorder.close, plant.close)
+
+
+def paired(path: str, base: list[str], out: Path, noisy_first: bool, timer: Timed | None = None):
+    """(perfect, noisy) wall time [s] per plant step and the plant's step [s], the two runs stepped in turn one control
+    interval each."""
+    built = [_stack(path, base, out / "perfect"), _stack(path, base + NOISY, out / "noisy")]
+    order = [1, 0] if noisy_first else [0, 1]
+    wall, steps, running = [0.0, 0.0], [0, 0], [True, True]
+    for stack, _ in built:
+        if stack.begin() is not None:
+            raise RuntimeError(f"{path}: the run did not start")
+    clock = time.perf_counter
+    while any(running):
+        for i in order:
+            if not running[i]:
+                continue
+            stack = built[i][0]
+            t0 = clock()
+            while True:  # to the next control step
+                steps[i] += 1
+                if stack.advance() is not None:
+                    running[i] = False
+                    break
+                if stack.control_due():
+                    break
+            wall[i] += clock() - t0
+    for _, closers in built:
+        for close in closers:
+            close()
+    if timer is not None:
+        timer.per_step = timer.total / steps[1]
+    return wall[0] / steps[0], wall[1] / steps[1], built[0][0].plant.dt
 
 
 def main() -> int:
@@ -148,36 +203,32 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for label, path in SCENARIOS:
             base = [f"duration={args.duration}"]
-            one_run(path, base, Path(tmp) / "warm")  # imports, JSBSim load
-            perfect, perfect_cpu, noisy, noisy_cpu, inside = [], [], [], [], []
+            one_run(path, base + NOISY, Path(tmp) / "warm")  # imports, JSBSim load
+            ratios, inside, perfect = [], [], []
             for i in range(args.repeats):
-                wall, cpu = one_run(path, base, Path(tmp) / f"p{i}")
-                perfect.append(wall)
-                perfect_cpu.append(cpu)
-                with Timed() as timer:
-                    wall, cpu = one_run(path, base + NOISY, Path(tmp) / f"n{i}")
-                noisy.append(wall)
-                noisy_cpu.append(cpu)
-                inside.append(timer.total / (wall - timer.total))
+                p, n, dt = paired(path, base, Path(tmp) / f"pair{i}", noisy_first=i % 2 == 1)
+                ratios.append(n / p - 1.0)
+                perfect.append(p)
+                with Timed() as timer:  # before the runs are built: measure is bound then
+                    p, n, _ = paired(path, base, Path(tmp) / f"timed{i}", noisy_first=i % 2 == 0, timer=timer)
+                inside.append(timer.per_step / (n - timer.per_step))
             with Recorded() as recorded:
                 one_run(path, base + NOISY, Path(tmp) / "recorded")
             replay = statistics.median(recorded.replay_cpu() for _ in range(args.repeats))
-            p, n = statistics.median(perfect), statistics.median(noisy)
-            pc, nc = statistics.median(perfect_cpu), statistics.median(noisy_cpu)
-            paired = statistics.median(c / b - 1.0 for b, c in zip(perfect_cpu, noisy_cpu))  # neighbours in time
-            added = statistics.median(inside)
-            worst = max(worst, added, paired)
+            added, whole = statistics.median(inside), statistics.median(ratios)
+            worst = max(worst, added, whole)
             per_s = 1000.0 / args.duration
-            print(f"  {label}: the sensing + EKF step adds {100 * added:.1f} % to the rest of the run (time inside it, "
-                  f"median of {args.repeats}, {args.duration:g} s simulated)")
-            print(f"    whole runs, perfect -> noisy + EKF: wall {p:.2f} -> {n:.2f} s ({100 * (n / p - 1):+.1f} %), "
-                  f"CPU {pc:.2f} -> {nc:.2f} s ({100 * (nc / pc - 1):+.1f} %; run by run {100 * paired:+.1f} %)")
+            print(f"  {label}: the noisy run + EKF takes {100 * whole:+.1f} % wall time per plant step against the "
+                  f"perfect run stepped beside it (median of {args.repeats} pairs; "
+                  f"{', '.join(f'{100 * r:+.1f}' for r in ratios)} %)")
+            print(f"    the sensing + EKF step's own time adds {100 * added:.1f} % to the rest of the run (median of "
+                  f"{args.repeats}; {', '.join(f'{100 * r:.1f}' for r in inside)} %)")
             print(f"    sensing + EKF alone (the run's calls replayed): {replay * per_s:.2f} ms CPU per simulated s; "
-                  f"the perfect run: {pc * per_s:.1f} ms CPU per simulated s")
+                  f"the perfect run: {statistics.median(perfect) / dt * 1000:.1f} ms wall per simulated s")
     print(f"load average at the end: {os.getloadavg()[0]:.2f}")
     ok = worst < 0.10
-    print(f"target: the sensing + EKF step adds under 10 % to a run's wall time, by its own time and by the whole "
-          f"runs' CPU run by run: {'met' if ok else 'NOT met'} (worst {100 * worst:.1f} %)")
+    print(f"target: the sensing + EKF step adds under 10 % to a run's wall time, paired and by its own time: "
+          f"{'met' if ok else 'NOT met'} (worst {100 * worst:.2f} %)")
     return 0 if ok else 1
 
 
