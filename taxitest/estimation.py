@@ -31,7 +31,8 @@ for), with a checkpoint (mean, covariance) after each stamp. A measurement arriv
 latency seconds) rolls the filter back to the last checkpoint before its stamp and re-processes
 everything after it in stamp order, so the result is that of a filter that had every measurement on
 time. A checkpoint holds the filter's array itself (every step makes a new one), so keeping it costs no
-copy. Once a second, checkpoints older than the largest latency plus one second are dropped.
+copy. When the oldest is two seconds older than the largest latency, checkpoints older than that latency plus
+one second are dropped (about once a second).
 """
 
 from __future__ import annotations
@@ -137,7 +138,6 @@ class Ekf:
         self._stamps: list[float] = []
         self._dropped = 0
         self._new = False
-        self._prune_at = t0  # [s] when estimate() next drops old history
 
     @staticmethod
     def initial_covariance(spec: SensorSpec) -> np.ndarray:
@@ -166,9 +166,8 @@ class Ekf:
         """(mean (10,), covariance (10, 10)) at time t [s], every arrived measurement folded in."""
         if self._new:
             self._replay()
-        if t >= self._prune_at:  # once a second: the history kept is the window plus at most that second
-            self._prune(t)
-            self._prune_at = t + KEEP_S
+        if self._checks[0][0] < self._step(t - self.keep - KEEP_S):  # about once a second: the history kept is
+            self._prune(t)  # the window plus at most that second, whatever the times asked
         k, state, _ = self._checks[-1]
         state = self._predict(state, k, self._step(t))
         return state[0], state[1:]

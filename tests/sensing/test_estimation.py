@@ -174,3 +174,16 @@ def test_the_replay_history_covers_the_latency_and_stays_bounded_over_a_long_run
     settled = ages[int(round((latency + 2.0) / 0.1)):]  # once the run is longer than the window
     assert min(settled) >= latency and max(ages) <= latency + 2.0 + 1e-9
     assert max(counts) <= 3 * (latency + 2.0) / 0.1  # a checkpoint per stamp: about 2 per control step
+
+
+def test_an_estimate_asked_far_ahead_does_not_stop_the_history_being_dropped():
+    """Whatever times estimate() is asked for (one far in the future, then the run's own), the history stays
+    bounded: dropping it depends on the oldest checkpoint's age, not on a schedule."""
+    ekf = _filter()
+    ekf.add(Measurement("heading", 0.01, 0.01, (0.0,)))
+    ekf.estimate(1000.0)  # ahead of the 600 s that follow
+    for k in range(1, 6001):  # 600 s of heading reports at 10 Hz
+        t = round(k * 0.1, 10)
+        ekf.add(Measurement("heading", t, t, (0.0,)))
+        ekf.estimate(t)
+    assert len(ekf._checks) <= 3 * (NOISY_NO_WALK.max_latency + 2.0) / 0.1 and len(ekf._meas) <= len(ekf._checks)
