@@ -48,6 +48,21 @@ class SensorSpec:
     accel_noise: float = 0.3  # EKF process noise: white acceleration [m/s² per √Hz]
     yaw_accel_noise: float = 0.1  # EKF process noise: white yaw acceleration [rad/s² per √Hz]
 
+    def __post_init__(self):
+        """A spec made in code meets the scenario reader's own bounds' signs: sigmas, the walk, the latency and
+        the process noises finite and ≥ 0, rates finite and > 0 (a negative sigma or walk would be drawn as if
+        positive, a zero rate would never sample)."""
+        for name in ("gnss_sigma", "gnss_bias_walk", "gnss_latency", "gnss_velocity_sigma", "heading_sigma",
+                     "yaw_rate_sigma", "yaw_rate_bias_sigma", "speed_sigma", "speed_bias_sigma", "accel_noise",
+                     "yaw_accel_noise"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"SensorSpec.{name} = {value!r}; expected a finite value >= 0")
+        for name in ("gnss_rate_hz", "heading_rate_hz", "yaw_rate_rate_hz", "speed_rate_hz"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"SensorSpec.{name} = {value!r}; expected a finite rate > 0 [Hz]")
+
     @property
     def perfect(self) -> bool:
         return self.kind == "perfect"

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from taxitest.sensors import SensorSpec, SensorSuite
 
@@ -127,3 +128,11 @@ def test_zero_noise_measures_the_truth_exactly():
     along = x[2] * math.cos(x[4]) + x[3] * math.sin(x[4])
     expected = {"gnss": (x[0], x[1], x[2], x[3]), "heading": (x[4],), "gyro": (x[5],), "wheel": (along,)}
     assert all(m.z == expected[m.sensor] for m in out)
+
+
+def test_a_spec_made_in_code_with_a_negative_nan_or_zero_value_is_refused_by_name():
+    for field, value in (("gnss_bias_walk", -0.05), ("gnss_sigma", math.nan), ("gnss_latency", -0.1),
+                         ("heading_sigma", math.inf), ("speed_rate_hz", 0.0), ("gnss_rate_hz", math.nan)):
+        with pytest.raises(ValueError, match=f"SensorSpec.{field} = "):
+            SensorSpec(kind="noisy", **{field: value})
+    SensorSpec(kind="noisy", gnss_sigma=0.0, gnss_bias_walk=0.0, gnss_latency=0.0)  # zero noise is a spec
