@@ -9,8 +9,9 @@ The target (under 10 %) is judged two ways, both must hold:
 - paired wall time: the perfect run and the noisy run are built side by side in one process (the runner's
   Stack, with the log written) and stepped in turn, one control interval each, so that both meet the same
   machine speed (this machine's speed swings by tens of % between seconds; two runs a second apart do
-  not compare to 1 %); the noisy run's wall time per plant step against the perfect run's (median of pairs,
-  the first run alternating);
+  not compare to 1 %); the noisy run's wall time per plant step against the perfect run's. The run built
+  (and stepped) first alternates between pairs, and the figure is the mean of the two orders' medians: of two
+  identical JSBSim c172p runs, the one built second steps about 0.8 % faster;
 - the step's own time: in other pairs, Perception.observe (per plant step) and Perception.measure (per
   control step) wrapped with a timer, as added to the rest of the noisy run, inside / (run - inside).
 
@@ -19,7 +20,7 @@ to its Perception (every plant state and command, every control step) are record
 fresh Perception alone, and its process CPU time is given per simulated second (median of the repeats).
 The perfect run's own wall time per simulated second (in the pairs) is printed beside it.
 
-    .venv/bin/python benchmarks/bench_sensing.py [--duration 60] [--repeats 5]
+    .venv/bin/python benchmarks/bench_sensing.py [--duration 60] [--repeats 6]
 """
 
 from __future__ import annotations
@@ -163,40 +164,42 @@ def _stack(path: str, overrides: list[str], out: Path):
 
 def paired(path: str, base: list[str], out: Path, noisy_first: bool, timer: Timed | None = None):
     """(perfect, noisy) wall time [s] per plant step and the plant's step [s], the two runs stepped in turn one control
-    interval each."""
-    built = [_stack(path, base, out / "perfect"), _stack(path, base + NOISY, out / "noisy")]
-    order = [1, 0] if noisy_first else [0, 1]
-    wall, steps, running = [0.0, 0.0], [0, 0], [True, True]
-    for stack, _ in built:
+    interval each. The run built first is stepped first: noisy_first swaps both (of two identical JSBSim runs,
+    the one built second steps about 0.8 % faster)."""
+    runs = [("perfect", base), ("noisy", base + NOISY)]
+    if noisy_first:
+        runs.reverse()
+    built = {name: _stack(path, overrides, out / name) for name, overrides in runs}  # in this order
+    wall, steps, running = dict.fromkeys(built, 0.0), dict.fromkeys(built, 0), dict.fromkeys(built, True)
+    for stack, _ in built.values():
         if stack.begin() is not None:
             raise RuntimeError(f"{path}: the run did not start")
     clock = time.perf_counter
-    while any(running):
-        for i in order:
-            if not running[i]:
+    while any(running.values()):
+        for name, (stack, _) in built.items():
+            if not running[name]:
                 continue
-            stack = built[i][0]
             t0 = clock()
             while True:  # to the next control step
-                steps[i] += 1
+                steps[name] += 1
                 if stack.advance() is not None:
-                    running[i] = False
+                    running[name] = False
                     break
                 if stack.control_due():
                     break
-            wall[i] += clock() - t0
-    for _, closers in built:
+            wall[name] += clock() - t0
+    for _, closers in built.values():
         for close in closers:
             close()
     if timer is not None:
-        timer.per_step = timer.total / steps[1]
-    return wall[0] / steps[0], wall[1] / steps[1], built[0][0].plant.dt
+        timer.per_step = timer.total / steps["noisy"]
+    return wall["perfect"] / steps["perfect"], wall["noisy"] / steps["noisy"], built["perfect"][0].plant.dt
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=60.0)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=6, help="pairs of each kind (even: either run built first as often)")
     args = ap.parse_args()
     print(f"bench_sensing: {machine()}")
     worst = 0.0
@@ -204,10 +207,10 @@ def main() -> int:
         for label, path in SCENARIOS:
             base = [f"duration={args.duration}"]
             one_run(path, base + NOISY, Path(tmp) / "warm")  # imports, JSBSim load
-            ratios, inside, perfect = [], [], []
+            ratios, inside, perfect = ([], []), [], []  # ratios: (perfect built first, noisy built first)
             for i in range(args.repeats):
                 p, n, dt = paired(path, base, Path(tmp) / f"pair{i}", noisy_first=i % 2 == 1)
-                ratios.append(n / p - 1.0)
+                ratios[i % 2].append(n / p - 1.0)
                 perfect.append(p)
                 with Timed() as timer:  # before the runs are built: measure is bound then
                     p, n, _ = paired(path, base, Path(tmp) / f"timed{i}", noisy_first=i % 2 == 0, timer=timer)
@@ -215,12 +218,14 @@ def main() -> int:
             with Recorded() as recorded:
                 one_run(path, base + NOISY, Path(tmp) / "recorded")
             replay = statistics.median(recorded.replay_cpu() for _ in range(args.repeats))
-            added, whole = statistics.median(inside), statistics.median(ratios)
+            added = statistics.median(inside)
+            whole = statistics.mean(statistics.median(r) for r in ratios)  # the build order's bias cancels
             worst = max(worst, added, whole)
             per_s = 1000.0 / args.duration
             print(f"  {label}: the noisy run + EKF takes {100 * whole:+.1f} % wall time per plant step against the "
-                  f"perfect run stepped beside it (median of {args.repeats} pairs; "
-                  f"{', '.join(f'{100 * r:+.1f}' for r in ratios)} %)")
+                  f"perfect run stepped beside it (the mean of the medians with either built first: "
+                  f"{', '.join(f'{100 * r:+.1f}' for r in ratios[0])} % perfect first; "
+                  f"{', '.join(f'{100 * r:+.1f}' for r in ratios[1])} % noisy first)")
             print(f"    the sensing + EKF step's own time adds {100 * added:.1f} % to the rest of the run (median of "
                   f"{args.repeats}; {', '.join(f'{100 * r:.1f}' for r in inside)} %)")
             print(f"    sensing + EKF alone (the run's calls replayed): {replay * per_s:.2f} ms CPU per simulated s; "
