@@ -17,12 +17,13 @@ noise of the others. No global random state is used.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import numpy as np
 
 SENSOR_NAMES = ("gnss", "heading", "gyro", "wheel", "bias")  # the order of the spawned generators
+_NOT_NUMBERS = ("kind", "estimator", "gnss_velocity")  # SensorSpec's fields that are not a value or a rate
 
 
 @dataclass(frozen=True)
@@ -49,19 +50,18 @@ class SensorSpec:
     yaw_accel_noise: float = 0.1  # EKF process noise: white yaw acceleration [rad/s² per √Hz]
 
     def __post_init__(self):
-        """A spec made in code meets the scenario reader's own bounds' signs: sigmas, the walk, the latency and
-        the process noises finite and ≥ 0, rates finite and > 0 (a negative sigma or walk would be drawn as if
-        positive, a zero rate would never sample)."""
-        for name in ("gnss_sigma", "gnss_bias_walk", "gnss_latency", "gnss_velocity_sigma", "heading_sigma",
-                     "yaw_rate_sigma", "yaw_rate_bias_sigma", "speed_sigma", "speed_bias_sigma", "accel_noise",
-                     "yaw_accel_noise"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"SensorSpec.{name} = {value!r}; expected a finite value >= 0")
-        for name in ("gnss_rate_hz", "heading_rate_hz", "yaw_rate_rate_hz", "speed_rate_hz"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"SensorSpec.{name} = {value!r}; expected a finite rate > 0 [Hz]")
+        """A spec made in code meets the scenario reader's own bounds' signs: every number (sigmas, the walk, the
+        latency, the process noises) finite and ≥ 0, every rate (*_rate_hz) finite and > 0 (a negative sigma or
+        walk would be drawn as if positive, a zero rate would never sample)."""
+        for f in fields(self):
+            if f.name in _NOT_NUMBERS:
+                continue
+            value = getattr(self, f.name)
+            if f.name.endswith("rate_hz"):
+                if not (math.isfinite(value) and value > 0.0):
+                    raise ValueError(f"SensorSpec.{f.name} = {value!r}; expected a finite rate > 0 [Hz]")
+            elif not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"SensorSpec.{f.name} = {value!r}; expected a finite value >= 0")
 
     @property
     def perfect(self) -> bool:
